@@ -1,0 +1,208 @@
+"""Logical scenarios: parameter spaces, named grids, and the interface every case fills in.
+
+Parameters are given at the edges in their display units (km/h for speeds, as the reference;
+g for decelerations) and converted to SI exactly once, in :meth:`Parameter.to_si`, with the
+reference's arithmetic (``km/h / 3.6``, ``9.81 * g``) so the ``jrc`` profile stays bit-exact.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from models.base import GRAVITY, SafetyModel
+from models.ops import Ops
+from models.profile import Profile
+
+F64 = NDArray[np.float64]
+
+
+class InputError(ValueError):
+    """Bad user input: the message names the culprit (the CLI prints it on one line)."""
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    unit: str
+    """Display unit at the CLI and in grids ("km/h", "m", "m/s", "g", "s", "m/s²")."""
+    low: float
+    high: float
+    description: str
+
+    def to_si(self, value: Any) -> Any:
+        if self.unit == "km/h":
+            return value / 3.6
+        if self.unit == "g":
+            return GRAVITY * value
+        return value
+
+    def from_si(self, value: Any) -> Any:
+        if self.unit == "km/h":
+            return value * 3.6
+        if self.unit == "g":
+            return value / GRAVITY
+        return value
+
+    def check(self, values: Any, where: str = "") -> F64:
+        arr = np.asarray(values, dtype=np.float64)
+        origin = f" ({where})" if where else ""
+        if not np.all(np.isfinite(arr)):
+            raise InputError(f"{self.name}{origin}: values must be finite numbers")
+        if np.any(arr < self.low) or np.any(arr > self.high):
+            bad = arr[(arr < self.low) | (arr > self.high)].ravel()[0]
+            raise InputError(
+                f"{self.name}{origin}: {bad:g} {self.unit} is outside the case's bounds "
+                f"[{self.low:g}, {self.high:g}] {self.unit}"
+            )
+        return arr
+
+
+@dataclass(frozen=True)
+class ParameterSpace:
+    parameters: tuple[Parameter, ...]
+
+    @property
+    def names(self) -> list[str]:
+        return [p.name for p in self.parameters]
+
+    def __getitem__(self, name: str) -> Parameter:
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        raise InputError(f"unknown parameter {name!r}; expected one of {', '.join(self.names)}")
+
+    def bounds(self) -> list[tuple[float, float]]:
+        return [(p.low, p.high) for p in self.parameters]
+
+    def validate(self, values: Mapping[str, Any], where: str = "") -> dict[str, F64]:
+        """Checks names, finiteness and bounds; returns display-unit arrays of equal length."""
+        missing = [n for n in self.names if n not in values]
+        if missing:
+            raise InputError(f"missing parameter(s): {', '.join(missing)}")
+        unknown = [n for n in values if n not in self.names]
+        if unknown:
+            raise InputError(
+                f"unknown parameter {unknown[0]!r}; expected one of {', '.join(self.names)}"
+            )
+        arrays = {n: np.atleast_1d(self[n].check(values[n], where)) for n in self.names}
+        sizes = {a.shape[0] for a in arrays.values()}
+        if len(sizes) > 1:
+            arrays = dict(zip(arrays, np.broadcast_arrays(*arrays.values())))
+        return arrays
+
+    def to_si(self, values: Mapping[str, F64]) -> dict[str, F64]:
+        return {n: self[n].to_si(np.asarray(values[n], dtype=np.float64)) for n in self.names}
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A named grid: one value list per parameter, crossed in the given order, then filtered.
+
+    Values are in display units.  The order of the cross product is the reference's loop
+    order, so row k of a sweep is the reference's k-th simulation.
+    """
+
+    name: str
+    axes: tuple[tuple[str, tuple[float, ...]], ...]
+    keep: Callable[[dict[str, float]], bool] | None = None
+    description: str = ""
+
+    def points(self) -> dict[str, F64]:
+        names = [a for a, _ in self.axes]
+        rows = []
+        for combo in itertools.product(*(vals for _, vals in self.axes)):
+            point = dict(zip(names, combo))
+            if self.keep is None or self.keep(point):
+                rows.append(combo)
+        arr = np.array(rows, dtype=np.float64).reshape(-1, len(names))
+        return {n: arr[:, i].copy() for i, n in enumerate(names)}
+
+    @property
+    def size(self) -> int:
+        return len(next(iter(self.points().values())))
+
+
+def float_range(start: float, stop: float, step: float) -> tuple[float, ...]:
+    """The float values ``numpy.arange(start, stop, step)`` produces (the reference's grids)."""
+    return tuple(float(v) for v in np.arange(start, stop, step))
+
+
+@dataclass
+class Case:
+    """A logical scenario: parameter space, grids, and a world builder per profile."""
+
+    name: str
+    description: str
+    space: ParameterSpace
+    grids: dict[str, Grid]
+    horizon: float
+    """s, default simulated time in the ``default`` profile."""
+    supported_models: tuple[str, ...] | None = None
+    """None: every model; otherwise the models the case can run (e.g. a following distance)."""
+    extra_columns: tuple[str, ...] = field(default_factory=tuple)
+
+    def build_default(self, ops: Ops, model: SafetyModel, theta: dict[str, Any],
+                      freq: float, n_steps: int) -> Any:
+        raise NotImplementedError
+
+    def build_reference(self, model: SafetyModel, theta: dict[str, F64],
+                        display: dict[str, F64], freq: float) -> Any:
+        raise NotImplementedError(f"case {self.name} has no jrc profile")
+
+    def build(self, ops: Ops, profile: Profile, model: SafetyModel, theta: dict[str, Any],
+              display: dict[str, F64] | None, freq: float, n_steps: int) -> Any:
+        if profile.world == "reference":
+            if display is None:
+                raise InputError("the jrc profile needs display-unit parameters")
+            return self.build_reference(model, theta, display, freq)
+        return self.build_default(ops, model, theta, freq, n_steps)
+
+
+def parse_box(text: str, space: ParameterSpace) -> dict[str, tuple[float, float]]:
+    """``v_ego=70:130,dx0=1:60`` → bounds per parameter (display units); others keep theirs."""
+    box = {p.name: (p.low, p.high) for p in space.parameters}
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        name, sep, rng = item.partition("=")
+        if not sep:
+            raise InputError(f"box entry {item!r}: expected NAME=LOW:HIGH")
+        param = space[name.strip()]
+        lo_s, sep2, hi_s = rng.partition(":")
+        try:
+            lo, hi = float(lo_s), float(hi_s) if sep2 else float(lo_s)
+        except ValueError:
+            raise InputError(f"box entry {item!r}: bounds must be numbers") from None
+        param.check([lo, hi], "box")
+        if lo > hi:
+            raise InputError(f"box entry {item!r}: low bound above high bound")
+        box[param.name] = (lo, hi)
+    return box
+
+
+def grid_from_values(name: str, values: Mapping[str, Sequence[float]],
+                     space: ParameterSpace) -> Grid:
+    """A user grid: every parameter of the space needs a list of values (display units)."""
+    missing = [n for n in space.names if n not in values]
+    if missing:
+        raise InputError(f"grid {name!r}: missing parameter(s) {', '.join(missing)}")
+    axes = []
+    for n in space.names:
+        vals = values[n]
+        if isinstance(vals, (int, float)):
+            vals = [vals]
+        try:
+            arr = space[n].check(list(vals), f"grid {name!r}")
+        except TypeError:
+            raise InputError(f"grid {name!r}: {n} must be a number or a list of numbers") from None
+        if arr.size == 0:
+            raise InputError(f"grid {name!r}: {n} has no values")
+        axes.append((n, tuple(float(v) for v in arr.ravel())))
+    extra = [n for n in values if n not in space.names]
+    if extra:
+        raise InputError(f"grid {name!r}: unknown parameter {extra[0]!r}")
+    return Grid(name=name, axes=tuple(axes))

@@ -1,0 +1,125 @@
+"""What a safety model sees and says, and the shape every model module fills in.
+
+Geometry (DESIGN.md §4): straight road, lanes 3.5 m wide, vehicles axis-aligned rectangles.
+``gap`` is the signed bumper-to-bumper longitudinal gap to a vehicle ahead
+(``x_other - x_ego - (L_ego + L_other)/2``, negative = longitudinal overlap); ``lat_gap`` is the
+signed side-to-side gap.  SI units inside: m, s, m/s, m/s².
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from models.ops import Bool, Ops, Value
+from models.profile import Profile
+
+LANE_WIDTH = 3.5
+"""m, lane width (spec/models.md, Notation)."""
+
+GRAVITY = 9.81
+"""m/s², the reference's value of g (JRC-FSM global_parameters)."""
+
+
+@dataclass(frozen=True)
+class VehicleShape:
+    length: float = 4.3
+    """m, bumper to bumper (spec/models.md: both default vehicles 4.3 m x 1.9 m)."""
+    width: float = 1.9
+    """m, side to side."""
+
+
+@dataclass
+class EgoObs:
+    """The ego's own state at sample k."""
+
+    speed: Value
+    """m/s, longitudinal speed."""
+    accel: Value
+    """m/s², longitudinal acceleration over the last step (0 at the first sample)."""
+    shape: VehicleShape
+
+
+@dataclass
+class TargetObs:
+    """One other vehicle as seen from the ego at sample k."""
+
+    gap: Value
+    """m, signed bumper gap, positive when the other vehicle is ahead and clear."""
+    centre_distance: Value
+    """m, x_other - x_ego (centre to centre, signed)."""
+    lon_sep: Value
+    """m, signed longitudinal separation whichever vehicle is ahead (negative = overlap)."""
+    lat_gap: Value
+    """m, signed side-to-side gap (negative = lateral overlap)."""
+    speed: Value
+    """m/s, the other vehicle's longitudinal speed."""
+    lat_speed_toward: Value
+    """m/s, the other vehicle's lateral speed toward the ego (positive = approaching)."""
+    ego_ahead: Bool
+    """The ego's centre is ahead of the other vehicle's centre."""
+    visible: Bool
+    """The ego perceives this vehicle (e.g. the stopped car of cut-out once revealed)."""
+    shape: VehicleShape
+    hazard_on_sight: bool = False
+    """Case-level fact (not a scenario value): this vehicle is a hazard as soon as it is seen,
+    e.g. a leader that brakes (its brake lights) or a stopped car revealed by a cut-out.
+    The reference's CC check returns "unsafe" at once for such vehicles."""
+
+
+@dataclass
+class Assessment:
+    """A model's check of one target (and what its reaction would ask for)."""
+
+    unsafe: Bool
+    demand: Value
+    """m/s², the deceleration the reaction asks for once the reaction delay is over."""
+    stop_run: Bool | None = None
+    """Reference CC only: the run ends after this step ("large TTC")."""
+    pfs: Value | None = None
+    """FSM only: proactive fuzzy surrogate safety metric in [0, 1]."""
+    cfs: Value | None = None
+    """FSM only: critical fuzzy surrogate safety metric in [0, 1]."""
+
+
+@dataclass(frozen=True)
+class ReactionParams:
+    """How the common controller executes a model's reaction (spec/models.md, Safety models)."""
+
+    reaction_time: float
+    """s, delay between the first unsafe verdict and braking."""
+    hold_decel: float
+    """m/s², deceleration applied during the reaction delay (0 = hold speed)."""
+    brake_jerk: float
+    """m/s³, rate at which the deceleration builds up (inf = at once)."""
+    max_decel: float
+    """m/s², cap of the deceleration."""
+
+
+class SafetyModel:
+    """A check (is the situation safe?) plus a reaction (how hard to brake).
+
+    Subclasses implement :meth:`assess` with ops-generic code only (no Python ``if`` on
+    scenario values) and give their :class:`ReactionParams`.
+    """
+
+    name: ClassVar[str]
+
+    @property
+    def reaction(self) -> ReactionParams:
+        raise NotImplementedError
+
+    def assess(self, ops: Ops, profile: Profile, ego: EgoObs, target: TargetObs) -> Assessment:
+        raise NotImplementedError
+
+    def following_distance(self, speed: float, profile: Profile) -> float:
+        """m, the model's own safe following distance at equal speeds (car-following, cut-out)."""
+        raise NotImplementedError(f"{self.name} defines no following distance")
+
+    def brake(self, ops: Ops, decel: Value, demand: Value, freq: float) -> Value:
+        """Next deceleration after the delay: jerk-limited build-up, capped, at most the demand.
+
+        Evaluated as the reference does: ``min(min(decel + jerk / freq, max_decel), demand)``.
+        """
+        r = self.reaction
+        return ops.minimum(ops.minimum(decel + r.brake_jerk / freq, r.max_decel), demand)

@@ -1,0 +1,157 @@
+"""The behaviour every safety model shares: track the plan, latch, delay, brake, hold.
+
+spec/models.md, "Safety models": before the first unsafe verdict the ego tracks its planned
+speed (rate-limited to ±1 m/s², the reference's ``max_a_CF``); the first unsafe verdict latches
+the ego "not safe"; after the reaction delay an unsafe verdict brakes (the model's
+:meth:`~models.base.SafetyModel.brake`) and a safe verdict holds the current speed (the
+reference's choice, kept).  The deceleration state persists across safe steps, as in the
+reference.
+
+Reaction delay:
+- ``default``: real time from the first unsafe verdict; braking may start at the first control
+  sample at or after ``t0 + ρ`` (``ceil(ρ/dt)`` samples later).  The first unsafe step is stored
+  as an integer sample index and compared with integer constants, so the latch stays exact
+  under interval arithmetic.
+- ``jrc``: the reference counter, decremented by ``1/freq`` on unsafe steps only, tested
+  (``> 0``) before the decrement and never reset; float residue decides the number of held
+  steps, which :func:`reference_hold_steps` reproduces.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from models.base import Assessment, EgoObs, SafetyModel, TargetObs
+from models.ops import Bool, Ops, Value, any_of, maximum_of
+from models.profile import Profile
+
+NEVER = 1.0e9
+"""Sample index standing for "not yet" (exactly representable, larger than any horizon)."""
+
+TRACKING_ACCEL = 1.0
+"""m/s², rate limit of plan tracking (reference vehicle.max_a_CF)."""
+
+
+def reference_hold_steps(reaction_time: float, freq: float) -> int:
+    """Number of unsafe steps the reference's float counter holds (8 for 0.75 s, 4 for 0.35 s)."""
+    counter, steps = reaction_time, 0
+    while counter > 0:
+        counter -= 1 / freq
+        steps += 1
+    return steps
+
+
+def default_hold_steps(reaction_time: float, freq: float) -> int:
+    """Samples from the first unsafe verdict to the first sample at or after t0 + ρ."""
+    return max(0, math.ceil(reaction_time * freq - 1e-9))
+
+
+@dataclass
+class ControllerState:
+    latched: Bool
+    """The ego has had an unsafe verdict (reference ``not ego.safe``)."""
+    clock: Value
+    """default: sample index of the first unsafe verdict (NEVER before);
+    jrc: number of unsafe verdicts so far."""
+    decel: Value
+    """m/s², the reaction's current deceleration state (persists across safe steps)."""
+
+
+@dataclass
+class Command:
+    accel: Value
+    """m/s², longitudinal acceleration over the next step."""
+    holding: Bool
+    """The reaction delay is running (the reference does not clamp the speed at 0 then)."""
+    braking: Bool
+    tracking: Bool
+    unsafe: Bool
+    stop_run: Bool | None
+    pfs: Value | None
+    cfs: Value | None
+
+
+def combine(ops: Ops, assessments: list[Assessment], targets: list[TargetObs]) -> Assessment:
+    """One verdict over all targets: unsafe if unsafe for any visible one; the largest demand."""
+    unsafe = [ops.logical_and(a.unsafe, t.visible) for a, t in zip(assessments, targets)]
+    if len(assessments) == 1:
+        only = assessments[0]
+        return Assessment(unsafe[0], only.demand, only.stop_run, only.pfs, only.cfs)
+    demand = maximum_of(ops, [ops.where(u, a.demand, 0.0) for u, a in zip(unsafe, assessments)])
+
+    def fold_max(values: list[Value | None]) -> Value | None:
+        present = [v for v in values if v is not None]
+        return maximum_of(ops, present) if present else None
+
+    stops = [a.stop_run for a in assessments if a.stop_run is not None]
+    return Assessment(
+        unsafe=any_of(ops, unsafe),
+        demand=demand,
+        stop_run=any_of(ops, stops) if stops else None,
+        pfs=fold_max([a.pfs for a in assessments]),
+        cfs=fold_max([a.cfs for a in assessments]),
+    )
+
+
+class Controller:
+    """A safety model wrapped in the common reaction logic, for one profile and time base."""
+
+    def __init__(self, model: SafetyModel, profile: Profile, freq: float) -> None:
+        self.model = model
+        self.profile = profile
+        self.freq = freq
+        r = model.reaction
+        if profile.delay_counts_unsafe_steps:
+            self.hold_steps = reference_hold_steps(r.reaction_time, freq)
+        else:
+            self.hold_steps = default_hold_steps(r.reaction_time, freq)
+
+    def initial_state(self, ops: Ops, like: Value) -> ControllerState:
+        zero = ops.full(like, 0.0)
+        clock = zero if self.profile.delay_counts_unsafe_steps else ops.full(like, NEVER)
+        return ControllerState(latched=zero > 1.0, clock=clock, decel=zero)
+
+    def step(
+        self,
+        ops: Ops,
+        k: int,
+        ego: EgoObs,
+        plan_speed: Value,
+        targets: list[TargetObs],
+        state: ControllerState,
+    ) -> tuple[Command, ControllerState]:
+        verdict = combine(ops, [self.model.assess(ops, self.profile, ego, t) for t in targets],
+                          targets)
+        unsafe = verdict.unsafe
+        latched = ops.logical_or(state.latched, unsafe)
+        hold_decel = self.model.reaction.hold_decel
+        if self.profile.delay_counts_unsafe_steps:
+            holding = ops.logical_and(unsafe, state.clock < self.hold_steps)
+            clock = state.clock + ops.where(unsafe, 1.0, 0.0)
+        else:
+            clock = ops.where(state.latched, state.clock, ops.where(unsafe, float(k), NEVER))
+            # Inside the delay window [t0, t0 + ρ): the first unsafe index is > k - hold_steps.
+            holding = ops.logical_and(latched, clock > k - self.hold_steps)
+        braking = ops.logical_and(unsafe, ops.logical_not(holding))
+        tracking = ops.logical_not(latched)
+        brake_decel = self.model.brake(ops, state.decel, verdict.demand, self.freq)
+        decel = ops.where(braking, brake_decel, ops.where(holding, hold_decel, state.decel))
+        track_accel = ops.clip((plan_speed - ego.speed) * self.freq, -TRACKING_ACCEL,
+                               TRACKING_ACCEL)
+        accel = ops.where(
+            tracking,
+            track_accel,
+            ops.where(braking, -brake_decel, ops.where(holding, -hold_decel, 0.0)),
+        )
+        command = Command(
+            accel=accel,
+            holding=holding,
+            braking=braking,
+            tracking=tracking,
+            unsafe=unsafe,
+            stop_run=verdict.stop_run,
+            pfs=verdict.pfs,
+            cfs=verdict.cfs,
+        )
+        return command, ControllerState(latched=latched, clock=clock, decel=decel)

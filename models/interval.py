@@ -1,0 +1,256 @@
+"""Sound interval arrays with outward rounding.
+
+An :class:`Interval` holds two float64 arrays ``lo <= hi`` (batch axis first, one element per box)
+and encloses every real number the exact computation could produce for any point of the box.
+After every rounded operation (``+ - * /``, ``sqrt``) the bounds are moved one ulp outward with
+``numpy.nextafter``: IEEE round-to-nearest errs by at most half an ulp, so one ulp outward is a
+sound enclosure of the exact result of the operation on the (exact) bounds.  ``min``, ``max``,
+``abs``, negation and ``where`` are exact in floating point and are not widened.
+
+A comparison returns a :class:`BoolInterval`, a three-valued truth per element (``can_true``,
+``can_false``); ``where`` on an undecided condition returns the hull of both branches.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Union
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+_NEG_INF = -np.inf
+_POS_INF = np.inf
+
+
+def _down(x: FloatArray) -> FloatArray:
+    return np.nextafter(x, _NEG_INF)
+
+
+def _up(x: FloatArray) -> FloatArray:
+    return np.nextafter(x, _POS_INF)
+
+
+class Interval:
+    """Elementwise closed intervals ``[lo, hi]``."""
+
+    __slots__ = ("hi", "lo")
+    __array_priority__ = 1000  # numpy scalars defer to our reflected operators
+
+    def __init__(self, lo: Any, hi: Any | None = None) -> None:
+        lo_arr = np.asarray(lo, dtype=np.float64)
+        hi_arr = lo_arr if hi is None else np.asarray(hi, dtype=np.float64)
+        lo_arr, hi_arr = np.broadcast_arrays(lo_arr, hi_arr)
+        self.lo: FloatArray = np.array(lo_arr, dtype=np.float64)
+        self.hi: FloatArray = np.array(hi_arr, dtype=np.float64)
+
+    # -- construction helpers -------------------------------------------------------------
+    @staticmethod
+    def point(x: Any) -> Interval:
+        """The degenerate interval [x, x]."""
+        return Interval(x, x)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.lo.shape
+
+    @property
+    def width(self) -> FloatArray:
+        return self.hi - self.lo
+
+    def contains(self, x: Any) -> BoolArray:
+        x_arr = np.asarray(x, dtype=np.float64)
+        return (self.lo <= x_arr) & (x_arr <= self.hi)
+
+    def __repr__(self) -> str:
+        return f"Interval(lo={self.lo!r}, hi={self.hi!r})"
+
+    def __getitem__(self, key: Any) -> Interval:
+        return Interval(self.lo[key], self.hi[key])
+
+    # -- arithmetic -------------------------------------------------------------------------
+    def __neg__(self) -> Interval:
+        return Interval(-self.hi, -self.lo)
+
+    def __add__(self, other: IntervalLike) -> Interval:
+        o = as_interval(other)
+        return Interval(_down(self.lo + o.lo), _up(self.hi + o.hi))
+
+    __radd__ = __add__
+
+    def __sub__(self, other: IntervalLike) -> Interval:
+        o = as_interval(other)
+        return Interval(_down(self.lo - o.hi), _up(self.hi - o.lo))
+
+    def __rsub__(self, other: IntervalLike) -> Interval:
+        return as_interval(other) - self
+
+    def __mul__(self, other: IntervalLike) -> Interval:
+        o = as_interval(other)
+        with np.errstate(invalid="ignore"):
+            p = np.stack([self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi])
+        # 0 * inf is nan; the true product set then contains 0 (degenerate factor 0).
+        p = np.where(np.isnan(p), 0.0, p)
+        return Interval(_down(p.min(axis=0)), _up(p.max(axis=0)))
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, other: IntervalLike) -> Interval:
+        o = as_interval(other)
+        spans_zero = (o.lo <= 0.0) & (o.hi >= 0.0)
+        safe_lo = np.where(spans_zero, 1.0, o.lo)
+        safe_hi = np.where(spans_zero, 1.0, o.hi)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            q = np.stack(
+                [self.lo / safe_lo, self.lo / safe_hi, self.hi / safe_lo, self.hi / safe_hi]
+            )
+        q = np.where(np.isnan(q), 0.0, q)
+        lo = np.where(spans_zero, _NEG_INF, _down(q.min(axis=0)))
+        hi = np.where(spans_zero, _POS_INF, _up(q.max(axis=0)))
+        return Interval(lo, hi)
+
+    def __rtruediv__(self, other: IntervalLike) -> Interval:
+        return as_interval(other) / self
+
+    def square(self) -> Interval:
+        """x**2 with the dependency handled (tighter than x*x)."""
+        a = self.lo * self.lo
+        b = self.hi * self.hi
+        straddles = (self.lo < 0.0) & (self.hi > 0.0)
+        lo = np.where(straddles, 0.0, _down(np.minimum(a, b)))
+        lo = np.maximum(lo, 0.0)
+        return Interval(lo, _up(np.maximum(a, b)))
+
+    def sqrt(self) -> Interval:
+        lo = np.maximum(self.lo, 0.0)
+        hi = np.maximum(self.hi, 0.0)
+        return Interval(np.maximum(_down(np.sqrt(lo)), 0.0), _up(np.sqrt(hi)))
+
+    # -- comparisons: three-valued ------------------------------------------------------------
+    def __lt__(self, other: IntervalLike) -> BoolInterval:  # type: ignore[override]
+        o = as_interval(other)
+        return BoolInterval(self.lo < o.hi, self.hi >= o.lo)
+
+    def __le__(self, other: IntervalLike) -> BoolInterval:  # type: ignore[override]
+        o = as_interval(other)
+        return BoolInterval(self.lo <= o.hi, self.hi > o.lo)
+
+    def __gt__(self, other: IntervalLike) -> BoolInterval:  # type: ignore[override]
+        return as_interval(other) < self
+
+    def __ge__(self, other: IntervalLike) -> BoolInterval:  # type: ignore[override]
+        return as_interval(other) <= self
+
+
+IntervalLike = Union[Interval, float, int, np.floating, FloatArray]
+
+
+def as_interval(x: Any) -> Interval:
+    if isinstance(x, Interval):
+        return x
+    if isinstance(x, BoolInterval):
+        raise TypeError("a BoolInterval is not a number")
+    return Interval.point(x)
+
+
+class BoolInterval:
+    """Three-valued booleans: an element is certainly true, certainly false, or undecided."""
+
+    __slots__ = ("can_false", "can_true")
+
+    def __init__(self, can_true: Any, can_false: Any) -> None:
+        ct, cf = np.broadcast_arrays(np.asarray(can_true, bool), np.asarray(can_false, bool))
+        self.can_true: BoolArray = np.array(ct, dtype=bool)
+        self.can_false: BoolArray = np.array(cf, dtype=bool)
+
+    @staticmethod
+    def exact(b: Any) -> BoolInterval:
+        arr = np.asarray(b, dtype=bool)
+        return BoolInterval(arr, ~arr)
+
+    @property
+    def certainly_true(self) -> BoolArray:
+        return self.can_true & ~self.can_false
+
+    @property
+    def certainly_false(self) -> BoolArray:
+        return self.can_false & ~self.can_true
+
+    @property
+    def undecided(self) -> BoolArray:
+        return self.can_true & self.can_false
+
+    def __and__(self, other: BoolLike) -> BoolInterval:
+        o = as_bool_interval(other)
+        return BoolInterval(self.can_true & o.can_true, self.can_false | o.can_false)
+
+    __rand__ = __and__
+
+    def __or__(self, other: BoolLike) -> BoolInterval:
+        o = as_bool_interval(other)
+        return BoolInterval(self.can_true | o.can_true, self.can_false & o.can_false)
+
+    __ror__ = __or__
+
+    def __invert__(self) -> BoolInterval:
+        return BoolInterval(self.can_false, self.can_true)
+
+    def __getitem__(self, key: Any) -> BoolInterval:
+        return BoolInterval(self.can_true[key], self.can_false[key])
+
+    def __repr__(self) -> str:
+        return f"BoolInterval(can_true={self.can_true!r}, can_false={self.can_false!r})"
+
+
+BoolLike = Union[BoolInterval, bool, BoolArray]
+
+
+def as_bool_interval(x: Any) -> BoolInterval:
+    if isinstance(x, BoolInterval):
+        return x
+    return BoolInterval.exact(x)
+
+
+def where(cond: Any, a: Any, b: Any) -> Any:
+    """Hull of the branches the condition allows (values or booleans)."""
+    c = as_bool_interval(cond)
+    if isinstance(a, BoolInterval) or isinstance(b, BoolInterval) or _is_bool(a) or _is_bool(b):
+        ba, bb = as_bool_interval(a), as_bool_interval(b)
+        can_true = (c.can_true & ba.can_true) | (c.can_false & bb.can_true)
+        can_false = (c.can_true & ba.can_false) | (c.can_false & bb.can_false)
+        return BoolInterval(can_true, can_false)
+    ia, ib = as_interval(a), as_interval(b)
+    only_a = c.certainly_true
+    only_b = c.certainly_false
+    lo = np.where(only_a, ia.lo, np.where(only_b, ib.lo, np.minimum(ia.lo, ib.lo)))
+    hi = np.where(only_a, ia.hi, np.where(only_b, ib.hi, np.maximum(ia.hi, ib.hi)))
+    return Interval(lo, hi)
+
+
+def _is_bool(x: Any) -> bool:
+    return isinstance(x, (bool, np.bool_)) or (
+        isinstance(x, np.ndarray) and x.dtype == np.bool_
+    )
+
+
+def minimum(a: Any, b: Any) -> Interval:
+    ia, ib = as_interval(a), as_interval(b)
+    return Interval(np.minimum(ia.lo, ib.lo), np.minimum(ia.hi, ib.hi))
+
+
+def maximum(a: Any, b: Any) -> Interval:
+    ia, ib = as_interval(a), as_interval(b)
+    return Interval(np.maximum(ia.lo, ib.lo), np.maximum(ia.hi, ib.hi))
+
+
+def absolute(a: Any) -> Interval:
+    ia = as_interval(a)
+    lo = np.where(ia.lo >= 0, ia.lo, np.where(ia.hi <= 0, -ia.hi, 0.0))
+    hi = np.maximum(-ia.lo, ia.hi)
+    return Interval(lo, hi)
+
+
+def hull(a: Interval, b: Interval) -> Interval:
+    return Interval(np.minimum(a.lo, b.lo), np.maximum(a.hi, b.hi))

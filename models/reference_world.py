@@ -1,0 +1,151 @@
+"""The ``jrc``-profile world: the JRC reference's absolute-coordinate arithmetic, vectorised.
+
+spec/jrc-profile.md items 5–8: the other vehicles' positions are the reference's precomputed
+profiles, evaluated literally (``cumsum(profile) / freq + x0``); the ego integrates
+semi-implicitly, ``v[k+1]`` from its model, then ``x[k+1] = x[k] + v[k+1] / freq``; the model
+sees sample k; gaps are formed in the reference's order of operations.  Numeric backend only:
+the sample counts of the reference's profiles depend on the parameters (DESIGN.md §2).
+
+Profiles are stored as time-major tables shared by every scenario with the same ingredients
+(e.g. one lateral table per lateral speed): a step gathers one row per table, so no
+``time × scenarios`` array is ever built.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from models.base import EgoObs, TargetObs, VehicleShape
+from models.controller import Command
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+
+@dataclass
+class ReferenceTrack:
+    """Precomputed motion of one other vehicle for a batch of scenarios."""
+
+    x_rows: F64
+    """(T, C): longitudinal offsets; x[k, s] = x_rows[k, x_index[s]] + x_offset[s]."""
+    x_index: I64
+    x_offset: F64
+    speed_rows: F64
+    """(T, C'): longitudinal speeds, indexed by ``speed_index``."""
+    speed_index: I64
+    lat_gap_rows: F64
+    """(T, C''): lateral gap to the ego (ego at y = 0), reference order of operations."""
+    toward_rows: F64
+    """(T, C''): lateral speed toward the ego (the reference's ``-v_lat``)."""
+    lat_index: I64
+    shape: VehicleShape = field(default_factory=VehicleShape)
+    hazard_on_sight: bool = False
+
+    def take(self, keep: NDArray[np.bool_] | I64) -> ReferenceTrack:
+        return ReferenceTrack(
+            self.x_rows, self.x_index[keep], self.x_offset[keep], self.speed_rows,
+            self.speed_index[keep], self.lat_gap_rows, self.toward_rows, self.lat_index[keep],
+            self.shape, self.hazard_on_sight,
+        )
+
+
+@dataclass
+class ReferenceState:
+    x: F64
+    v: F64
+    v_prev: F64
+    """The ego's speed one sample earlier (the reference's ``speed[i-1]``, wrapping at 0)."""
+    tail: NDArray[np.bool_]
+    """The run stopped (reference CC "large TTC"); the ego is back on its plan from here."""
+
+
+@dataclass
+class ReferenceWorld:
+    ego_x0: F64
+    plan_speed: F64
+    plan_rows: F64
+    """(T, C): the ego's pre-filled plan positions, used after an early stop."""
+    plan_index: I64
+    others: list[ReferenceTrack]
+    last_sample: I64
+    """Per scenario, the index of the last sample (never tested for contact)."""
+    freq: float
+    ego_shape: VehicleShape = field(default_factory=VehicleShape)
+
+    @property
+    def n_steps(self) -> int:
+        return int(self.last_sample.max())
+
+    def initial(self, ops: Any = None) -> ReferenceState:
+        n = self.ego_x0.shape[0]
+        return ReferenceState(
+            x=self.ego_x0.copy(),
+            v=self.plan_speed.copy(),
+            v_prev=self.plan_speed.copy(),
+            tail=np.zeros(n, dtype=bool),
+        )
+
+    def observe(self, ops: Any, state: ReferenceState, k: int) -> tuple[EgoObs, list[TargetObs]]:
+        accel = (state.v - state.v_prev) * self.freq
+        ego = EgoObs(speed=state.v, accel=accel, shape=self.ego_shape)
+        half_e = self.ego_shape.length / 2
+        targets = []
+        for tr in self.others:
+            x = tr.x_rows[k].take(tr.x_index) + tr.x_offset
+            centre = x - state.x
+            half_o = tr.shape.length / 2
+            targets.append(
+                TargetObs(
+                    gap=(centre - half_e) - half_o,
+                    centre_distance=centre,
+                    lon_sep=(np.abs(centre) - half_e) - half_o,
+                    lat_gap=tr.lat_gap_rows[k].take(tr.lat_index),
+                    speed=tr.speed_rows[k].take(tr.speed_index),
+                    lat_speed_toward=tr.toward_rows[k].take(tr.lat_index),
+                    ego_ahead=state.x > x,
+                    visible=True,
+                    shape=tr.shape,
+                    hazard_on_sight=tr.hazard_on_sight,
+                )
+            )
+        return ego, targets
+
+    def advance(self, ops: Any, state: ReferenceState, k: int, command: Command) -> ReferenceState:
+        v = state.v + command.accel / self.freq
+        # The reference clamps at 0 when braking, not during CC's release phase.
+        v = np.where(command.holding, v, np.maximum(v, 0.0))
+        x = state.x + v / self.freq
+        tail = state.tail
+        if tail.any():
+            # Samples after an early stop are the ego's original plan (spec item 12).
+            plan_x = self.plan_rows[k + 1].take(self.plan_index)
+            x = np.where(tail, plan_x, x)
+            v = np.where(tail, self.plan_speed, v)
+        if command.stop_run is not None:
+            # The stop takes effect after sample k+1 has been written by this step.
+            tail = tail | command.stop_run
+        return ReferenceState(x=x, v=v, v_prev=state.v, tail=tail)
+
+    def applied_accel(self, state: ReferenceState) -> F64:
+        return (state.v - state.v_prev) * self.freq
+
+    def positions(self, ops: Any, state: ReferenceState, k: int) -> dict[str, F64]:
+        """Absolute positions for traces (the other car's y from its lateral gap, left side)."""
+        out = {"ego_x": state.x, "ego_y": state.x * 0.0}
+        for i, tr in enumerate(self.others):
+            side = (self.ego_shape.width + tr.shape.width) / 2
+            out[f"other{i}_x"] = tr.x_rows[k].take(tr.x_index) + tr.x_offset
+            out[f"other{i}_y"] = tr.lat_gap_rows[k].take(tr.lat_index) + side
+            out[f"other{i}_v"] = tr.speed_rows[k].take(tr.speed_index)
+        return out
+
+    def take(self, keep: NDArray[np.bool_] | I64) -> ReferenceWorld:
+        return ReferenceWorld(
+            self.ego_x0[keep], self.plan_speed[keep], self.plan_rows, self.plan_index[keep],
+            [t.take(keep) for t in self.others], self.last_sample[keep], self.freq,
+            self.ego_shape,
+        )

@@ -1,0 +1,64 @@
+"""Reg157, the cut-in criterion of UNECE R157 §5.2.5.2.
+
+UN Regulation No. 157 (ALKS) §5.2.5.2: a cut-in is avoidable (and the ALKS must react) when
+the lateral gap is at most 0.5 m and ``TTC <= Δv / (2 · 6 m/s²) + 0.35 s``; the reference and the
+seed paper's eq. 1 add a margin of 0.1 s (spec/models.md, "Reg157").
+Reaction: hold the speed for 0.35 s, then brake with 6 m/s² at once.
+
+Condition multiplied out in ``default`` (no division): unsafe iff the lateral gap is small and the
+gap overlaps (TTC 0) or the ego closes with ``gap <= Δv · (Δv/12 + 0.45)``.  ``jrc`` evaluates
+``|gap / Δv|`` literally, with IEEE semantics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from models.base import Assessment, EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.ops import Ops
+from models.profile import Profile
+
+
+@dataclass(frozen=True)
+class Reg157Params:
+    reaction_time: float = 0.35
+    """s, R157 §5.2.5.2 (reference Reg157_rt)."""
+    max_decel: float = 6.0
+    """m/s², R157 §5.2.5.2 deceleration of the ALKS (reference Reg157_max_deceleration)."""
+    lateral_safe_dist: float = 0.5
+    """m, lateral gap below which the cut-in counts (reference Reg157_lat_safe_dist)."""
+    ttc_margin: float = 0.1
+    """s, margin added to the R157 TTC criterion (reference; seed paper eq. 1)."""
+
+
+@dataclass(frozen=True)
+class Reg157(SafetyModel):
+    name = "Reg157"
+    params: Reg157Params = field(default_factory=Reg157Params)
+
+    @property
+    def reaction(self) -> ReactionParams:
+        p = self.params
+        # Brakes at full deceleration at once: infinite jerk.
+        return ReactionParams(p.reaction_time, 0.0, float("inf"), p.max_decel)
+
+    def assess(self, ops: Ops, profile: Profile, ego: EgoObs, target: TargetObs) -> Assessment:
+        p = self.params
+        closing = ego.speed - target.speed
+        threshold = closing / (2 * p.max_decel) + p.reaction_time + p.ttc_margin
+        near = ops.logical_not(target.lat_gap > p.lateral_safe_dist)
+        if profile.reference_divisions:
+            ttc_safe = ops.abs(target.gap / closing) > threshold
+        else:
+            ttc_safe = ops.logical_and(
+                target.gap > 0,
+                ops.logical_or(
+                    ops.logical_not(closing > 0),
+                    target.gap > closing * threshold,
+                ),
+            )
+        unsafe = ops.logical_and(
+            ops.logical_and(near, ops.logical_not(ttc_safe)),
+            ops.logical_not(target.ego_ahead),
+        )
+        return Assessment(unsafe=unsafe, demand=p.max_decel)

@@ -1,0 +1,135 @@
+"""Closed-loop batch simulation: case + parameters → world → controller loop → measures.
+
+The hot loop runs over time steps only; every operation inside is vectorised over the batch
+(scenarios first).  Per step: observe sample k, accumulate the measures, let the controller
+decide, advance the world.  Nothing of size ``steps × scenarios`` is kept unless a trace is
+asked for.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from models.controller import Controller
+from models.measures import Recorder
+from models.ops import NUMPY, Ops, Value
+from models.profile import Profile
+from models.reference_world import ReferenceWorld
+
+
+@dataclass
+class Trace:
+    """Time series of one batch (numeric backend): arrays of shape (scenarios, samples)."""
+
+    time: np.ndarray
+    series: dict[str, np.ndarray] = field(default_factory=dict)
+    """ego_x, ego_y, ego_v, ego_a, otherI_x, otherI_y, otherI_v, gapI, lat_gapI, ttcI,
+    unsafe, braking (per sample)."""
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.series[name]
+
+
+def run_world(
+    world: Any,
+    controller: Controller,
+    profile: Profile,
+    ops: Ops = NUMPY,
+    like: Value = None,
+    record: bool = False,
+) -> tuple[dict[str, Value], Trace | None]:
+    """Runs one batch to its horizon and returns its measures (and the trace if asked)."""
+    freq = world.freq
+    reference = isinstance(world, ReferenceWorld)
+    state = world.initial(ops)
+    if like is None:
+        like = world.plan_speed
+    cstate = controller.initial_state(ops, like)
+    rec = Recorder(ops, profile, freq, like)
+    n_steps = world.n_steps
+    rows: dict[str, list[Any]] = {}
+    last = world.last_sample if reference else None
+    results: dict[str, np.ndarray] | None = None
+    if reference:
+        results = {}
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k in range(n_steps + 1):
+            ego, targets = world.observe(ops, state, k)
+            untested = None
+            ending = None
+            if reference:
+                ending = last == k
+                untested = state.tail | ending
+            rec.sample(k, ego, targets, untested)
+            if record:
+                _record(rows, world, ops, state, k, ego, targets)
+            if reference and ending is not None and ending.any():
+                _store(results, rec, np.flatnonzero(ending), like.shape[0])
+            if k == n_steps:
+                break
+            was_latched = cstate.latched
+            command, cstate = controller.step(ops, k, ego, world.plan_speed, targets, cstate)
+            rec.command(k, command.unsafe, was_latched, command.pfs, command.cfs)
+            if record:
+                rows.setdefault("unsafe", []).append(np.broadcast_to(command.unsafe, like.shape))
+                rows.setdefault("braking", []).append(np.broadcast_to(command.braking,
+                                                                      like.shape))
+            state = world.advance(ops, state, k, command)
+            rec.applied(world.applied_accel(state))
+            if reference and command.stop_run is not None:
+                rec.close(np.asarray(command.stop_run))
+
+    if reference:
+        assert results is not None
+        measures: dict[str, Value] = results
+    else:
+        measures = rec.finalize()
+    trace = None
+    if record:
+        n_samples = len(rows["ego_v"])
+        rows.setdefault("unsafe", []).append(np.zeros(like.shape, bool))
+        rows.setdefault("braking", []).append(np.zeros(like.shape, bool))
+        trace = Trace(
+            time=np.arange(n_samples) / freq,
+            series={name: np.stack([np.asarray(v, dtype=float) if v.dtype != bool else v
+                                    for v in vals], axis=1)
+                    for name, vals in rows.items()},
+        )
+    return measures, trace
+
+
+def _store(results: dict[str, np.ndarray] | None, rec: Recorder, idx: np.ndarray,
+           n: int) -> None:
+    assert results is not None
+    values = rec.finalize(idx)
+    for name, vals in values.items():
+        if name not in results:
+            results[name] = np.zeros(n, dtype=np.asarray(vals).dtype)
+        results[name][idx] = vals
+
+
+def _record(rows: dict[str, list[Any]], world: Any, ops: Ops, state: Any, k: int,
+            ego: Any, targets: list[Any]) -> None:
+    def add(name: str, value: Any) -> None:
+        rows.setdefault(name, []).append(np.array(np.broadcast_to(value, ego.speed.shape)))
+
+    for name, value in world.positions(ops, state, k).items():
+        add(name, value)
+    add("ego_v", ego.speed)
+    add("ego_a", ego.accel)
+    for i, t in enumerate(targets):
+        add(f"gap{i}", t.gap)
+        add(f"lat_gap{i}", t.lat_gap)
+        closing = (ego.speed - t.speed) * np.where(t.ego_ahead, -1.0, 1.0)
+        ttc = np.where((t.lat_gap < 0) & (t.lon_sep > 0) & (closing > 0),
+                       t.lon_sep / np.where(closing > 0, closing, 1.0), np.inf)
+        add(f"ttc{i}", np.where((t.lat_gap < 0) & (t.lon_sep <= 0), 0.0, ttc))
+
+
+def steps_for(horizon: float, freq: float) -> int:
+    return int(math.ceil(horizon * freq - 1e-9))

@@ -1,0 +1,136 @@
+"""The default-profile world: the ego and scripted other vehicles in relative coordinates.
+
+The state is the ego's speed and last acceleration and, for every other vehicle, the signed
+bumper gap to it.  The other vehicles' motion is given by closed forms in time (a case builds
+them from its parameters), so the only quantities carried and rounded from step to step are
+the ego's speed and the gaps; this keeps interval enclosures tight (no absolute positions
+that grow with time and cancel).  The ego integrates exactly (:mod:`models.kinematics`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from models import kinematics
+from models.base import EgoObs, TargetObs, VehicleShape
+from models.controller import Command
+from models.ops import Bool, Ops, Value
+
+TimeFn = Callable[[Ops, float], Value]
+
+
+@dataclass
+class ScriptedVehicle:
+    """Another vehicle whose motion does not depend on the ego (closed forms of time t, s)."""
+
+    gap0: Value
+    """m, signed bumper gap to the ego at t = 0 (positive = ahead)."""
+    speed: TimeFn
+    """m/s, longitudinal speed at time t."""
+    advance: Callable[[Ops, float, float], Value]
+    """m, longitudinal displacement over [t, t + dt]."""
+    lateral: TimeFn
+    """m, lateral position of the centre at time t (ego lane centre y = 0, left positive)."""
+    lateral_speed: TimeFn
+    """m/s, lateral speed at time t (left positive)."""
+    shape: VehicleShape = field(default_factory=VehicleShape)
+    visible: Callable[[Ops, float], Bool] | None = None
+    """Whether the ego perceives the vehicle at time t (None: always)."""
+    hazard_on_sight: bool = False
+    lateral_settled: Callable[[Ops, float], Bool] | None = None
+    """True once the vehicle's lateral motion is over for good (used to retire scenarios)."""
+    name: str = "other"
+
+
+@dataclass
+class ExactState:
+    ego_speed: Value
+    ego_accel: Value
+    gaps: list[Value]
+    ego_position: Value
+    """m, the ego's travelled distance (for traces only; no measure depends on it)."""
+
+
+@dataclass
+class ExactWorld:
+    """Ego + scripted vehicles with exact kinematics."""
+
+    ego_speed0: Value
+    plan_speed: Value
+    others: list[ScriptedVehicle]
+    n_steps: int
+    freq: float
+    ego_shape: VehicleShape = field(default_factory=VehicleShape)
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.freq
+
+    def initial(self, ops: Ops) -> ExactState:
+        return ExactState(
+            ego_speed=self.ego_speed0,
+            ego_accel=ops.full(self.ego_speed0, 0.0),
+            gaps=[o.gap0 for o in self.others],
+            ego_position=ops.full(self.ego_speed0, 0.0),
+        )
+
+    def observe(self, ops: Ops, state: ExactState, k: int) -> tuple[EgoObs, list[TargetObs]]:
+        t = k * self.dt
+        ego = EgoObs(speed=state.ego_speed, accel=state.ego_accel, shape=self.ego_shape)
+        targets = []
+        for other, gap in zip(self.others, state.gaps):
+            half = (self.ego_shape.length + other.shape.length) / 2
+            y = other.lateral(ops, t)
+            vy = other.lateral_speed(ops, t)
+            side = (self.ego_shape.width + other.shape.width) / 2
+            # Ego at y = 0 (no lane change in these cases): the lateral gap is |y| - side.
+            lat_gap = ops.abs(y) - side
+            toward = ops.where(y > 0, -vy, vy)
+            centre = gap + half
+            visible = True if other.visible is None else other.visible(ops, t)
+            targets.append(
+                TargetObs(
+                    gap=gap,
+                    centre_distance=centre,
+                    # |centre| - half, written so that the gap appears once (tight intervals).
+                    lon_sep=ops.maximum(gap, -gap - 2 * half),
+                    lat_gap=lat_gap,
+                    speed=other.speed(ops, t),
+                    lat_speed_toward=toward,
+                    ego_ahead=centre < 0,
+                    visible=visible,
+                    shape=other.shape,
+                    hazard_on_sight=other.hazard_on_sight,
+                )
+            )
+        return ego, targets
+
+    def advance(self, ops: Ops, state: ExactState, k: int, command: Command) -> ExactState:
+        accel = command.accel
+        dt = self.dt
+        t = k * dt
+        v = state.ego_speed
+        moved = kinematics.displacement(ops, v, accel, dt)
+        gaps = [gap + other.advance(ops, t, dt) - moved for other, gap in
+                zip(self.others, state.gaps)]
+        return ExactState(
+            ego_speed=kinematics.next_speed(ops, v, accel, dt),
+            ego_accel=kinematics.applied_accel(ops, v, accel, dt),
+            gaps=gaps,
+            ego_position=state.ego_position + moved,
+        )
+
+    def applied_accel(self, state: ExactState) -> Value:
+        return state.ego_accel
+
+    def positions(self, ops: Ops, state: ExactState, k: int) -> dict[str, Value]:
+        """Absolute positions for traces: ego at x = travelled distance, y = 0."""
+        t = k * self.dt
+        out: dict[str, Value] = {"ego_x": state.ego_position, "ego_y": state.ego_position * 0.0}
+        for i, (other, gap) in enumerate(zip(self.others, state.gaps)):
+            half = (self.ego_shape.length + other.shape.length) / 2
+            out[f"other{i}_x"] = state.ego_position + gap + half
+            out[f"other{i}_y"] = other.lateral(ops, t)
+            out[f"other{i}_v"] = other.speed(ops, t)
+        return out

@@ -1,0 +1,1 @@
+"""The MPC planner and the avoidability oracle (see the MPC issue); nothing here yet."""
