@@ -7,7 +7,6 @@ reference's arithmetic (``km/h / 3.6``, ``9.81 * g``) so the ``jrc`` profile sta
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -110,18 +109,19 @@ class Grid:
 
     name: str
     axes: tuple[tuple[str, tuple[float, ...]], ...]
-    keep: Callable[[dict[str, float]], bool] | None = None
+    keep: Callable[[dict[str, F64]], Any] | None = None
+    """Vectorised filter over the crossed values (e.g. cut-in slower than the ego)."""
     description: str = ""
 
     def points(self) -> dict[str, F64]:
         names = [a for a, _ in self.axes]
-        rows = []
-        for combo in itertools.product(*(vals for _, vals in self.axes)):
-            point = dict(zip(names, combo))
-            if self.keep is None or self.keep(point):
-                rows.append(combo)
-        arr = np.array(rows, dtype=np.float64).reshape(-1, len(names))
-        return {n: arr[:, i].copy() for i, n in enumerate(names)}
+        mesh = np.meshgrid(*(np.asarray(v, dtype=np.float64) for _, v in self.axes),
+                           indexing="ij")
+        cols = {n: m.ravel() for n, m in zip(names, mesh)}
+        if self.keep is not None:
+            mask = np.asarray(self.keep(cols), dtype=bool)
+            cols = {n: c[mask] for n, c in cols.items()}
+        return cols
 
     @property
     def size(self) -> int:

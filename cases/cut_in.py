@@ -20,7 +20,8 @@ import numpy as np
 from cases.base import Case, Grid, Parameter, ParameterSpace, float_range
 from models.base import LANE_WIDTH, SafetyModel, VehicleShape
 from models.ops import Ops, Value
-from models.reference_world import ReferenceTrack, ReferenceWorld
+from models.profile import JRC
+from models.reference_world import ReferenceTrack, ReferenceWorld, settled_from
 from models.world import ExactWorld, ScriptedVehicle
 
 LATERAL_ACCEL = 1.5
@@ -44,7 +45,7 @@ SPACE = ParameterSpace(
 JRC_LAT_SPEEDS = float_range(0.0, 1.8, 0.1)  # numpy.arange(0., 1.8, 0.1): binary values
 
 
-def _slower(point: dict[str, float]) -> bool:
+def _slower(point: dict[str, np.ndarray]) -> np.ndarray:
     return point["v_cut"] < point["v_ego"]
 
 
@@ -113,12 +114,17 @@ class CutIn(Case):
             name="cut_in",
         )
         return ExactWorld(
-            ego_speed0=v_ego, plan_speed=v_ego, others=[cut_in], n_steps=n_steps, freq=freq
+            ego_speed0=v_ego, plan_speed=v_ego, others=[cut_in], n_steps=n_steps, freq=freq,
+            rebuild=lambda keep: self.build_default(
+                ops, model, {n: v[keep] for n, v in theta.items()}, freq, n_steps),
         )
 
     def build_reference(self, model: SafetyModel, theta: dict[str, Any],
                         display: dict[str, Any], freq: float) -> ReferenceWorld:
-        return reference_cut_in_world(display, freq)
+        world = reference_cut_in_world(display, freq)
+        world.has_fuzzy = bool(model.diagnostics)
+        world.stops_runs = model.stops_runs(JRC)
+        return world
 
 
 def _reference_lateral(v_lat: float, iterations: int, freq: int) -> tuple[np.ndarray, ...]:
@@ -181,10 +187,12 @@ def reference_cut_in_world(display: dict[str, Any], freq: float) -> ReferenceWor
         toward_rows[:, j] = pad(-vy)
 
     def offset_table(speeds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        keys = np.stack([speeds, n_ramp.astype(np.float64)], axis=1)
-        uniq, index = np.unique(keys, axis=0, return_inverse=True)
+        values, speed_idx = np.unique(speeds, return_inverse=True)
+        keys = speed_idx.ravel() * (int(n_ramp.max()) + 1) + n_ramp
+        uniq, index = np.unique(keys, return_inverse=True)
         table = np.empty((rows, uniq.shape[0]))
-        for j, (speed, ramp) in enumerate(uniq):
+        for j, key in enumerate(uniq):
+            speed, ramp = values[key // (int(n_ramp.max()) + 1)], key % (int(n_ramp.max()) + 1)
             table[:, j] = pad(_reference_offsets(float(speed), int(ramp), iterations, f))
         return table, index.ravel()
 
@@ -192,6 +200,7 @@ def reference_cut_in_world(display: dict[str, Any], freq: float) -> ReferenceWor
     plan_rows, plan_index = offset_table(v_ego)
     speed_values, speed_index = np.unique(v_cut, return_inverse=True)
     speed_rows = np.broadcast_to(speed_values, (rows, speed_values.shape[0]))
+    settle = settled_from(lat_gap_rows, toward_rows, rows - 1)
     track = ReferenceTrack(
         x_rows=cut_rows,
         x_index=cut_index,
@@ -201,6 +210,7 @@ def reference_cut_in_world(display: dict[str, Any], freq: float) -> ReferenceWor
         lat_gap_rows=lat_gap_rows,
         toward_rows=toward_rows,
         lat_index=lat_index.ravel(),
+        settled_from=settle[lat_index.ravel()],
         shape=shape,
     )
     ego_x0 = plan_rows[0].take(plan_index) + 0  # pre-filled ramp start (init_pos_ego[0] = 0)

@@ -37,6 +37,9 @@ class EgoObs:
     """m/s, longitudinal speed."""
     accel: Value
     """m/s², longitudinal acceleration over the last step (0 at the first sample)."""
+    speed_error: Value
+    """m/s, speed minus planned speed (kept as its own state by the default world, so that
+    tracking the plan adds no interval dependency between speed and plan)."""
     shape: VehicleShape
 
 
@@ -104,6 +107,13 @@ class SafetyModel:
     """
 
     name: ClassVar[str]
+    diagnostics: ClassVar[tuple[str, ...]] = ()
+    """Extra per-step outputs of the check (FSM: "pfs", "cfs")."""
+    stays_safe_receding: ClassVar[bool] = False
+    """Claim used to retire finished scenarios: if the ego is behind every vehicle, strictly
+    slower, all speeds constant and lateral positions fixed, a "safe" verdict stays "safe" as
+    the gaps grow.  True for RSS (d_lon fixed), FSM (PFS falls with the gap, CFS is 0 when not
+    closing), CC (no closing, no overlap) and Reg157 (TTC infinite or growing)."""
 
     @property
     def reaction(self) -> ReactionParams:
@@ -111,6 +121,10 @@ class SafetyModel:
 
     def assess(self, ops: Ops, profile: Profile, ego: EgoObs, target: TargetObs) -> Assessment:
         raise NotImplementedError
+
+    def stops_runs(self, profile: Profile) -> bool:
+        """The model can end a run early (the reference CC's "large TTC" stop)."""
+        return False
 
     def following_distance(self, speed: float, profile: Profile) -> float:
         """m, the model's own safe following distance at equal speeds (car-following, cut-out)."""

@@ -63,6 +63,7 @@ class CCParams:
 @dataclass(frozen=True)
 class CCHumanDriver(SafetyModel):
     name = "CC_human_driver"
+    stays_safe_receding = True
     params: CCParams = field(default_factory=CCParams)
 
     @property
@@ -95,6 +96,9 @@ class CCHumanDriver(SafetyModel):
         )
         unsafe = ops.logical_and(ops.logical_and(perceived, critical), not_ahead)
         return Assessment(unsafe=unsafe, demand=p.max_decel)
+
+    def stops_runs(self, profile: Profile) -> bool:
+        return profile.cc_reference_perception
 
     def following_distance(self, speed: float, profile: Profile) -> float:
         """m, 2 s time gap (reference CC_distance)."""

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from models.base import Assessment, EgoObs, SafetyModel, TargetObs
 from models.ops import Bool, Ops, Value, any_of, maximum_of
@@ -56,6 +57,8 @@ class ControllerState:
     jrc: number of unsafe verdicts so far."""
     decel: Value
     """m/s², the reaction's current deceleration state (persists across safe steps)."""
+    unsafe: Bool
+    """The last verdict."""
 
 
 @dataclass
@@ -110,14 +113,24 @@ class Controller:
     def initial_state(self, ops: Ops, like: Value) -> ControllerState:
         zero = ops.full(like, 0.0)
         clock = zero if self.profile.delay_counts_unsafe_steps else ops.full(like, NEVER)
-        return ControllerState(latched=zero > 1.0, clock=clock, decel=zero)
+        return ControllerState(latched=zero > 1.0, clock=clock, decel=zero, unsafe=zero > 1.0)
+
+    def hold_done(self, state: ControllerState, k: int) -> Value:
+        """Numeric: the reaction delay can no longer run (it is over, or never started)."""
+        if self.profile.delay_counts_unsafe_steps:
+            return state.clock >= self.hold_steps
+        return state.clock <= k - self.hold_steps
+
+    @staticmethod
+    def take_state(state: ControllerState, keep: Any) -> ControllerState:
+        return ControllerState(state.latched[keep], state.clock[keep], state.decel[keep],
+                               state.unsafe[keep])
 
     def step(
         self,
         ops: Ops,
         k: int,
         ego: EgoObs,
-        plan_speed: Value,
         targets: list[TargetObs],
         state: ControllerState,
     ) -> tuple[Command, ControllerState]:
@@ -137,8 +150,7 @@ class Controller:
         tracking = ops.logical_not(latched)
         brake_decel = self.model.brake(ops, state.decel, verdict.demand, self.freq)
         decel = ops.where(braking, brake_decel, ops.where(holding, hold_decel, state.decel))
-        track_accel = ops.clip((plan_speed - ego.speed) * self.freq, -TRACKING_ACCEL,
-                               TRACKING_ACCEL)
+        track_accel = ops.clip(-ego.speed_error * self.freq, -TRACKING_ACCEL, TRACKING_ACCEL)
         accel = ops.where(
             tracking,
             track_accel,
@@ -154,4 +166,4 @@ class Controller:
             pfs=verdict.pfs,
             cfs=verdict.cfs,
         )
-        return command, ControllerState(latched=latched, clock=clock, decel=decel)
+        return command, ControllerState(latched=latched, clock=clock, decel=decel, unsafe=unsafe)

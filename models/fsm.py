@@ -98,6 +98,8 @@ def critical_metric(
 @dataclass(frozen=True)
 class FSM(SafetyModel):
     name = "FSM"
+    stays_safe_receding = True
+    diagnostics = ("pfs", "cfs")
     params: FSMParams = field(default_factory=FSMParams)
 
     @property

@@ -107,6 +107,16 @@ class Recorder:
         self.frozen = _GENERIC + (_REFERENCE_OWN if profile.stop_at_contact else ())
         self.snapshot = {name: np.zeros(n) for name in self.frozen}
 
+    _BATCH = ("closed", "contact", "robustness", "contact_time", "crash_type", "impact_speed",
+              "max_ittc", "min_dhw", "min_thw", "min_ttc_2d", "max_deceleration", "max_jerk",
+              "prev_accel", "first_unsafe", "max_pfs", "max_cfs")
+
+    def take(self, keep: np.ndarray) -> None:
+        """Keep only the scenarios ``keep`` (numeric backend; the batch is being compacted)."""
+        for name in self._BATCH:
+            setattr(self, name, getattr(self, name)[keep])
+        self.snapshot = {name: arr[keep] for name, arr in self.snapshot.items()}
+
     # -- per sample ---------------------------------------------------------------------------
     def sample(self, k: int, ego: EgoObs, targets: list[TargetObs],
                untested: Value | None = None) -> None:

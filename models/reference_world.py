@@ -42,6 +42,8 @@ class ReferenceTrack:
     toward_rows: F64
     """(T, C''): lateral speed toward the ego (the reference's ``-v_lat``)."""
     lat_index: I64
+    settled_from: I64
+    """Per scenario, the first sample from which the lateral motion is over for good."""
     shape: VehicleShape = field(default_factory=VehicleShape)
     hazard_on_sight: bool = False
 
@@ -49,8 +51,17 @@ class ReferenceTrack:
         return ReferenceTrack(
             self.x_rows, self.x_index[keep], self.x_offset[keep], self.speed_rows,
             self.speed_index[keep], self.lat_gap_rows, self.toward_rows, self.lat_index[keep],
-            self.shape, self.hazard_on_sight,
+            self.settled_from[keep], self.shape, self.hazard_on_sight,
         )
+
+
+def settled_from(lat_gap_rows: F64, toward_rows: F64, last: int) -> I64:
+    """Per column: first row from which the lateral gap is constant and nobody moves laterally."""
+    rows = lat_gap_rows[: last + 1]
+    moving = (toward_rows[: last + 1] != 0) | (rows != rows[-1])
+    any_moving = moving.any(axis=0)
+    last_moving = rows.shape[0] - 1 - np.argmax(moving[::-1], axis=0)
+    return np.where(any_moving, last_moving + 1, 0).astype(np.int64)
 
 
 @dataclass
@@ -75,6 +86,10 @@ class ReferenceWorld:
     """Per scenario, the index of the last sample (never tested for contact)."""
     freq: float
     ego_shape: VehicleShape = field(default_factory=VehicleShape)
+    has_fuzzy: bool = False
+    """The controller reports FSM's PFS/CFS (their maxima are outputs)."""
+    stops_runs: bool = False
+    """The model can end the run early (then the ego replays its plan)."""
 
     @property
     def n_steps(self) -> int:
@@ -91,7 +106,8 @@ class ReferenceWorld:
 
     def observe(self, ops: Any, state: ReferenceState, k: int) -> tuple[EgoObs, list[TargetObs]]:
         accel = (state.v - state.v_prev) * self.freq
-        ego = EgoObs(speed=state.v, accel=accel, shape=self.ego_shape)
+        ego = EgoObs(speed=state.v, accel=accel, speed_error=state.v - self.plan_speed,
+                     shape=self.ego_shape)
         half_e = self.ego_shape.length / 2
         targets = []
         for tr in self.others:
@@ -130,6 +146,40 @@ class ReferenceWorld:
             tail = tail | command.stop_run
         return ReferenceState(x=x, v=v, v_prev=state.v, tail=tail)
 
+    def finished(self, state: ReferenceState, k: int, ego: EgoObs, targets: list[TargetObs],
+                 controller: Any, cstate: Any, rec: Any) -> Any:
+        """Scenarios whose every output is final at sample k (they can leave the batch).
+
+        - contact: the generic measures froze at the contact, whose 2-D TTC is 0; FSM's maxima
+          must be 1 already;
+        - settled behind: reacted, delay over, holding a constant speed after a "safe" verdict
+          (or at rest), strictly slower than every vehicle ahead, which are clear, at constant
+          speed and done moving laterally: every gap grows, every later 2-D TTC is 4, and the
+          model stays "safe" (``stays_safe_receding``); not for a model that can stop the run
+          (the reference CC would then replay its plan);
+        - passed: ego ahead of every vehicle by more than a length (2-D TTC 10), no slower,
+          holding its speed (every check says "safe" when the ego is ahead);
+        - after the reference CC's stop only the 2-D TTC counts: final at 0 or once passed.
+        """
+        model = controller.model
+        fuzzy_done = (rec.max_pfs >= 1) & (rec.max_cfs >= 1)
+        done = rec.contact & (rec.min_ttc_2d == 0) & (fuzzy_done | (not self.has_fuzzy))
+        steady = (state.v == state.v_prev) & ~state.tail
+        behind = steady & cstate.latched & controller.hold_done(cstate, k) & ~cstate.unsafe
+        behind &= rec.min_ttc_2d <= 4
+        if self.stops_runs or not model.stays_safe_receding:
+            behind &= False
+        passed = steady.copy()
+        passed_tail = state.tail.copy()
+        for tr, t in zip(self.others, targets):
+            behind &= (~t.ego_ahead & (t.gap > 0) & (k >= tr.settled_from)
+                       & (state.v < t.speed))
+            far_ahead = t.ego_ahead & (t.gap < -(self.ego_shape.length + tr.shape.length))
+            far_ahead &= state.v >= t.speed
+            passed &= far_ahead & (t.lon_sep >= rec.robustness)
+            passed_tail &= far_ahead
+        return done | behind | passed | passed_tail | (state.tail & (rec.min_ttc_2d == 0))
+
     def applied_accel(self, state: ReferenceState) -> F64:
         return (state.v - state.v_prev) * self.freq
 
@@ -147,5 +197,9 @@ class ReferenceWorld:
         return ReferenceWorld(
             self.ego_x0[keep], self.plan_speed[keep], self.plan_rows, self.plan_index[keep],
             [t.take(keep) for t in self.others], self.last_sample[keep], self.freq,
-            self.ego_shape,
+            self.ego_shape, self.has_fuzzy, self.stops_runs,
         )
+
+    @staticmethod
+    def take_state(state: ReferenceState, keep: NDArray[np.bool_] | I64) -> ReferenceState:
+        return ReferenceState(state.x[keep], state.v[keep], state.v_prev[keep], state.tail[keep])

@@ -34,6 +34,7 @@ class Reg157Params:
 @dataclass(frozen=True)
 class Reg157(SafetyModel):
     name = "Reg157"
+    stays_safe_receding = True
     params: Reg157Params = field(default_factory=Reg157Params)
 
     @property

@@ -82,6 +82,7 @@ def lateral_safe_distance(lat_speed: Value, params: RSSParams | None = None, *,
 @dataclass(frozen=True)
 class RSS(SafetyModel):
     name = "RSS"
+    stays_safe_receding = True
     params: RSSParams = field(default_factory=RSSParams)
 
     @property

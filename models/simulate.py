@@ -34,6 +34,10 @@ class Trace:
         return self.series[name]
 
 
+RETIRE_EVERY = 8
+"""Steps between two looks for finished scenarios (numeric backend)."""
+
+
 def run_world(
     world: Any,
     controller: Controller,
@@ -41,8 +45,15 @@ def run_world(
     ops: Ops = NUMPY,
     like: Value = None,
     record: bool = False,
+    retire: bool = True,
 ) -> tuple[dict[str, Value], Trace | None]:
-    """Runs one batch to its horizon and returns its measures (and the trace if asked)."""
+    """Runs one batch to its horizon and returns its measures (and the trace if asked).
+
+    Numeric backend: scenarios whose every measure is final (``world.finished``) leave the
+    batch every :data:`RETIRE_EVERY` steps, so the batch shrinks as the run goes on; their
+    results are stored at once.  Retirement never changes a result (tested against
+    ``retire=False``); it is off while recording a trace.
+    """
     freq = world.freq
     reference = isinstance(world, ReferenceWorld)
     state = world.initial(ops)
@@ -52,10 +63,11 @@ def run_world(
     rec = Recorder(ops, profile, freq, like)
     n_steps = world.n_steps
     rows: dict[str, list[Any]] = {}
-    last = world.last_sample if reference else None
-    results: dict[str, np.ndarray] | None = None
-    if reference:
-        results = {}
+    numeric = ops.exact
+    retire = retire and numeric and not record
+    n_total = int(np.shape(like)[0]) if numeric else 0
+    origin = np.arange(n_total)
+    results: dict[str, np.ndarray] = {}
 
     with np.errstate(divide="ignore", invalid="ignore"):
         for k in range(n_steps + 1):
@@ -63,32 +75,47 @@ def run_world(
             untested = None
             ending = None
             if reference:
-                ending = last == k
+                ending = world.last_sample == k
                 untested = state.tail | ending
             rec.sample(k, ego, targets, untested)
             if record:
-                _record(rows, world, ops, state, k, ego, targets)
-            if reference and ending is not None and ending.any():
-                _store(results, rec, np.flatnonzero(ending), like.shape[0])
+                _record(rows, world, ops, state, k, ego, targets, like)
+            if ending is not None and ending.any():
+                _store(results, rec, np.flatnonzero(ending), origin, n_total)
+                if retire:
+                    world, state, cstate, origin = _compact(world, state, cstate, rec, origin,
+                                                            ~ending)
+                    if origin.shape[0] == 0:
+                        break
+                    ego, targets = world.observe(ops, state, k)
             if k == n_steps:
                 break
+            if retire and k % RETIRE_EVERY == 0 and k > 0:
+                done = world.finished(state, k, ego, targets, controller, cstate, rec)
+                if done.any():
+                    _store(results, rec, np.flatnonzero(done), origin, n_total)
+                    world, state, cstate, origin = _compact(world, state, cstate, rec, origin,
+                                                            ~done)
+                    if origin.shape[0] == 0:
+                        break
+                    ego, targets = world.observe(ops, state, k)
             was_latched = cstate.latched
-            command, cstate = controller.step(ops, k, ego, world.plan_speed, targets, cstate)
+            command, cstate = controller.step(ops, k, ego, targets, cstate)
             rec.command(k, command.unsafe, was_latched, command.pfs, command.cfs)
             if record:
-                rows.setdefault("unsafe", []).append(np.broadcast_to(command.unsafe, like.shape))
-                rows.setdefault("braking", []).append(np.broadcast_to(command.braking,
-                                                                      like.shape))
+                rows.setdefault("unsafe", []).append(
+                    np.array(np.broadcast_to(command.unsafe, like.shape)))
+                rows.setdefault("braking", []).append(
+                    np.array(np.broadcast_to(command.braking, like.shape)))
             state = world.advance(ops, state, k, command)
             rec.applied(world.applied_accel(state))
             if reference and command.stop_run is not None:
                 rec.close(np.asarray(command.stop_run))
 
-    if reference:
-        assert results is not None
-        measures: dict[str, Value] = results
-    else:
-        measures = rec.finalize()
+    if not numeric:
+        return rec.finalize(), None
+    if not reference and origin.shape[0]:
+        _store(results, rec, np.arange(origin.shape[0]), origin, n_total)
     trace = None
     if record:
         n_samples = len(rows["ego_v"])
@@ -96,27 +123,33 @@ def run_world(
         rows.setdefault("braking", []).append(np.zeros(like.shape, bool))
         trace = Trace(
             time=np.arange(n_samples) / freq,
-            series={name: np.stack([np.asarray(v, dtype=float) if v.dtype != bool else v
-                                    for v in vals], axis=1)
-                    for name, vals in rows.items()},
+            series={name: np.stack(vals, axis=1) for name, vals in rows.items()},
         )
-    return measures, trace
+    return results, trace
 
 
-def _store(results: dict[str, np.ndarray] | None, rec: Recorder, idx: np.ndarray,
-           n: int) -> None:
-    assert results is not None
+def _compact(world: Any, state: Any, cstate: Any, rec: Recorder, origin: np.ndarray,
+             keep: np.ndarray) -> tuple[Any, Any, Any, np.ndarray]:
+    rec.take(keep)
+    return (world.take(keep), world.take_state(state, keep),
+            Controller.take_state(cstate, keep), origin[keep])
+
+
+def _store(results: dict[str, np.ndarray], rec: Recorder, idx: np.ndarray,
+           origin: np.ndarray, n: int) -> None:
+    """Writes the final measures of the batch rows ``idx`` to their original positions."""
     values = rec.finalize(idx)
     for name, vals in values.items():
         if name not in results:
             results[name] = np.zeros(n, dtype=np.asarray(vals).dtype)
-        results[name][idx] = vals
+        results[name][origin[idx]] = vals
 
 
 def _record(rows: dict[str, list[Any]], world: Any, ops: Ops, state: Any, k: int,
-            ego: Any, targets: list[Any]) -> None:
+            ego: Any, targets: list[Any], like: Any) -> None:
     def add(name: str, value: Any) -> None:
-        rows.setdefault(name, []).append(np.array(np.broadcast_to(value, ego.speed.shape)))
+        rows.setdefault(name, []).append(np.array(np.broadcast_to(value, like.shape),
+                                                  dtype=float))
 
     for name, value in world.positions(ops, state, k).items():
         add(name, value)

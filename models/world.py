@@ -11,11 +11,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 from models import kinematics
 from models.base import EgoObs, TargetObs, VehicleShape
 from models.controller import Command
-from models.ops import Bool, Ops, Value
+from models.ops import NUMPY, Bool, Ops, Value
 
 TimeFn = Callable[[Ops, float], Value]
 
@@ -40,6 +41,10 @@ class ScriptedVehicle:
     hazard_on_sight: bool = False
     lateral_settled: Callable[[Ops, float], Bool] | None = None
     """True once the vehicle's lateral motion is over for good (used to retire scenarios)."""
+    never_accelerates: bool = True
+    """The scripted longitudinal speed is non-increasing (used to retire scenarios)."""
+    constant_speed: bool = True
+    """The scripted longitudinal speed is constant."""
     name: str = "other"
 
 
@@ -47,6 +52,8 @@ class ScriptedVehicle:
 class ExactState:
     ego_speed: Value
     ego_accel: Value
+    speed_error: Value
+    """m/s, ego speed minus planned speed, integrated alongside the speed."""
     gaps: list[Value]
     ego_position: Value
     """m, the ego's travelled distance (for traces only; no measure depends on it)."""
@@ -62,6 +69,8 @@ class ExactWorld:
     n_steps: int
     freq: float
     ego_shape: VehicleShape = field(default_factory=VehicleShape)
+    rebuild: Callable[[Any], ExactWorld] | None = None
+    """Numeric backend: the same world for a subset of the scenarios (batch compaction)."""
 
     @property
     def dt(self) -> float:
@@ -71,13 +80,17 @@ class ExactWorld:
         return ExactState(
             ego_speed=self.ego_speed0,
             ego_accel=ops.full(self.ego_speed0, 0.0),
+            speed_error=self.ego_speed0 - self.plan_speed
+            if self.ego_speed0 is not self.plan_speed
+            else ops.full(self.ego_speed0, 0.0),
             gaps=[o.gap0 for o in self.others],
             ego_position=ops.full(self.ego_speed0, 0.0),
         )
 
     def observe(self, ops: Ops, state: ExactState, k: int) -> tuple[EgoObs, list[TargetObs]]:
         t = k * self.dt
-        ego = EgoObs(speed=state.ego_speed, accel=state.ego_accel, shape=self.ego_shape)
+        ego = EgoObs(speed=state.ego_speed, accel=state.ego_accel,
+                     speed_error=state.speed_error, shape=self.ego_shape)
         targets = []
         for other, gap in zip(self.others, state.gaps):
             half = (self.ego_shape.length + other.shape.length) / 2
@@ -114,11 +127,60 @@ class ExactWorld:
         moved = kinematics.displacement(ops, v, accel, dt)
         gaps = [gap + other.advance(ops, t, dt) - moved for other, gap in
                 zip(self.others, state.gaps)]
+        applied = kinematics.applied_accel(ops, v, accel, dt)
         return ExactState(
             ego_speed=kinematics.next_speed(ops, v, accel, dt),
-            ego_accel=kinematics.applied_accel(ops, v, accel, dt),
+            ego_accel=applied,
+            speed_error=state.speed_error + applied * dt,
             gaps=gaps,
             ego_position=state.ego_position + moved,
+        )
+
+    def finished(self, state: ExactState, k: int, ego: EgoObs, targets: list[TargetObs],
+                 controller: Any, cstate: Any, rec: Any) -> Any:
+        """Numeric: scenarios whose every measure is final at sample k.
+
+        - contact: the run ends there (default profile);
+        - settled behind: reacted, delay over, holding a constant speed after a "safe" verdict,
+          strictly slower than every vehicle ahead (clear, constant speed, done moving
+          laterally), or at rest behind vehicles that never speed up: every gap grows and the
+          model stays "safe" (``stays_safe_receding``);
+        - passed: ego ahead of every vehicle, clear by at least the robustness so far, no
+          slower than any, not accelerating (every check says "safe" when the ego is ahead).
+        """
+        t = k * self.dt
+        latched = cstate.latched
+        hold_done = controller.hold_done(cstate, k)
+        quiet = (state.ego_accel == 0) & ((latched & hold_done)
+                                         | (~latched & (state.speed_error == 0)))
+        at_rest = (state.ego_speed == 0) & quiet & latched
+        cruising = quiet & latched & ~cstate.unsafe
+        if not controller.model.stays_safe_receding:
+            cruising &= False
+        passed = quiet.copy()
+        for other, tgt in zip(self.others, targets):
+            settled = (other.lateral_settled(NUMPY, t) if other.lateral_settled is not None
+                       else False)
+            clear = ~tgt.ego_ahead & (tgt.gap > 0) & settled
+            at_rest &= clear & other.never_accelerates
+            cruising &= clear & other.constant_speed & (ego.speed < tgt.speed)
+            passed &= (tgt.ego_ahead & (tgt.lon_sep > 0) & (tgt.lon_sep >= rec.robustness)
+                       & (ego.speed >= tgt.speed) & other.never_accelerates)
+        return rec.closed | at_rest | cruising | passed
+
+    def take(self, keep: Any) -> ExactWorld:
+        if self.rebuild is None:
+            raise ValueError("this world cannot be compacted")
+        return self.rebuild(keep)
+
+    @staticmethod
+    def take_state(state: ExactState, keep: Any) -> ExactState:
+        return ExactState(
+            ego_speed=state.ego_speed[keep],
+            ego_accel=state.ego_accel[keep],
+            speed_error=state.speed_error[keep],
+            gaps=[g[keep] for g in state.gaps],
+            ego_position=state.ego_position[keep],
         )
 
     def applied_accel(self, state: ExactState) -> Value:
