@@ -21,7 +21,12 @@ from cases.base import Case, Grid, Parameter, ParameterSpace, float_range
 from models.base import LANE_WIDTH, SafetyModel, VehicleShape
 from models.ops import Ops, Value
 from models.profile import JRC
-from models.reference_world import ReferenceTrack, ReferenceWorld, settled_from
+from models.reference_world import (
+    ReferenceTrack,
+    ReferenceWorld,
+    reference_lateral_ttc,
+    settled_from,
+)
 from models.world import ExactWorld, ScriptedVehicle
 
 LATERAL_ACCEL = 1.5
@@ -209,6 +214,7 @@ def reference_cut_in_world(display: dict[str, Any], freq: float) -> ReferenceWor
         speed_index=speed_index.ravel(),
         lat_gap_rows=lat_gap_rows,
         toward_rows=toward_rows,
+        ttc_lat_rows=reference_lateral_ttc(lat_gap_rows, toward_rows),
         lat_index=lat_index.ravel(),
         settled_from=settle[lat_index.ravel()],
         shape=shape,

@@ -64,6 +64,11 @@ class TargetObs:
     visible: Bool
     """The ego perceives this vehicle (e.g. the stopped car of cut-out once revealed)."""
     shape: VehicleShape
+    tested: Bool = True
+    """Contact with this vehicle counts (default: always; the reference tests only the
+    vehicle its model attends to)."""
+    ttc_lat: Value | None = None
+    """s, the reference's capped lateral TTC when the world has it precomputed (jrc)."""
     hazard_on_sight: bool = False
     """Case-level fact (not a scenario value): this vehicle is a hazard as soon as it is seen,
     e.g. a leader that brakes (its brake lights) or a stopped car revealed by a cut-out.
@@ -126,7 +131,7 @@ class SafetyModel:
         """The model can end a run early (the reference CC's "large TTC" stop)."""
         return False
 
-    def following_distance(self, speed: float, profile: Profile) -> float:
+    def following_distance(self, speed: Value, profile: Profile) -> Value:
         """m, the model's own safe following distance at equal speeds (car-following, cut-out)."""
         raise NotImplementedError(f"{self.name} defines no following distance")
 

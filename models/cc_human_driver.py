@@ -28,7 +28,7 @@ from models.base import (
     SafetyModel,
     TargetObs,
 )
-from models.ops import Ops
+from models.ops import Ops, Value
 from models.profile import Profile
 
 
@@ -100,6 +100,6 @@ class CCHumanDriver(SafetyModel):
     def stops_runs(self, profile: Profile) -> bool:
         return profile.cc_reference_perception
 
-    def following_distance(self, speed: float, profile: Profile) -> float:
+    def following_distance(self, speed: Value, profile: Profile) -> Value:
         """m, 2 s time gap (reference CC_distance)."""
-        return float(self.params.following_time_gap * speed)
+        return self.params.following_time_gap * speed

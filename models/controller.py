@@ -78,13 +78,14 @@ class Command:
 def combine(ops: Ops, assessments: list[Assessment], targets: list[TargetObs]) -> Assessment:
     """One verdict over all targets: unsafe if unsafe for any visible one; the largest demand."""
     unsafe = [ops.logical_and(a.unsafe, t.visible) for a, t in zip(assessments, targets)]
-    if len(assessments) == 1:
+    if len(assessments) == 1 and targets[0].visible is True:
         only = assessments[0]
         return Assessment(unsafe[0], only.demand, only.stop_run, only.pfs, only.cfs)
     demand = maximum_of(ops, [ops.where(u, a.demand, 0.0) for u, a in zip(unsafe, assessments)])
 
     def fold_max(values: list[Value | None]) -> Value | None:
-        present = [v for v in values if v is not None]
+        present = [ops.where(t.visible, v, 0.0) if t.visible is not True else v
+                   for v, t in zip(values, targets) if v is not None]
         return maximum_of(ops, present) if present else None
 
     stops = [a.stop_run for a in assessments if a.stop_run is not None]
@@ -136,7 +137,8 @@ class Controller:
     ) -> tuple[Command, ControllerState]:
         verdict = combine(ops, [self.model.assess(ops, self.profile, ego, t) for t in targets],
                           targets)
-        unsafe = verdict.unsafe
+        # (or with an all-false array: a model may answer with a plain True)
+        unsafe = ops.logical_or(verdict.unsafe, ops.logical_and(state.latched, False))
         latched = ops.logical_or(state.latched, unsafe)
         hold_decel = self.model.reaction.hold_decel
         if self.profile.delay_counts_unsafe_steps:

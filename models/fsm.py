@@ -154,10 +154,10 @@ class FSM(SafetyModel):
         unsafe = ops.logical_or(pfs > 0, cfs > 0)
         return Assessment(unsafe=unsafe, demand=demand, pfs=pfs, cfs=cfs)
 
-    def following_distance(self, speed: float, profile: Profile) -> float:
+    def following_distance(self, speed: Value, profile: Profile) -> Value:
         """m, the distance at which PFS is 0 at equal speeds (reference FSM_distance)."""
         p = self.params
-        return float(
+        return (
             speed * p.response_time
             + speed * speed / (2 * p.min_brake)
             - speed * speed / (2 * p.leader_brake)

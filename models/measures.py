@@ -31,6 +31,7 @@ import numpy as np
 from models.base import EgoObs, TargetObs
 from models.ops import Bool, Ops, Value, maximum_of, minimum_of
 from models.profile import Profile
+from models.reference_world import reference_lateral_ttc
 
 
 @dataclass(frozen=True)
@@ -125,7 +126,9 @@ class Recorder:
         ops = self.ops
         if self.numeric:
             self._ttc_2d(ego, targets)
-        seps = [ops.maximum(t.lon_sep, t.lat_gap) for t in targets]
+        seps = [ops.maximum(t.lon_sep, t.lat_gap) if t.tested is True
+                else ops.where(t.tested, ops.maximum(t.lon_sep, t.lat_gap), _BIG)
+                for t in targets]
         sep = minimum_of(ops, seps)
         contact_now = sep < 0
         if not self.numeric:
@@ -148,7 +151,7 @@ class Recorder:
         # The first vehicle found in contact decides type and impact speed.
         hit = np.zeros_like(new)
         for target in targets:
-            now = new & ~hit & (np.maximum(target.lon_sep, target.lat_gap) < 0)
+            now = new & ~hit & (np.maximum(target.lon_sep, target.lat_gap) < 0) & target.tested
             ahead = np.broadcast_to(target.ego_ahead, new.shape)
             self.crash_type[now] = np.where(ahead[now], 1, 2)
             rel = np.abs(np.broadcast_to(ego.speed - target.speed, new.shape))
@@ -170,6 +173,8 @@ class Recorder:
         inv, dhw = [], []
         for t in targets:
             in_path = t.lat_gap < 0
+            if t.tested is not True:
+                in_path = in_path & t.tested
             # Rate at which the longitudinal separation shrinks (sign flips when ego is ahead).
             closing = (ego.speed - t.speed) * (1.0 - 2.0 * t.ego_ahead)
             inv.append(in_path * np.maximum(closing, 0.0) / np.maximum(t.lon_sep, _EPS))
@@ -195,6 +200,8 @@ class Recorder:
                     lat = np.where(t.lat_gap <= 0, 0.0,
                                    np.where(rel_lat > 0, t.lat_gap / rel_lat, np.inf))
                     values.append(np.maximum(lon, lat))
+                if t.tested is not True:
+                    values[-1] = np.where(t.tested, values[-1], np.nan)
         np.fmin(self.min_ttc_2d, minimum_of(self.ops, values), out=self.min_ttc_2d)
 
     # -- per step -----------------------------------------------------------------------------
@@ -261,14 +268,14 @@ class Recorder:
 def _reference_ttc_2d(ego: EgoObs, t: TargetObs, rel_lon: Value, rel_lat: Value) -> Value:
     """The reference's capped 2-D TTC at one sample (spec/jrc-profile.md item 12)."""
     max_ttc = 4.0
-    rel_lat = np.where(rel_lat == 0, 0.001, rel_lat)
     headway = t.gap
     overlap_len = -ego.shape.length - t.shape.length
     ttc_lon = np.minimum(headway / rel_lon, max_ttc)
-    ttc_lon = np.where(rel_lon < 0, max_ttc, ttc_lon)
-    ttc_lon = np.where(headway < overlap_len, 10.0, ttc_lon)
-    ttc_lon = np.where((headway > overlap_len) & (headway <= 0), 0.0, ttc_lon)
-    ttc_lat = np.minimum(t.lat_gap / rel_lat, max_ttc)
-    ttc_lat = np.where(t.lat_gap < 0, 0.0, ttc_lat)
+    ttc_lon[rel_lon < 0] = max_ttc
+    ttc_lon[headway < overlap_len] = 10.0
+    ttc_lon[(headway > overlap_len) & (headway <= 0)] = 0.0
+    ttc_lat = t.ttc_lat
+    if ttc_lat is None:
+        ttc_lat = reference_lateral_ttc(t.lat_gap, rel_lat, max_ttc)
     return np.maximum(ttc_lon, ttc_lat)
 

@@ -66,6 +66,10 @@ class NumpyOps:
         return np.sqrt(a)
 
     @staticmethod
+    def floor(a: Value) -> Value:
+        return np.floor(a)
+
+    @staticmethod
     def square(a: Value) -> Value:
         return a * a
 
@@ -119,6 +123,10 @@ class CasadiOps:
     @staticmethod
     def sqrt(a: Value) -> Value:
         return casadi.sqrt(a)
+
+    @staticmethod
+    def floor(a: Value) -> Value:
+        return casadi.floor(a)
 
     @staticmethod
     def square(a: Value) -> Value:
@@ -175,6 +183,11 @@ class IntervalOps:
     @staticmethod
     def sqrt(a: Value) -> Value:
         return iv.as_interval(a).sqrt()
+
+    @staticmethod
+    def floor(a: Value) -> Value:
+        b = iv.as_interval(a)  # floor is monotone and exact on floats
+        return iv.Interval(np.floor(b.lo), np.floor(b.hi))
 
     @staticmethod
     def square(a: Value) -> Value:

@@ -24,6 +24,28 @@ from models.controller import Command
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
+B = NDArray[np.bool_]
+
+
+def reference_lateral_ttc(lat_gap: F64, toward: F64, max_ttc: float = 4.0) -> F64:
+    """The lateral half of the reference's 2-D TTC: min(headway / speed, 4), 0 on overlap,
+    with exact zero speeds replaced by 0.001 (comparison_cut_in.py)."""
+    speed = np.where(toward == 0, 0.001, toward)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ttc = np.minimum(lat_gap / speed, max_ttc)
+    return np.where(lat_gap < 0, 0.0, ttc)
+
+
+def settled_from(lat_gap_rows: F64, toward_rows: F64, last: int) -> I64:
+    """Per column: first row from which the lateral gap is constant and nobody moves laterally."""
+    rows = lat_gap_rows[: last + 1]
+    moving = (toward_rows[: last + 1] != 0) | (rows != rows[-1])
+    any_moving = moving.any(axis=0)
+    last_moving = rows.shape[0] - 1 - np.argmax(moving[::-1], axis=0)
+    return np.where(any_moving, last_moving + 1, 0).astype(np.int64)
+
+
+NEVER = np.iinfo(np.int64).max // 4
 
 
 @dataclass
@@ -41,27 +63,39 @@ class ReferenceTrack:
     """(T, C''): lateral gap to the ego (ego at y = 0), reference order of operations."""
     toward_rows: F64
     """(T, C''): lateral speed toward the ego (the reference's ``-v_lat``)."""
+    ttc_lat_rows: F64
+    """(T, C''): the reference's capped lateral TTC (spec/jrc-profile.md item 12)."""
     lat_index: I64
     settled_from: I64
     """Per scenario, the first sample from which the lateral motion is over for good."""
     shape: VehicleShape = field(default_factory=VehicleShape)
     hazard_on_sight: bool = False
+    visible_from: I64 | None = None
+    """Per scenario, the first sample at which the ego attends to this vehicle (None: 0)."""
+    visible_until: I64 | None = None
+    """Per scenario, the first sample at which it no longer does (None: never)."""
+    constant_speed: bool = True
 
-    def take(self, keep: NDArray[np.bool_] | I64) -> ReferenceTrack:
+    def take(self, keep: B | I64) -> ReferenceTrack:
+        def sub(a: I64 | None) -> I64 | None:
+            return None if a is None else a[keep]
+
         return ReferenceTrack(
             self.x_rows, self.x_index[keep], self.x_offset[keep], self.speed_rows,
-            self.speed_index[keep], self.lat_gap_rows, self.toward_rows, self.lat_index[keep],
-            self.settled_from[keep], self.shape, self.hazard_on_sight,
+            self.speed_index[keep], self.lat_gap_rows, self.toward_rows, self.ttc_lat_rows,
+            self.lat_index[keep], self.settled_from[keep], self.shape, self.hazard_on_sight,
+            sub(self.visible_from), sub(self.visible_until), self.constant_speed,
         )
 
-
-def settled_from(lat_gap_rows: F64, toward_rows: F64, last: int) -> I64:
-    """Per column: first row from which the lateral gap is constant and nobody moves laterally."""
-    rows = lat_gap_rows[: last + 1]
-    moving = (toward_rows[: last + 1] != 0) | (rows != rows[-1])
-    any_moving = moving.any(axis=0)
-    last_moving = rows.shape[0] - 1 - np.argmax(moving[::-1], axis=0)
-    return np.where(any_moving, last_moving + 1, 0).astype(np.int64)
+    def attended(self, k: int) -> B | bool:
+        if self.visible_from is None and self.visible_until is None:
+            return True
+        seen = np.ones(self.x_index.shape[0], dtype=bool)
+        if self.visible_from is not None:
+            seen &= self.visible_from <= k
+        if self.visible_until is not None:
+            seen &= k < self.visible_until
+        return seen
 
 
 @dataclass
@@ -70,7 +104,7 @@ class ReferenceState:
     v: F64
     v_prev: F64
     """The ego's speed one sample earlier (the reference's ``speed[i-1]``, wrapping at 0)."""
-    tail: NDArray[np.bool_]
+    tail: B
     """The run stopped (reference CC "large TTC"); the ego is back on its plan from here."""
 
 
@@ -79,7 +113,7 @@ class ReferenceWorld:
     ego_x0: F64
     plan_speed: F64
     plan_rows: F64
-    """(T, C): the ego's pre-filled plan positions, used after an early stop."""
+    """(T, C): the ego's pre-filled plan positions (used while not controlled)."""
     plan_index: I64
     others: list[ReferenceTrack]
     last_sample: I64
@@ -90,6 +124,12 @@ class ReferenceWorld:
     """The controller reports FSM's PFS/CFS (their maxima are outputs)."""
     stops_runs: bool = False
     """The model can end the run early (then the ego replays its plan)."""
+    end_at_rest: bool = False
+    """The run ends after a step whose sample has the ego at rest (cut-out, car-following)."""
+    end_at_contact: bool = False
+    """The run ends after the step of the first contact (car-following)."""
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+    """Per-scenario outputs that the case computes up front (e.g. the leader's own crash)."""
 
     @property
     def n_steps(self) -> int:
@@ -114,6 +154,7 @@ class ReferenceWorld:
             x = tr.x_rows[k].take(tr.x_index) + tr.x_offset
             centre = x - state.x
             half_o = tr.shape.length / 2
+            seen = tr.attended(k)
             targets.append(
                 TargetObs(
                     gap=(centre - half_e) - half_o,
@@ -122,29 +163,57 @@ class ReferenceWorld:
                     lat_gap=tr.lat_gap_rows[k].take(tr.lat_index),
                     speed=tr.speed_rows[k].take(tr.speed_index),
                     lat_speed_toward=tr.toward_rows[k].take(tr.lat_index),
+                    ttc_lat=tr.ttc_lat_rows[k].take(tr.lat_index),
                     ego_ahead=state.x > x,
-                    visible=True,
+                    visible=seen,
                     shape=tr.shape,
                     hazard_on_sight=tr.hazard_on_sight,
+                    # The reference tests contact only with the vehicle its model attends to.
+                    tested=seen,
                 )
             )
         return ego, targets
+
+    def controlled(self, k: int) -> B | bool:
+        """Whether the ego's model runs at step k (cut-out: not before the reveal)."""
+        out: B | bool = False
+        for tr in self.others:
+            seen = tr.attended(k)
+            if seen is True:
+                return True
+            out = out | seen
+        return out
 
     def advance(self, ops: Any, state: ReferenceState, k: int, command: Command) -> ReferenceState:
         v = state.v + command.accel / self.freq
         # The reference clamps at 0 when braking, not during CC's release phase.
         v = np.where(command.holding, v, np.maximum(v, 0.0))
         x = state.x + v / self.freq
-        tail = state.tail
-        if tail.any():
-            # Samples after an early stop are the ego's original plan (spec item 12).
+        # Not controlled (and after an early stop): the ego is on its pre-filled plan.
+        on_plan = state.tail
+        controlled = self.controlled(k)
+        if controlled is not True:
+            on_plan = on_plan | ~np.asarray(controlled)
+        if on_plan.any():
             plan_x = self.plan_rows[k + 1].take(self.plan_index)
-            x = np.where(tail, plan_x, x)
-            v = np.where(tail, self.plan_speed, v)
+            x = np.where(on_plan, plan_x, x)
+            v = np.where(on_plan, self.plan_speed, v)
+        tail = state.tail
         if command.stop_run is not None:
             # The stop takes effect after sample k+1 has been written by this step.
             tail = tail | command.stop_run
         return ReferenceState(x=x, v=v, v_prev=state.v, tail=tail)
+
+    def ended_after(self, state: ReferenceState, rec: Any) -> B | None:
+        """Scenarios whose run ends after the step just taken (reference loop breaks)."""
+        if not (self.end_at_rest or self.end_at_contact):
+            return None
+        ended = np.zeros(state.v.shape[0], dtype=bool)
+        if self.end_at_rest:
+            ended |= state.v_prev == 0  # the speed at the sample of that step
+        if self.end_at_contact:
+            ended |= rec.contact
+        return ended
 
     def finished(self, state: ReferenceState, k: int, ego: EgoObs, targets: list[TargetObs],
                  controller: Any, cstate: Any, rec: Any) -> Any:
@@ -162,12 +231,18 @@ class ReferenceWorld:
         - after the reference CC's stop only the 2-D TTC counts: final at 0 or once passed.
         """
         model = controller.model
+        if self.extra:
+            # The case's extra outputs depend on where the run ends (cut-out: the leader's
+            # crash counts only if it happens before the ego stops): run to the end.
+            return np.zeros(state.v.shape[0], dtype=bool)
         fuzzy_done = (rec.max_pfs >= 1) & (rec.max_cfs >= 1)
         done = rec.contact & (rec.min_ttc_2d == 0) & (fuzzy_done | (not self.has_fuzzy))
         steady = (state.v == state.v_prev) & ~state.tail
         behind = steady & cstate.latched & controller.hold_done(cstate, k) & ~cstate.unsafe
         behind &= rec.min_ttc_2d <= 4
-        if self.stops_runs or not model.stays_safe_receding:
+        simple = all(tr.visible_from is None and tr.visible_until is None and tr.constant_speed
+                     for tr in self.others)
+        if self.stops_runs or not model.stays_safe_receding or not simple:
             behind &= False
         passed = steady.copy()
         passed_tail = state.tail.copy()
@@ -178,6 +253,9 @@ class ReferenceWorld:
             far_ahead &= state.v >= t.speed
             passed &= far_ahead & (t.lon_sep >= rec.robustness)
             passed_tail &= far_ahead
+        if not simple:
+            passed &= False
+            passed_tail &= False
         return done | behind | passed | passed_tail | (state.tail & (rec.min_ttc_2d == 0))
 
     def applied_accel(self, state: ReferenceState) -> F64:
@@ -193,13 +271,14 @@ class ReferenceWorld:
             out[f"other{i}_v"] = tr.speed_rows[k].take(tr.speed_index)
         return out
 
-    def take(self, keep: NDArray[np.bool_] | I64) -> ReferenceWorld:
+    def take(self, keep: B | I64) -> ReferenceWorld:
         return ReferenceWorld(
             self.ego_x0[keep], self.plan_speed[keep], self.plan_rows, self.plan_index[keep],
             [t.take(keep) for t in self.others], self.last_sample[keep], self.freq,
-            self.ego_shape, self.has_fuzzy, self.stops_runs,
+            self.ego_shape, self.has_fuzzy, self.stops_runs, self.end_at_rest,
+            self.end_at_contact, {n: v[keep] for n, v in self.extra.items()},
         )
 
     @staticmethod
-    def take_state(state: ReferenceState, keep: NDArray[np.bool_] | I64) -> ReferenceState:
+    def take_state(state: ReferenceState, keep: B | I64) -> ReferenceState:
         return ReferenceState(state.x[keep], state.v[keep], state.v_prev[keep], state.tail[keep])

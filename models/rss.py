@@ -19,6 +19,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from models.base import GRAVITY, Assessment, EgoObs, ReactionParams, SafetyModel, TargetObs
 from models.ops import NUMPY, Ops, Value
 from models.profile import DEFAULT, Profile
@@ -105,17 +107,17 @@ class RSS(SafetyModel):
         )
         return Assessment(unsafe=unsafe, demand=self.params.max_decel)
 
-    def following_distance(self, speed: float, profile: Profile = DEFAULT) -> float:
+    def following_distance(self, speed: Value, profile: Profile = DEFAULT) -> Value:
         """m: default = d_lon(v, v); jrc = the reference's RSS_distance (leader braking during ρ)."""
         p = self.params
         if profile.world == "reference":
             rho, a, b = p.response_time, p.max_accel, p.min_brake_rear
-            slowed = max(speed - rho * b, 0)
-            return float(
+            slowed = np.maximum(speed - rho * b, 0)
+            return (
                 speed * rho
                 + a * (rho * rho) / 2
                 + (speed + rho * a) * (speed + rho * a) / (2 * b)
                 + -(slowed * slowed) / (2 * b)
                 + 1 / 2 * b * (rho * rho)
             )
-        return float(longitudinal_safe_distance(speed, speed, p))
+        return longitudinal_safe_distance(speed, speed, p)

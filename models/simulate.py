@@ -67,10 +67,29 @@ def run_world(
     retire = retire and numeric and not record
     n_total = int(np.shape(like)[0]) if numeric else 0
     origin = np.arange(n_total)
+    stored = np.zeros(n_total, dtype=bool)
     results: dict[str, np.ndarray] = {}
+    batch = [world, state, cstate]
+
+    def finish(mask: np.ndarray, k: int) -> bool:
+        """Stores the scenarios ``mask`` (their run is over); False once the batch is empty."""
+        nonlocal origin, stored
+        fresh = mask & ~stored
+        if fresh.any():
+            _store(results, rec, np.flatnonzero(fresh), origin, n_total, batch[0], k)
+            stored = stored | fresh
+        if retire and stored.any():
+            keep = ~stored
+            rec.take(keep)
+            w = batch[0]
+            batch[:] = [w.take(keep), w.take_state(batch[1], keep),
+                        Controller.take_state(batch[2], keep)]
+            origin, stored = origin[keep], stored[keep]
+        return origin.shape[0] > 0
 
     with np.errstate(divide="ignore", invalid="ignore"):
         for k in range(n_steps + 1):
+            world, state, cstate = batch
             ego, targets = world.observe(ops, state, k)
             untested = None
             ending = None
@@ -81,23 +100,18 @@ def run_world(
             if record:
                 _record(rows, world, ops, state, k, ego, targets, like)
             if ending is not None and ending.any():
-                _store(results, rec, np.flatnonzero(ending), origin, n_total)
-                if retire:
-                    world, state, cstate, origin = _compact(world, state, cstate, rec, origin,
-                                                            ~ending)
-                    if origin.shape[0] == 0:
-                        break
-                    ego, targets = world.observe(ops, state, k)
+                if not finish(ending, k):
+                    break
+                world, state, cstate = batch
+                ego, targets = world.observe(ops, state, k)
             if k == n_steps:
                 break
             if retire and k % RETIRE_EVERY == 0 and k > 0:
                 done = world.finished(state, k, ego, targets, controller, cstate, rec)
                 if done.any():
-                    _store(results, rec, np.flatnonzero(done), origin, n_total)
-                    world, state, cstate, origin = _compact(world, state, cstate, rec, origin,
-                                                            ~done)
-                    if origin.shape[0] == 0:
+                    if not finish(done, k):
                         break
+                    world, state, cstate = batch
                     ego, targets = world.observe(ops, state, k)
             was_latched = cstate.latched
             command, cstate = controller.step(ops, k, ego, targets, cstate)
@@ -109,13 +123,19 @@ def run_world(
                     np.array(np.broadcast_to(command.braking, like.shape)))
             state = world.advance(ops, state, k, command)
             rec.applied(world.applied_accel(state))
-            if reference and command.stop_run is not None:
-                rec.close(np.asarray(command.stop_run))
+            batch[:] = [world, state, cstate]
+            if reference:
+                if command.stop_run is not None:
+                    rec.close(np.asarray(command.stop_run))
+                ended = world.ended_after(state, rec)
+                if ended is not None and ended.any() and not finish(ended, k + 1):
+                    break
 
     if not numeric:
         return rec.finalize(), None
-    if not reference and origin.shape[0]:
-        _store(results, rec, np.arange(origin.shape[0]), origin, n_total)
+    world = batch[0]
+    if origin.shape[0]:
+        _store(results, rec, np.flatnonzero(~stored), origin, n_total, world, n_steps)
     trace = None
     if record:
         n_samples = len(rows["ego_v"])
@@ -128,17 +148,13 @@ def run_world(
     return results, trace
 
 
-def _compact(world: Any, state: Any, cstate: Any, rec: Recorder, origin: np.ndarray,
-             keep: np.ndarray) -> tuple[Any, Any, Any, np.ndarray]:
-    rec.take(keep)
-    return (world.take(keep), world.take_state(state, keep),
-            Controller.take_state(cstate, keep), origin[keep])
-
-
 def _store(results: dict[str, np.ndarray], rec: Recorder, idx: np.ndarray,
-           origin: np.ndarray, n: int) -> None:
+           origin: np.ndarray, n: int, world: Any, steps: int) -> None:
     """Writes the final measures of the batch rows ``idx`` to their original positions."""
     values = rec.finalize(idx)
+    values["steps"] = np.full(idx.shape[0], steps, dtype=np.int64)
+    for name, arr in getattr(world, "extra", {}).items():
+        values[name] = arr[idx]
     for name, vals in values.items():
         if name not in results:
             results[name] = np.zeros(n, dtype=np.asarray(vals).dtype)

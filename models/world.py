@@ -71,6 +71,8 @@ class ExactWorld:
     ego_shape: VehicleShape = field(default_factory=VehicleShape)
     rebuild: Callable[[Any], ExactWorld] | None = None
     """Numeric backend: the same world for a subset of the scenarios (batch compaction)."""
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Per-scenario outputs the case computes up front (numeric backend)."""
 
     @property
     def dt(self) -> float:
