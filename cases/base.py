@@ -143,9 +143,12 @@ class Case:
     grids: dict[str, Grid]
     horizon: float
     """s, default simulated time in the ``default`` profile."""
+    map_axes: tuple[str, str] = ("", "")
+    """The two parameters of a crash map's axes; the others make the panels."""
+    boxes: dict[str, dict[str, tuple[float, float]]] = field(default_factory=dict)
+    """Named parameter boxes (display units), e.g. the hull of the reference grids."""
     supported_models: tuple[str, ...] | None = None
     """None: every model; otherwise the models the case can run (e.g. a following distance)."""
-    extra_columns: tuple[str, ...] = field(default_factory=tuple)
 
     def build_default(self, ops: Ops, model: SafetyModel, theta: dict[str, Any],
                       freq: float, n_steps: int) -> Any:

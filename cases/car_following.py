@@ -107,6 +107,8 @@ CASE = CarFollowing(
     description="the leader at the model's safe distance brakes at a constant deceleration",
     space=SPACE,
     grids=GRIDS,
+    map_axes=("v_ego", "decel"),
+    boxes={"jrc": {"v_ego": (12.0, 128.0), "decel": (0.05, 0.95)}},
     horizon=35.0,
     supported_models=("RSS", "FSM", "CC_human_driver"),
 )

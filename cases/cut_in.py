@@ -237,6 +237,8 @@ CASE = CutIn(
     description="a vehicle from the left lane cuts in ahead of the ego",
     space=SPACE,
     grids=GRIDS,
+    map_axes=("dx0", "v_lat"),
+    boxes={"jrc": {"v_ego": (20.0, 130.0), "v_cut": (10.0, 100.0), "dx0": (1.0, 119.0), "v_lat": (0.0, 1.7)}},
     horizon=36.0,
 )
 

@@ -189,6 +189,8 @@ CASE = CutOut(
     description="the leader changes lane and reveals a stopped car",
     space=SPACE,
     grids=GRIDS,
+    map_axes=("dx_front", "v_lat"),
+    boxes={"jrc": {"v_ego": (10.0, 130.0), "dx_front": (2.0, 147.0), "v_lat": (0.1, 2.9)}},
     horizon=35.0,
     supported_models=("RSS", "FSM", "CC_human_driver"),
 )

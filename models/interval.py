@@ -102,7 +102,7 @@ class Interval:
         spans_zero = (o.lo <= 0.0) & (o.hi >= 0.0)
         safe_lo = np.where(spans_zero, 1.0, o.lo)
         safe_hi = np.where(spans_zero, 1.0, o.hi)
-        with np.errstate(invalid="ignore", divide="ignore"):
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             q = np.stack(
                 [self.lo / safe_lo, self.lo / safe_hi, self.hi / safe_lo, self.hi / safe_hi]
             )

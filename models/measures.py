@@ -170,7 +170,8 @@ class Recorder:
         self.closed |= fresh
 
     def _headways(self, ego: EgoObs, targets: list[TargetObs]) -> None:
-        inv, dhw = [], []
+        inv, dhw, thw = [], [], []
+        speed = np.maximum(ego.speed, _EPS)
         for t in targets:
             in_path = t.lat_gap < 0
             if t.tested is not True:
@@ -178,12 +179,13 @@ class Recorder:
             # Rate at which the longitudinal separation shrinks (sign flips when ego is ahead).
             closing = (ego.speed - t.speed) * (1.0 - 2.0 * t.ego_ahead)
             inv.append(in_path * np.maximum(closing, 0.0) / np.maximum(t.lon_sep, _EPS))
-            ahead_in_path = in_path & ~np.asarray(t.ego_ahead)
-            dhw.append(t.gap + (1.0 - ahead_in_path) * _BIG)
+            # "No vehicle ahead in the path" adds _BIG (kept finite: 0 * inf would be nan).
+            absent = (1.0 - (in_path & ~np.asarray(t.ego_ahead))) * _BIG
+            dhw.append(t.gap + absent)
+            thw.append(t.gap / speed + absent)
         np.maximum(self.max_ittc, maximum_of(self.ops, inv), out=self.max_ittc)
-        d = minimum_of(self.ops, dhw)
-        np.minimum(self.min_dhw, d, out=self.min_dhw)
-        np.minimum(self.min_thw, d / np.maximum(ego.speed, _EPS), out=self.min_thw)
+        np.minimum(self.min_dhw, minimum_of(self.ops, dhw), out=self.min_dhw)
+        np.minimum(self.min_thw, minimum_of(self.ops, thw), out=self.min_thw)
 
     def _ttc_2d(self, ego: EgoObs, targets: list[TargetObs]) -> None:
         values = []

@@ -87,7 +87,7 @@ def run_world(
             origin, stored = origin[keep], stored[keep]
         return origin.shape[0] > 0
 
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for k in range(n_steps + 1):
             world, state, cstate = batch
             ego, targets = world.observe(ops, state, k)

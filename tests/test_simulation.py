@@ -1,0 +1,143 @@
+"""Physical behaviour of the simulator and its measures against closed forms."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cases import CASES
+from cases.cut_in import JRC_LAT_SPEEDS, LATERAL_ACCEL, _reference_lateral
+from models import MODELS, kinematics
+from models.ops import NUMPY
+from verify.run import simulate
+
+
+def test_exact_kinematics() -> None:
+    # No stop within the step: v dt + a dt² / 2.
+    assert kinematics.displacement(NUMPY, np.array([10.0]), np.array([-5.0]), 0.1)[0] == \
+        pytest.approx(0.975)
+    # Stops within the step: the exact stopping distance v² / (2 |a|), speed 0, no creep.
+    assert kinematics.displacement(NUMPY, np.array([0.2]), np.array([-5.0]), 0.1)[0] == \
+        pytest.approx(0.004)
+    assert kinematics.next_speed(NUMPY, np.array([0.2]), np.array([-5.0]), 0.1)[0] == 0.0
+    assert kinematics.applied_accel(NUMPY, np.array([0.2]), np.array([-5.0]), 0.1)[0] == \
+        pytest.approx(-2.0)
+
+
+def test_reference_lateral_profile_counts() -> None:
+    """spec/jrc-profile.md items 4-5: main-profile samples and ramp lengths for k = 1..17."""
+    durations, ramps = [], []
+    for v in JRC_LAT_SPEEDS[1:]:
+        _, vy, n_ramp = _reference_lateral(v, 350, 10)
+        main = vy[n_ramp + 1:]
+        durations.append(int(np.sum(main != 0)))
+        ramps.append(int(n_ramp))
+    assert durations == [350, 175, 117, 88, 71, 59, 50, 44, 39, 36, 32, 30, 27, 25, 24, 22, 21]
+    assert ramps == [1, 2, 3, 3, 4, 5, 5, 6, 6, 7, 8, 9, 9, 10, 10, 11, 12]
+
+
+@pytest.mark.parametrize("profile", ["default", "jrc"])
+def test_no_cut_in_means_no_contact_and_the_lateral_gap_as_robustness(profile: str) -> None:
+    pts = {"v_ego": [130.0, 70.0, 50.0], "v_cut": [10.0, 40.0, 40.0], "dx0": [5.0, 50.0, 1.0],
+           "v_lat": [0.0, 0.0, 0.0]}
+    for model in MODELS:
+        m = simulate("cut_in", model, pts, profile=profile).measures
+        assert not m["contact"].any()
+        # The ego passes the other car 1.6 m beside it (3.5 m lane offset − 1.9 m width).
+        np.testing.assert_allclose(m["robustness"], 1.6, atol=1e-12)
+
+
+def test_free_motion_before_any_reaction_is_exact() -> None:
+    """Nobody reacts when the cut-in is far: gap(t) = dx0 − Δv (t − v_lat/a_lat)."""
+    res = simulate("cut_in", "RSS", {"v_ego": [72.0], "v_cut": [36.0], "dx0": [200.0],
+                                     "v_lat": [1.2]}, horizon=3.0, trace=True)
+    assert res.trace is not None
+    t = res.trace.time
+    expected = 200.0 - (20.0 - 10.0) * (t - 1.2 / LATERAL_ACCEL)
+    np.testing.assert_allclose(res.trace["gap0"][0], expected, atol=1e-9)
+    # Lateral: a t²/2 during the ramp, then v_lat t − v_lat²/(2a) (from 3.5 m; gap 1.6 m).
+    y = 3.5 - np.where(t < 0.8, 0.75 * t**2, 1.2 * t - 1.44 / 3.0)
+    np.testing.assert_allclose(res.trace["lat_gap0"][0], np.abs(y) - 1.9, atol=1e-12)
+
+
+def test_rss_braking_ramp() -> None:
+    """RSS holds for ρ (8 samples after the first unsafe verdict), then builds the deceleration
+    by 12.65 m/s³ · dt per step up to 0.774 g."""
+    res = simulate("car_following", "RSS", {"v_ego": [100.0], "decel": [0.5]}, trace=True)
+    assert res.trace is not None
+    a = res.trace["ego_a"][0]
+    first = int(round(res.measures["first_unsafe_time"][0] * 10))
+    braking = np.flatnonzero(a < 0)
+    assert braking[0] == first + 9  # accel of step k shows at sample k + 1
+    ramp = -a[braking[0]:braking[0] + 7]
+    np.testing.assert_allclose(ramp[:6], 1.265 * np.arange(1, 7), atol=1e-9)
+    assert ramp[6] == pytest.approx(0.774 * 9.81)
+
+
+@settings(max_examples=60, deadline=None)
+@given(v=st.floats(1.0, 200.0), decel=st.floats(0.0, 6.0 / 9.81))
+def test_rss_safe_start_never_collides_under_rss_reaction(v: float, decel: float) -> None:
+    """At RSS's safe distance, a leader braking no harder than b_max is never hit."""
+    m = simulate("car_following", "RSS", {"v_ego": [v], "decel": [decel]}).measures
+    assert not m["contact"][0]
+    assert m["robustness"][0] > 0
+
+
+def test_rss_collides_when_the_leader_brakes_beyond_b_max() -> None:
+    m = simulate("car_following", "RSS", {"v_ego": [120.0], "decel": [1.0]}).measures
+    assert m["contact"][0]
+
+
+@pytest.mark.parametrize("case_name", ["cut_in", "cut_out", "car_following"])
+@pytest.mark.parametrize("profile", ["default", "jrc"])
+def test_retiring_finished_scenarios_changes_no_result(case_name: str, profile: str) -> None:
+    case = CASES[case_name]
+    pts = next(iter(case.grids.values())).points()
+    n = pts[case.space.names[0]].shape[0]
+    take = np.random.default_rng(3).choice(n, min(n, 3000), replace=False)
+    pts = {k: v[take] for k, v in pts.items()}
+    for model in case.supported_models or MODELS:
+        a = simulate(case, model, pts, profile=profile, retire=True).measures
+        b = simulate(case, model, pts, profile=profile, retire=False).measures
+        for k in a:
+            if k == "steps":
+                continue
+            np.testing.assert_array_equal(a[k], b[k], err_msg=f"{model} {k}")
+
+
+def test_robustness_sign_is_contact() -> None:
+    pts = CASES["cut_in"].grids["jrc-low"].points()
+    for model in MODELS:
+        m = simulate("cut_in", model, pts).measures
+        assert np.array_equal(m["robustness"] < 0, m["contact"])
+        assert m["contact"].any() and not m["contact"].all()
+
+
+def test_measures_at_constant_speeds() -> None:
+    """Leader at constant speed (decel 0) at CC's 2 s headway: nothing happens."""
+    m = simulate("car_following", "CC_human_driver", {"v_ego": [90.0], "decel": [0.0]},
+                 horizon=5.0).measures
+    assert m["min_dhw"][0] == pytest.approx(50.0)
+    assert m["min_thw"][0] == pytest.approx(2.0)
+    assert np.isinf(m["min_ttc"][0])
+    assert m["max_ittc"][0] == 0.0
+
+
+def test_ttc_and_impact_speed_of_a_rear_end() -> None:
+    """Ego at 20 m/s behind a stopped car (cut-out's revealed car) hits at known TTC values."""
+    res = simulate("cut_in", "Reg157", {"v_ego": [100.0], "v_cut": [0.0], "dx0": [10.0],
+                                        "v_lat": [1.7]}, trace=True)
+    m = res.row()
+    assert m["contact"] and m["crash_type"] == 2
+    assert m["impact_speed"] > 0
+    assert m["min_ttc"] == 0.0 and m["min_ttc_2d"] == 0.0
+
+
+def test_chunked_runs_equal_one_batch() -> None:
+    pts = CASES["cut_in"].grids["jrc-low"].points()
+    a = simulate("cut_in", "FSM", pts, chunk=997).measures
+    b = simulate("cut_in", "FSM", pts).measures
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])

@@ -1,0 +1,164 @@
+"""``cutin bench sweep``: the whole JRC cut-in comparison, timed, beside the reference.
+
+4 models × (14,040 + 15,930) = 119,880 closed-loop simulations in the ``jrc`` profile, run once
+in this process and once spread over worker processes; each figure is the best of
+``--repeat`` runs.  With ``--reference-cmd`` the reference implementation is run in the same
+command and the ratio of the two rates is printed (the reference is not part of this package;
+point the option at your own checkout, e.g. a script that times its per-scenario loop).
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import resource
+import shlex
+import subprocess
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from cases import CASES, InputError
+from models import MODELS
+from models.controller import Controller
+from models.profile import JRC
+from models.simulate import run_world
+from verify.io import json_ready
+
+GRIDS = ("jrc-high", "jrc-low")
+
+
+def _tasks(parts: int) -> list[tuple[str, str, int, int]]:
+    tasks = []
+    for grid in GRIDS:
+        for model in MODELS:
+            for part in range(parts):
+                tasks.append((grid, model, part, parts))
+    return tasks
+
+
+def run_task(task: tuple[str, str, int, int]) -> tuple[str, str, int, int]:
+    """Simulates one share of one (grid, model) pair; returns (grid, model, n, crashes)."""
+    grid, model_name, part, parts = task
+    case = CASES["cut_in"]
+    pts = case.grids[grid].points()
+    n = pts["v_ego"].shape[0]
+    sel = slice(part * n // parts, (part + 1) * n // parts)
+    pts = {k: v[sel] for k, v in pts.items()}
+    model = MODELS[model_name]()
+    world = case.build_reference(model, case.space.to_si(pts), pts, 10.0)
+    measures, _ = run_world(world, Controller(model, JRC, 10.0), JRC)
+    return grid, model_name, int(pts["v_ego"].shape[0]), int(np.sum(measures["contact"]))
+
+
+def _collect(results: list[tuple[str, str, int, int]]) -> tuple[int, dict[str, dict[str, int]]]:
+    crashes: dict[str, dict[str, int]] = {}
+    total = 0
+    for grid, model, n, c in results:
+        crashes.setdefault(grid, {}).setdefault(model, 0)
+        crashes[grid][model] += c
+        total += n
+    return total, crashes
+
+
+def _peak_rss_mb() -> float:
+    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return max(own, children) / 1024.0  # Linux reports KiB
+
+
+def _time_single(repeat: int) -> tuple[float, int, dict[str, dict[str, int]]]:
+    best = np.inf
+    total, crashes = 0, {}
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        total, crashes = _collect([run_task(t) for t in _tasks(1)])
+        best = min(best, time.perf_counter() - t0)
+    return best, total, crashes
+
+
+def _time_parallel(repeat: int, processes: int) -> tuple[float, int, dict[str, dict[str, int]]]:
+    ctx = multiprocessing.get_context("fork")
+    best = np.inf
+    total, crashes = 0, {}
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        with ctx.Pool(processes) as pool:
+            # Two shares per (grid, model) and the heavy FSM tasks first balance the cores.
+            tasks = sorted(_tasks(2), key=lambda t: t[1] != "FSM")
+            total, crashes = _collect(pool.map(run_task, tasks, chunksize=1))
+        best = min(best, time.perf_counter() - t0)
+    return best, total, crashes
+
+
+def _reference(cmd: str) -> dict[str, float]:
+    try:
+        proc = subprocess.run(shlex.split(cmd), capture_output=True, text=True, check=False)
+    except OSError as err:
+        raise InputError(f"--reference-cmd: cannot run ({err.strerror})") from None
+    if proc.returncode != 0:
+        last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+        raise InputError(f"--reference-cmd: exited with {proc.returncode}: {last}")
+    for line in reversed(proc.stdout.strip().splitlines()):
+        try:
+            data = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(data, dict) and "simulations" in data and "seconds" in data:
+            return {"simulations": float(data["simulations"]), "seconds": float(data["seconds"])}
+    raise InputError('--reference-cmd: printed no JSON line with "simulations" and "seconds"')
+
+
+def cmd_bench_sweep(args: Any) -> int:
+    if args.processes < 1:
+        raise InputError(f"--processes: {args.processes} must be at least 1")
+    if args.repeat < 1:
+        raise InputError(f"--repeat: {args.repeat} must be at least 1")
+    run_task(("jrc-low", "RSS", 0, 8))  # warm-up: imports, first allocations
+    single_s, total, crashes = _time_single(args.repeat)
+    out: dict[str, Any] = {"single_process_seconds": single_s,
+                           "single_process_simulations_per_second": total / single_s}
+    seconds = single_s
+    if args.processes > 1:
+        par_s, total_p, crashes_p = _time_parallel(args.repeat, args.processes)
+        if crashes_p != crashes or total_p != total:
+            raise RuntimeError("parallel and single-process runs disagree")
+        out["parallel_seconds"] = par_s
+        out["parallel_simulations_per_second"] = total / par_s
+        seconds = min(seconds, par_s)
+    out = {
+        "simulations": total,
+        "seconds": seconds,
+        "simulations_per_second": total / seconds,
+        "peak_rss_mb": _peak_rss_mb(),
+        "processes": args.processes,
+        **out,
+        "crashes": crashes,
+    }
+    if args.reference_cmd:
+        ref = _reference(args.reference_cmd)
+        ref_rate = ref["simulations"] / ref["seconds"]
+        out["reference_simulations_per_second"] = ref_rate
+        out["speedup"] = out["simulations_per_second"] / ref_rate
+        out["speedup_single_process"] = out["single_process_simulations_per_second"] / ref_rate
+    if args.json:
+        print(json.dumps(json_ready(out)))
+        return 0
+    print(f"JRC cut-in comparison: {total:,} simulations (4 models × 29,970 scenarios, jrc)")
+    print(f"  one process:      {single_s:.3f} s  "
+          f"{out['single_process_simulations_per_second']:,.0f} simulations/s")
+    if "parallel_seconds" in out:
+        print(f"  {args.processes} processes:      {out['parallel_seconds']:.3f} s  "
+              f"{out['parallel_simulations_per_second']:,.0f} simulations/s")
+    print(f"  peak RSS {out['peak_rss_mb']:.0f} MB")
+    if "speedup" in out:
+        print(f"  reference:        {out['reference_simulations_per_second']:,.0f} "
+              f"simulations/s → speed-up {out['speedup']:.0f}× "
+              f"({out['speedup_single_process']:.0f}× in one process)")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(0)

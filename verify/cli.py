@@ -1,0 +1,363 @@
+"""The ``cutin`` command line.
+
+Every command accepts ``--json`` and then prints exactly one JSON object to stdout (progress
+goes to stderr).  The JSON keys are a contract: keys may be added, never renamed.
+Bad input gets a one-line error naming the culprit and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any, NoReturn
+
+import numpy as np
+
+from cases import CASES, InputError
+from models import MODELS
+from models.profile import PROFILES
+from verify import run as api
+from verify.inputs import grid_from_toml, parse_values, resolve_box, sample_box
+from verify.io import json_ready, write_json, write_table
+
+EXIT_BAD_INPUT = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:  # one line, exit 2
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def _all_parameters() -> dict[str, str]:
+    names: dict[str, str] = {}
+    for case in CASES.values():
+        for p in case.space.parameters:
+            names.setdefault(p.name, f"{p.description} ({p.unit})")
+    return names
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="cutin", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sim = sub.add_parser("simulate", help="simulate one concrete scenario")
+    sim.add_argument("case", help=f"one of {', '.join(CASES)}")
+    sim.add_argument("--model", required=True, help=f"one of {', '.join(MODELS)}")
+    sim.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILES)}")
+    for name, text in _all_parameters().items():
+        sim.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, help=text)
+    sim.add_argument("--dt", type=float, default=0.1, help="time step (s), default 0.1")
+    sim.add_argument("--horizon", type=float, help="simulated time (s), default profile")
+    sim.add_argument("--plot", help="write a PNG of trajectories, speeds, gaps and TTC")
+    sim.add_argument("--json", action="store_true", help="print one JSON object")
+
+    sw = sub.add_parser("sweep", help="run a grid of scenarios for one or more models")
+    sw.add_argument("case", help=f"one of {', '.join(CASES)}")
+    src = sw.add_mutually_exclusive_group()
+    src.add_argument("--grid", help="a named grid of the case")
+    src.add_argument("--grid-file", help="a TOML file with a [grid] table")
+    src.add_argument("--values", help='inline grid, e.g. "v_ego=70,90;dx0=1:59:2;..."')
+    src.add_argument("--box", help="a named box or NAME=LOW:HIGH,... (with --samples)")
+    sw.add_argument("--samples", type=int, default=1000, help="Sobol points in --box")
+    sw.add_argument("--seed", type=int, default=1, help="seed of the Sobol points")
+    sw.add_argument("--model", default="all", help="'all' or a comma-separated list")
+    sw.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILES)}")
+    sw.add_argument("--dt", type=float, default=0.1, help="time step (s), default 0.1")
+    sw.add_argument("--out", help="folder for the rows, the summary and the crash maps")
+    sw.add_argument("--format", choices=("parquet", "csv"), default="parquet")
+    sw.add_argument("--no-plots", action="store_true", help="skip the crash maps")
+    sw.add_argument("--json", action="store_true", help="print one JSON object")
+
+    rn = sub.add_parser("run", help="the main job: the reference cut-in comparison")
+    rn.add_argument("--out", default="results", help="output folder (default results/)")
+    rn.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILES)}")
+    rn.add_argument("--json", action="store_true", help="print one JSON object")
+
+    bench = sub.add_parser("bench", help="benchmarks, measured side by side in one run")
+    bsub = bench.add_subparsers(dest="bench", required=True, parser_class=_Parser)
+    bs = bsub.add_parser("sweep", help="the whole reference cut-in comparison (119,880 runs)")
+    bs.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
+    bs.add_argument("--repeat", type=int, default=3, help="timed repetitions (best is kept)")
+    bs.add_argument("--reference-cmd",
+                    help="a command that runs the JRC reference and prints one JSON line "
+                         '{"simulations": N, "seconds": S}; its rate is set beside ours')
+    bs.add_argument("--json", action="store_true", help="print one JSON object")
+
+    sub.add_parser("list", help="cases, grids, boxes, models and profiles")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return _dispatch(args)
+    except InputError as err:
+        print(f"cutin: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("cutin: interrupted", file=sys.stderr)
+        return 130
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    if args.command == "simulate":
+        return cmd_simulate(args)
+    if args.command == "sweep":
+        return cmd_sweep(args)
+    if args.command == "run":
+        return cmd_run(args)
+    if args.command == "bench":
+        from verify import bench
+
+        return bench.cmd_bench_sweep(args)
+    if args.command == "list":
+        return cmd_list()
+    raise InputError(f"unknown command {args.command!r}")
+
+
+def _freq(dt: float) -> float:
+    if not (np.isfinite(dt) and dt > 0):
+        raise InputError(f"--dt: {dt!r} must be a positive number of seconds")
+    return 1.0 / dt
+
+
+def _out_path(path: str, what: str) -> Path:
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise InputError(f"{what} {path}: exists and is not a folder")
+    return p
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    case = api.get_case(args.case)
+    model = api.get_model(args.model, case)
+    profile = api.get_profile(args.profile)
+    freq = _freq(args.dt)
+    given = {n: getattr(args, n) for n in _all_parameters() if getattr(args, n) is not None}
+    foreign = [n for n in given if n not in case.space.names]
+    if foreign:
+        raise InputError(f"--{foreign[0].replace('_', '-')} is not a parameter of {case.name} "
+                         f"(its parameters: {', '.join(case.space.names)})")
+    missing = [n for n in case.space.names if n not in given]
+    if missing:
+        flags = ", ".join("--" + n.replace("_", "-") for n in missing)
+        raise InputError(f"missing parameter(s) {flags} for case {case.name}")
+    if args.plot and Path(args.plot).is_dir():
+        raise InputError(f"--plot {args.plot}: is a folder, expected a PNG file name")
+    res = api.simulate(case, model, given, profile=profile, freq=freq, horizon=args.horizon,
+                       trace=bool(args.plot))
+    row = res.row(0)
+    out = {
+        "contact": bool(row["contact"]),
+        "contact_time": row["contact_time"],
+        "crash_type": int(row["crash_type"]),
+        "impact_speed": row["impact_speed"],
+        "min_gap": row["robustness"],
+        "min_ttc": row["min_ttc"],
+        "max_deceleration": row["max_deceleration"],
+        "robustness": row["robustness"],
+        "min_ttc_2d": row["min_ttc_2d"],
+        "min_dhw": row["min_dhw"],
+        "min_thw": row["min_thw"],
+        "max_ittc": row["max_ittc"],
+        "max_jerk": row["max_jerk"],
+        "first_unsafe_time": row["first_unsafe_time"],
+        "parameters": {k: float(v[0]) for k, v in res.params.items()},
+        "provenance": res.provenance,
+    }
+    if model.diagnostics:
+        out["max_pfs"], out["max_cfs"] = row["max_pfs"], row["max_cfs"]
+    if args.plot:
+        from verify.plots import plot_trace
+
+        assert res.trace is not None
+        title = (f"{case.name}, {model.name} ({profile.name}): "
+                 + ", ".join(f"{k}={v[0]:g} {case.space[k].unit}"
+                             for k, v in res.params.items()))
+        plot_trace(res.trace, row, title, Path(args.plot))
+        out["plot"] = args.plot
+    if args.json:
+        print(json.dumps(json_ready(out)))
+        return 0
+    print(f"{case.name} / {model.name} / profile {profile.name}: "
+          + ", ".join(f"{k}={v[0]:g} {case.space[k].unit}" for k, v in res.params.items()))
+    if out["contact"]:
+        kind = {1: "ego ahead of the other car's centre", 2: "ego behind (rear-end)"}
+        print(f"  CONTACT at t = {out['contact_time']:.1f} s, type {out['crash_type']} "
+              f"({kind.get(out['crash_type'], '?')}), impact speed "
+              f"{out['impact_speed']:.2f} m/s ({out['impact_speed'] * 3.6:.1f} km/h)")
+    else:
+        print("  no contact")
+    print(f"  minimum gap (robustness) {out['min_gap']:.3f} m, minimum TTC "
+          f"{_num(out['min_ttc'])} s, minimum 2-D TTC {_num(out['min_ttc_2d'])} s")
+    print(f"  maximum deceleration {out['max_deceleration']:.2f} m/s², maximum jerk "
+          f"{out['max_jerk']:.1f} m/s³, first unsafe verdict at {_num(out['first_unsafe_time'])} s")
+    if args.plot:
+        print(f"  plot: {args.plot}")
+    return 0
+
+
+def _num(x: Any) -> str:
+    if x is None or not np.isfinite(x):
+        return "inf" if x is not None and np.isposinf(x) else "-"
+    return f"{x:.2f}"
+
+
+def _points_for(args: argparse.Namespace, case: Any) -> tuple[str, dict[str, np.ndarray]]:
+    if args.grid_file:
+        grid = grid_from_toml(args.grid_file, case)
+        return grid.name, grid.points()
+    if args.values:
+        grid = parse_values(args.values, case.space)
+        return grid.name, grid.points()
+    if args.box:
+        box = resolve_box(args.box, case)
+        return f"box:{args.box}:sobol{args.samples}:seed{args.seed}", sample_box(
+            box, args.samples, args.seed)
+    name = args.grid or next(iter(case.grids))
+    if name not in case.grids:
+        raise InputError(f"unknown grid {name!r} for case {case.name}; expected one of "
+                         f"{', '.join(case.grids)}")
+    return name, case.grids[name].points()
+
+
+def _progress(name: str, done: int, total: int) -> None:
+    print(f"  {name}: {done:,}/{total:,} scenarios", file=sys.stderr, flush=True)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    case = api.get_case(args.case)
+    profile = api.get_profile(args.profile)
+    freq = _freq(args.dt)
+    models = api.model_names(args.model, case)
+    out_dir = _out_path(args.out, "--out") if args.out else None
+    grid_name, points = _points_for(args, case)
+    case.space.validate(points, f"grid {grid_name}")
+    result = api.sweep(case, points, models, grid_name=grid_name, profile=profile, freq=freq,
+                       progress=_progress)
+    files = write_sweep(result, out_dir, args.format, plots=not args.no_plots) if out_dir \
+        else {}
+    payload = {
+        "case": result.case,
+        "grid": result.grid,
+        "profile": result.profile,
+        "models": result.summary,
+        "seconds": result.seconds,
+        "files": files,
+        "provenance": result.provenance,
+    }
+    if args.json:
+        print(json.dumps(json_ready(payload)))
+        return 0
+    print_summary(result)
+    for f in files.values():
+        print(f"  wrote {f}")
+    return 0
+
+
+def write_sweep(result: api.SweepResult, out_dir: Path, fmt: str, plots: bool = True,
+                tag: str | None = None) -> dict[str, str]:
+    """Rows (Parquet or CSV), summary JSON and one crash map per model."""
+    case = api.get_case(result.case)
+    profile = api.get_profile(result.profile)
+    stem = tag or f"{result.case}_{_safe(result.grid)}_{result.profile}"
+    files: dict[str, str] = {}
+    columns: dict[str, np.ndarray] = {}
+    n = next(iter(result.params.values())).shape[0]
+    names = list(result.measures)
+    columns["model"] = np.repeat(np.array(names), n)
+    for p, v in result.params.items():
+        columns[p] = np.tile(v, len(names))
+    keys = list(next(iter(result.measures.values())))
+    for k in keys:
+        columns[k] = np.concatenate([result.measures[m][k] for m in names])
+    table = out_dir / f"{stem}.{fmt}"
+    write_table(table, columns, fmt)
+    files["rows"] = str(table)
+    summary = out_dir / f"{stem}_summary.json"
+    write_json(summary, {"case": result.case, "grid": result.grid, "profile": result.profile,
+                         "models": result.summary, "seconds": result.seconds,
+                         "provenance": result.provenance})
+    files["summary"] = str(summary)
+    if plots:
+        from verify.plots import plot_crash_maps
+
+        for m in names:
+            png = out_dir / f"{stem}_{m}_crash_map.png"
+            s = result.summary[m]
+            plot_crash_maps(case, result.params, result.measures[m],
+                            api.headline_ttc(result.measures[m], profile),
+                            f"{case.name} {result.grid}, {m} ({profile.name} profile): "
+                            f"{s['crash_pct']:.2f}% crashes", png)
+            files[f"crash_map_{m}"] = str(png)
+    return files
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
+
+
+def print_summary(result: api.SweepResult) -> None:
+    print(f"{result.case} / grid {result.grid} / profile {result.profile}")
+    print(f"  {'model':<16} {'n':>8} {'crashes':>8} {'crash %':>8} {'TTC mean':>9} "
+          f"{'TTC std':>8} {'time (s)':>9}")
+    for m, s in result.summary.items():
+        mean = "-" if s["min_ttc_mean"] is None else f"{s['min_ttc_mean']:.3f}"
+        std = "-" if s["min_ttc_std"] is None else f"{s['min_ttc_std']:.3f}"
+        print(f"  {m:<16} {s['n']:>8,} {s['crashes']:>8,} {s['crash_pct']:>8.2f} {mean:>9} "
+              f"{std:>8} {result.seconds[m]:>9.2f}")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Main job: the cut-in comparison on jrc-high and jrc-low, all four models."""
+    out_dir = _out_path(args.out, "--out")
+    profile = api.get_profile(args.profile)
+    case = api.get_case("cut_in")
+    started = time.perf_counter()
+    summaries: dict[str, dict[str, Any]] = {}
+    files: dict[str, dict[str, str]] = {}
+    for grid in ("jrc-high", "jrc-low"):
+        result = api.sweep(case, case.grids[grid].points(), api.model_names("all", case),
+                           grid_name=grid, profile=profile, progress=_progress)
+        if not args.json:
+            print_summary(result)
+        summaries[grid] = result.summary
+        files[grid] = write_sweep(result, out_dir, "parquet")
+    from verify.plots import plot_comparison_bars
+
+    bars = out_dir / f"cut_in_crash_rates_{profile.name}.png"
+    plot_comparison_bars(summaries, bars)
+    elapsed = time.perf_counter() - started
+    payload = {"case": "cut_in", "profile": profile.name, "grids": summaries, "files": files,
+               "crash_rate_plot": str(bars), "seconds": elapsed}
+    write_json(out_dir / f"cut_in_comparison_{profile.name}.json", payload)
+    if args.json:
+        print(json.dumps(json_ready(payload)))
+    else:
+        print(f"wrote results and crash maps under {out_dir}/ in {elapsed:.1f} s")
+    return 0
+
+
+def cmd_list() -> int:
+    for case in CASES.values():
+        print(f"case {case.name}: {case.description}")
+        for p in case.space.parameters:
+            print(f"  {p.name:<9} {p.unit:<5} [{p.low:g}, {p.high:g}]  {p.description}")
+        for g in case.grids.values():
+            print(f"  grid {g.name}: {g.size:,} scenarios  {g.description}")
+        for b in case.boxes:
+            print(f"  box {b}: " + ", ".join(f"{k}={lo:g}:{hi:g}"
+                                            for k, (lo, hi) in case.boxes[b].items()))
+        if case.supported_models:
+            print(f"  models: {', '.join(case.supported_models)}")
+    print(f"models: {', '.join(MODELS)}")
+    print(f"profiles: {', '.join(PROFILES)}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,155 @@
+"""User-defined grids and boxes: inline at the CLI or in a TOML file.
+
+Inline values: ``"v_ego=70,90;v_cut=40;dx0=1:59:2;v_lat=0:1.7:0.1"`` — a list, a single value,
+or ``start:stop:step`` with ``stop`` included.
+
+TOML (a grid and/or a box; values in the case's display units)::
+
+    [grid]
+    name = "my-grid"
+    v_ego = [70, 90]
+    v_cut = 40
+    dx0 = { start = 1, stop = 59, step = 2 }
+    v_lat = [0.5, 1.0]
+
+    [box]
+    v_ego = [70, 130]
+    dx0 = [1, 60]
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cases.base import Case, Grid, InputError, ParameterSpace, grid_from_values, parse_box
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+def inclusive_range(start: float, stop: float, step: float, where: str) -> list[float]:
+    if not (np.isfinite(start) and np.isfinite(stop) and np.isfinite(step)):
+        raise InputError(f"{where}: range bounds must be finite numbers")
+    if step <= 0:
+        raise InputError(f"{where}: step must be positive")
+    if stop < start:
+        raise InputError(f"{where}: stop below start")
+    count = int(np.floor((stop - start) / step + 1e-9)) + 1
+    if count > 10_000_000:
+        raise InputError(f"{where}: too many values ({count})")
+    return [float(start + i * step) for i in range(count)]
+
+
+def parse_values(text: str, space: ParameterSpace, name: str = "custom") -> Grid:
+    values: dict[str, list[float]] = {}
+    for item in filter(None, (s.strip() for s in text.split(";"))):
+        key, sep, rhs = item.partition("=")
+        key = key.strip()
+        if not sep:
+            raise InputError(f"grid values {item!r}: expected NAME=VALUES")
+        space[key]  # unknown names fail here, with the list of valid ones
+        try:
+            if ":" in rhs:
+                parts = [float(p) for p in rhs.split(":")]
+                if len(parts) != 3:
+                    raise InputError(f"grid values {item!r}: a range is start:stop:step")
+                values[key] = inclusive_range(*parts, where=key)
+            else:
+                values[key] = [float(v) for v in rhs.split(",") if v.strip()]
+        except ValueError:
+            raise InputError(f"grid values {item!r}: values must be numbers") from None
+    return grid_from_values(name, values, space)
+
+
+def _toml_values(raw: Any, key: str) -> list[float]:
+    if isinstance(raw, bool):
+        raise InputError(f"{key}: expected numbers, got a boolean")
+    if isinstance(raw, (int, float)):
+        return [float(raw)]
+    if isinstance(raw, list):
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in raw):
+            raise InputError(f"{key}: every value must be a number")
+        return [float(v) for v in raw]
+    if isinstance(raw, dict):
+        try:
+            return inclusive_range(float(raw["start"]), float(raw["stop"]), float(raw["step"]),
+                                   key)
+        except KeyError as missing:
+            raise InputError(f"{key}: a range needs start, stop and step ({missing} missing)") \
+                from None
+        except (TypeError, ValueError):
+            raise InputError(f"{key}: start, stop and step must be numbers") from None
+    raise InputError(f"{key}: expected a number, a list or {{start, stop, step}}")
+
+
+def load_toml(path: str) -> dict[str, Any]:
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(f"{path}: malformed TOML ({err})") from None
+    except OSError as err:
+        raise InputError(f"{path}: cannot read ({err.strerror})") from None
+
+
+def grid_from_toml(path: str, case: Case) -> Grid:
+    doc = load_toml(path)
+    table = doc.get("grid")
+    if not isinstance(table, dict):
+        raise InputError(f"{path}: no [grid] table")
+    name = table.get("name", Path(path).stem)
+    if not isinstance(name, str):
+        raise InputError(f"{path}: grid name must be a string")
+    values = {k: _toml_values(v, f"{path}: grid.{k}") for k, v in table.items() if k != "name"}
+    return grid_from_values(name, values, case.space)
+
+
+def box_from_toml(path: str, case: Case) -> dict[str, tuple[float, float]]:
+    doc = load_toml(path)
+    table = doc.get("box")
+    if not isinstance(table, dict):
+        raise InputError(f"{path}: no [box] table")
+    text = []
+    for key, raw in table.items():
+        vals = _toml_values(raw, f"{path}: box.{key}")
+        if len(vals) != 2:
+            raise InputError(f"{path}: box.{key} must be [low, high]")
+        text.append(f"{key}={vals[0]!r}:{vals[1]!r}")
+    return parse_box(",".join(text), case.space)
+
+
+def resolve_box(spec: str, case: Case) -> dict[str, tuple[float, float]]:
+    """A named box of the case, or ``NAME=LOW:HIGH,...`` (the rest keep the case's bounds)."""
+    if spec in case.boxes:
+        return dict(case.boxes[spec])
+    if "=" not in spec:
+        raise InputError(
+            f"unknown box {spec!r} for case {case.name}; named boxes: "
+            f"{', '.join(case.boxes) or 'none'}, or give NAME=LOW:HIGH,..."
+        )
+    return parse_box(spec, case.space)
+
+
+def sample_box(box: dict[str, tuple[float, float]], n: int, seed: int) -> dict[str, np.ndarray]:
+    """``n`` scrambled-Sobol points in the box (display units), reproducible by ``seed``."""
+    from scipy.stats import qmc
+
+    if n <= 0:
+        raise InputError(f"samples: {n} must be positive")
+    names = list(box)
+    lo = np.array([box[k][0] for k in names])
+    hi = np.array([box[k][1] for k in names])
+    sampler = qmc.Sobol(d=len(names), scramble=True, seed=seed)
+    m = int(np.ceil(np.log2(n)))
+    u = sampler.random_base2(m)[:n]
+    pts = lo + u * (hi - lo)
+    return {k: pts[:, i] for i, k in enumerate(names)}

@@ -1,0 +1,78 @@
+"""Writing results: atomically (a temporary file renamed into place), so a failed run leaves
+no partial file and never destroys what an earlier run wrote."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+@contextmanager
+def atomic_path(target: Path) -> Iterator[Path]:
+    """Yields a temporary path next to ``target``; renames it over ``target`` on success."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, target)
+    finally:
+        if tmp_path.exists():
+            tmp_path.unlink()
+
+
+def json_ready(obj: Any) -> Any:
+    """Plain JSON types; non-finite floats become null (JSON has no inf/NaN)."""
+    if isinstance(obj, Mapping):
+        return {str(k): json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_ready(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_ready(obj.tolist())
+    if isinstance(obj, np.generic):
+        return json_ready(obj.item())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def write_json(target: Path, obj: Any) -> None:
+    with atomic_path(target) as tmp:
+        tmp.write_text(json.dumps(json_ready(obj), indent=2) + "\n")
+
+
+def write_table(target: Path, columns: Mapping[str, np.ndarray], fmt: str) -> None:
+    """One row per scenario, Parquet or CSV."""
+    if fmt == "parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.table({k: np.asarray(v) for k, v in columns.items()})
+        with atomic_path(target) as tmp:
+            pq.write_table(table, tmp)
+        return
+    names = list(columns)
+    arrays = [np.asarray(columns[n]) for n in names]
+    n_rows = arrays[0].shape[0] if arrays else 0
+    with atomic_path(target) as tmp, tmp.open("w") as fh:
+        fh.write(",".join(names) + "\n")
+        formatters = [_formatter(a) for a in arrays]
+        for i in range(n_rows):
+            fh.write(",".join(f(a[i]) for f, a in zip(formatters, arrays)) + "\n")
+
+
+def _formatter(a: np.ndarray) -> Callable[[Any], str]:
+    if a.dtype == np.bool_:
+        return lambda x: "True" if x else "False"
+    if np.issubdtype(a.dtype, np.floating):
+        return lambda x: repr(float(x))
+    return str

@@ -1,0 +1,184 @@
+"""Plots: one scenario's trajectories over time, and crash maps of a sweep."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
+
+from cases.base import Case  # noqa: E402
+from models.base import LANE_WIDTH  # noqa: E402
+from verify.io import atomic_path  # noqa: E402
+
+TTC_DISPLAY_CAP = 6.0
+"""s, colour scale of TTC maps (larger values, including infinity, share the top colour)."""
+
+
+def plot_trace(trace: Any, measures: dict[str, Any], title: str, target: Path,
+               index: int = 0) -> None:
+    """Top view, speeds, ego acceleration, gaps and TTC over time for scenario ``index``."""
+    s = trace.series
+    t = trace.time
+    n_others = sum(1 for k in s if k.endswith("_x") and k.startswith("other"))
+    fig, axes = plt.subplots(3, 2, figsize=(12, 10), constrained_layout=True)
+    fig.suptitle(title)
+    contact_time = measures.get("contact_time", np.nan)
+    first_unsafe = measures.get("first_unsafe_time", np.nan)
+
+    def mark(ax: Any) -> None:
+        if np.isfinite(contact_time):
+            ax.axvline(contact_time, color="red", lw=1.5, label="first contact")
+        if np.isfinite(first_unsafe):
+            ax.axvline(first_unsafe, color="orange", ls="--", lw=1, label="first unsafe verdict")
+
+    ax = axes[0, 0]
+    for y in (-1.5 * LANE_WIDTH, -0.5 * LANE_WIDTH, 0.5 * LANE_WIDTH, 1.5 * LANE_WIDTH):
+        ax.axhline(y, color="0.7", lw=0.8, ls="--")
+    ax.plot(s["ego_x"][index], s["ego_y"][index], color="tab:blue", label="ego")
+    for i in range(n_others):
+        ax.plot(s[f"other{i}_x"][index], s[f"other{i}_y"][index], label=f"other {i}")
+    ax.set(xlabel="x (m)", ylabel="y (m)", title="top view (lanes dashed)")
+    ax.legend(loc="best", fontsize=8)
+
+    ax = axes[0, 1]
+    ax.plot(t, s["ego_v"][index] * 3.6, label="ego")
+    for i in range(n_others):
+        ax.plot(t, s[f"other{i}_v"][index] * 3.6, label=f"other {i}")
+    mark(ax)
+    ax.set(xlabel="t (s)", ylabel="speed (km/h)", title="longitudinal speed")
+    ax.legend(loc="best", fontsize=8)
+
+    ax = axes[1, 0]
+    ax.plot(t, s["ego_a"][index], color="tab:blue")
+    if "braking" in s:
+        braking = s["braking"][index].astype(bool)
+        ax.fill_between(t, 0, 1, where=braking, color="tab:red", alpha=0.15,
+                        transform=ax.get_xaxis_transform(), label="braking")
+    mark(ax)
+    ax.set(xlabel="t (s)", ylabel="acceleration (m/s²)", title="ego acceleration")
+    ax.legend(loc="best", fontsize=8)
+
+    ax = axes[1, 1]
+    for i in range(n_others):
+        ax.plot(t, s[f"gap{i}"][index], label=f"bumper gap {i}")
+        ax.plot(t, s[f"lat_gap{i}"][index], ls=":", label=f"lateral gap {i}")
+    ax.axhline(0, color="k", lw=0.8)
+    mark(ax)
+    ax.set(xlabel="t (s)", ylabel="m", title="gaps (negative = overlap)")
+    ax.legend(loc="best", fontsize=8)
+
+    ax = axes[2, 0]
+    for i in range(n_others):
+        ttc = np.where(np.isfinite(s[f"ttc{i}"][index]), s[f"ttc{i}"][index], np.nan)
+        ax.plot(t, ttc, label=f"TTC {i} (in path)")
+    mark(ax)
+    ax.set(xlabel="t (s)", ylabel="s", title="TTC to vehicles in the ego's path",
+           ylim=(0, 10))
+    ax.legend(loc="best", fontsize=8)
+
+    ax = axes[2, 1]
+    ax.axis("off")
+    lines = [f"{k}: {_fmt(v)}" for k, v in measures.items()
+             if k in ("contact", "contact_time", "crash_type", "impact_speed", "robustness",
+                      "min_ttc", "min_ttc_2d", "max_deceleration", "max_jerk",
+                      "first_unsafe_time")]
+    ax.text(0.0, 1.0, "\n".join(lines), va="top", family="monospace", fontsize=10)
+    _save(fig, target)
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v))
+    if isinstance(v, (float, np.floating)):
+        return f"{float(v):.3f}"
+    return str(v)
+
+
+def plot_crash_maps(case: Case, params: dict[str, np.ndarray], measures: dict[str, np.ndarray],
+                    ttc: np.ndarray, title: str, target: Path) -> None:
+    """One panel per value of the other parameters: x × y coloured by the minimum TTC,
+    crashes drawn as red cells."""
+    x_name, y_name = case.map_axes
+    panel_names = [n for n in case.space.names if n not in (x_name, y_name)]
+    keys = np.stack([params[n] for n in panel_names], axis=1) if panel_names else np.zeros((
+        len(params[x_name]), 0))
+    panels = [tuple(r) for r in np.unique(keys, axis=0)] if panel_names else [()]
+    n = len(panels)
+    cols = min(4, n)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols + 1.2, 3.0 * rows + 0.8),
+                             squeeze=False, constrained_layout=True)
+    fig.suptitle(title)
+    cmap = plt.get_cmap("viridis").copy()
+    crash_cmap = ListedColormap(["none", "#d62728"])
+    contact = np.asarray(measures["contact"], dtype=bool)
+    shown_ttc = np.minimum(np.where(np.isfinite(ttc), ttc, TTC_DISPLAY_CAP), TTC_DISPLAY_CAP)
+    image = None
+    for ax, panel in zip(axes.ravel(), panels):
+        sel = np.all(keys == np.asarray(panel), axis=1) if panel_names else np.ones(
+            len(contact), bool)
+        xs, ys = np.unique(params[x_name][sel]), np.unique(params[y_name][sel])
+        grid = np.full((ys.size, xs.size), np.nan)
+        crash = np.zeros((ys.size, xs.size))
+        xi = np.searchsorted(xs, params[x_name][sel])
+        yi = np.searchsorted(ys, params[y_name][sel])
+        grid[yi, xi] = shown_ttc[sel]
+        crash[yi, xi] = contact[sel]
+        extent = _extent(xs, ys)
+        image = ax.imshow(grid, origin="lower", aspect="auto", extent=extent, cmap=cmap,
+                          vmin=0, vmax=TTC_DISPLAY_CAP, interpolation="nearest")
+        ax.imshow(crash, origin="lower", aspect="auto", extent=extent, cmap=crash_cmap,
+                  vmin=0, vmax=1, interpolation="nearest")
+        pct = 100.0 * contact[sel].mean() if sel.any() else 0.0
+        label = ", ".join(f"{nm}={v:g} {case.space[nm].unit}" for nm, v in zip(panel_names,
+                                                                               panel))
+        ax.set_title(f"{label}\ncrashes {pct:.1f}%", fontsize=9)
+        ax.set_xlabel(f"{x_name} ({case.space[x_name].unit})")
+        ax.set_ylabel(f"{y_name} ({case.space[y_name].unit})")
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    if image is not None:
+        bar = fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.8)
+        bar.set_label(f"minimum TTC (s, ≥ {TTC_DISPLAY_CAP:g} shown as {TTC_DISPLAY_CAP:g}); "
+                      "red = crash")
+    _save(fig, target)
+
+
+def _extent(xs: np.ndarray, ys: np.ndarray) -> tuple[float, float, float, float]:
+    def edges(v: np.ndarray) -> tuple[float, float]:
+        if v.size == 1:
+            return float(v[0]) - 0.5, float(v[0]) + 0.5
+        step = float(np.min(np.diff(v)))
+        return float(v[0]) - step / 2, float(v[-1]) + step / 2
+
+    x0, x1 = edges(xs)
+    y0, y1 = edges(ys)
+    return x0, x1, y0, y1
+
+
+def plot_comparison_bars(summary: dict[str, dict[str, dict[str, Any]]], target: Path) -> None:
+    """Crash percentage per model and grid, side by side."""
+    grids = list(summary)
+    models = list(next(iter(summary.values())))
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    width = 0.8 / max(1, len(grids))
+    for j, g in enumerate(grids):
+        vals = [summary[g][m]["crash_pct"] for m in models]
+        ax.bar(np.arange(len(models)) + j * width, vals, width, label=g)
+    ax.set_xticks(np.arange(len(models)) + width * (len(grids) - 1) / 2, models)
+    ax.set_ylabel("crashes (% of scenarios)")
+    ax.legend()
+    ax.set_title("crash rate per model")
+    _save(fig, target)
+
+
+def _save(fig: Any, target: Path) -> None:
+    with atomic_path(target) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)

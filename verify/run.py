@@ -1,0 +1,240 @@
+"""What users run from Python: simulate concrete scenarios, sweep grids, with provenance.
+
+Parameters are given in the units of the case's parameter space (km/h for speeds, g for the
+leader's deceleration, m, m/s) and converted to SI once, here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from importlib import metadata
+from typing import Any
+
+import numpy as np
+
+from cases import CASES, Case, InputError
+from models import MODELS, SafetyModel
+from models.controller import Controller
+from models.ops import BACKENDS, NUMPY, Ops
+from models.profile import PROFILES, Profile
+from models.simulate import Trace, run_world, steps_for
+
+CHUNK = 50_000
+"""Scenarios per batch in long sweeps: bounds memory (no time × scenario arrays) and keeps
+the arrays cache-friendly."""
+
+
+def package_version() -> str:
+    try:
+        return metadata.version("cutin-verifier")
+    except metadata.PackageNotFoundError:  # running from a source tree
+        return "0+unknown"
+
+
+def get_case(name: str | Case) -> Case:
+    if isinstance(name, Case):
+        return name
+    if name not in CASES:
+        raise InputError(f"unknown case {name!r}; expected one of {', '.join(CASES)}")
+    return CASES[name]
+
+
+def get_model(name: str | SafetyModel, case: Case | None = None) -> SafetyModel:
+    if isinstance(name, SafetyModel):
+        model = name
+    else:
+        if name not in MODELS:
+            raise InputError(f"unknown model {name!r}; expected one of {', '.join(MODELS)}")
+        model = MODELS[name]()
+    if case is not None and case.supported_models is not None \
+            and model.name not in case.supported_models:
+        raise InputError(
+            f"model {model.name} is not run in case {case.name} "
+            f"(supported: {', '.join(case.supported_models)})"
+        )
+    return model
+
+
+def get_profile(name: str | Profile) -> Profile:
+    if isinstance(name, Profile):
+        return name
+    if name not in PROFILES:
+        raise InputError(f"unknown profile {name!r}; expected one of {', '.join(PROFILES)}")
+    return PROFILES[name]
+
+
+def model_names(spec: str, case: Case) -> list[str]:
+    """``all`` or a comma-separated list of model names."""
+    if spec == "all":
+        return [m for m in MODELS if case.supported_models is None or m in case.supported_models]
+    names = [s.strip() for s in spec.split(",") if s.strip()]
+    for n in names:
+        get_model(n, case)
+    return names
+
+
+@dataclass
+class SimResult:
+    """Measures per scenario (arrays), the trace if asked, and where the numbers come from."""
+
+    measures: dict[str, np.ndarray]
+    params: dict[str, np.ndarray]
+    trace: Trace | None
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def row(self, i: int = 0) -> dict[str, Any]:
+        return {k: _scalar(v[i]) for k, v in self.measures.items()}
+
+
+def _scalar(x: Any) -> Any:
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
+
+
+def provenance(case: Case, model: SafetyModel, profile: Profile, freq: float,
+               n_steps: int | None, **extra: Any) -> dict[str, Any]:
+    return {
+        "package": "cutin-verifier",
+        "version": package_version(),
+        "case": case.name,
+        "model": model.name,
+        "model_params": dataclasses.asdict(model.params)  # type: ignore[attr-defined]
+        if dataclasses.is_dataclass(getattr(model, "params", None)) else {},
+        "profile": profile.name,
+        "dt": 1.0 / freq,
+        "steps": n_steps,
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+        **extra,
+    }
+
+
+def simulate(
+    case: str | Case,
+    model: str | SafetyModel,
+    params: Mapping[str, Any],
+    *,
+    profile: str | Profile = "default",
+    backend: str | Ops = "numpy",
+    freq: float = 10.0,
+    horizon: float | None = None,
+    trace: bool = False,
+    retire: bool = True,
+    chunk: int = CHUNK,
+    progress: Callable[[int, int], None] | None = None,
+) -> SimResult:
+    """Closed-loop simulation of concrete scenarios (arrays of equal length, display units).
+
+    ``freq``: control and sample rate (Hz; the ``jrc`` profile runs at the reference's 10 Hz).
+    ``horizon``: simulated time in s for the ``default`` profile (the case's default if None).
+    """
+    c = get_case(case)
+    m = get_model(model, c)
+    prof = get_profile(profile)
+    ops = BACKENDS[backend] if isinstance(backend, str) else backend
+    if not (np.isfinite(freq) and freq > 0):
+        raise InputError(f"freq: {freq!r} Hz must be a positive number")
+    if prof.world == "reference" and freq != 10.0:
+        raise InputError("the jrc profile runs at the reference's 10 Hz (dt = 0.1 s)")
+    display = c.space.validate(params)
+    n = next(iter(display.values())).shape[0]
+    n_steps = None if prof.world == "reference" else steps_for(horizon or c.horizon, freq)
+    if horizon is not None and not (np.isfinite(horizon) and horizon > 0):
+        raise InputError(f"horizon: {horizon!r} s must be a positive number")
+    if ops is not NUMPY and prof.world == "reference":
+        raise InputError("the jrc profile runs with the numpy backend only")
+    controller = Controller(m, prof, freq)
+    parts: list[dict[str, np.ndarray]] = []
+    traces: list[Trace] = []
+    step = n if (trace or ops is not NUMPY) else max(1, chunk)
+    for start in range(0, n, step):
+        sel = slice(start, min(n, start + step))
+        disp = {k: v[sel] for k, v in display.items()}
+        theta = c.space.to_si(disp)
+        world = c.build(ops, prof, m, theta, disp, freq, n_steps or 0)
+        measures, tr = run_world(world, controller, prof, ops=ops, record=trace, retire=retire)
+        parts.append(measures)
+        if tr is not None:
+            traces.append(tr)
+        if progress is not None:
+            progress(sel.stop, n)
+    merged = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    prov = provenance(c, m, prof, freq, n_steps, backend=getattr(ops, "name", str(ops)))
+    return SimResult(measures=merged, params=display, trace=traces[0] if traces else None,
+                     provenance=prov)
+
+
+def headline_ttc(measures: Mapping[str, np.ndarray], profile: Profile) -> np.ndarray:
+    """The TTC a sweep summarises: the reference's capped 2-D TTC in ``jrc``, the 1-D TTC to
+    vehicles in the ego's path in ``default``."""
+    return measures["min_ttc_2d"] if profile.ttc2d_capped else measures["min_ttc"]
+
+
+def summarize(measures: Mapping[str, np.ndarray], profile: Profile) -> dict[str, Any]:
+    """n, crashes, crash %, minimum-TTC mean and standard deviation (over finite values)."""
+    contact = np.asarray(measures["contact"], dtype=bool)
+    n = int(contact.shape[0])
+    ttc = np.asarray(headline_ttc(measures, profile), dtype=np.float64)
+    finite = ttc[np.isfinite(ttc)]
+    return {
+        "n": n,
+        "crashes": int(contact.sum()),
+        "crash_pct": 100.0 * float(contact.sum()) / n if n else 0.0,
+        "min_ttc_mean": float(finite.mean()) if finite.size else None,
+        "min_ttc_std": float(finite.std()) if finite.size else None,
+        "min_ttc_finite": int(finite.size),
+    }
+
+
+@dataclass
+class SweepResult:
+    case: str
+    grid: str
+    profile: str
+    params: dict[str, np.ndarray]
+    measures: dict[str, dict[str, np.ndarray]]
+    """Per model: measure arrays aligned with ``params``."""
+    summary: dict[str, dict[str, Any]]
+    seconds: dict[str, float]
+    provenance: dict[str, Any]
+
+
+def sweep(
+    case: str | Case,
+    points: Mapping[str, Any],
+    models: list[str],
+    *,
+    grid_name: str = "custom",
+    profile: str | Profile = "default",
+    freq: float = 10.0,
+    horizon: float | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> SweepResult:
+    c = get_case(case)
+    prof = get_profile(profile)
+    display = c.space.validate(points)
+    measures, summary, seconds = {}, {}, {}
+    prov: dict[str, Any] = {}
+    model_params: dict[str, Any] = {}
+    for name in models:
+        t0 = time.perf_counter()
+
+        def report(done: int, total: int, _name: str = name) -> None:
+            if progress is not None:
+                progress(_name, done, total)
+
+        res = simulate(c, name, display, profile=prof, freq=freq, horizon=horizon,
+                       progress=report)
+        seconds[name] = time.perf_counter() - t0
+        measures[name] = res.measures
+        summary[name] = summarize(res.measures, prof)
+        prov = {k: v for k, v in res.provenance.items() if k not in ("model", "model_params")}
+        model_params[name] = res.provenance["model_params"]
+    prov["grid"] = grid_name
+    prov["models"] = model_params
+    return SweepResult(c.name, grid_name, prof.name, display, measures, summary, seconds, prov)
