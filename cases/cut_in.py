@@ -132,7 +132,8 @@ class CutIn(Case):
         return world
 
 
-def _reference_lateral(v_lat: float, iterations: int, freq: int) -> tuple[np.ndarray, ...]:
+def _reference_lateral(v_lat: float, iterations: int,
+                       freq: int) -> tuple[np.ndarray, np.ndarray, int]:
     """Reference lateral profile (ramp, junction, main) for one lateral speed value."""
     y0 = np.float64(1.6 + 1.9)  # init_pos_c[1] = 1.6 + width
     lateral_speed = -v_lat
@@ -147,7 +148,7 @@ def _reference_lateral(v_lat: float, iterations: int, freq: int) -> tuple[np.nda
     main_pos = main.cumsum() / freq + y0
     y = np.concatenate([ramp_pos, main_pos])
     vy = np.concatenate([ramp, [lateral_speed], main])
-    return y, vy, np.int64(ramp.shape[0])
+    return y, vy, int(ramp.shape[0])
 
 
 def _reference_offsets(speed: float, n_ramp: int, iterations: int, freq: int) -> np.ndarray:
@@ -238,7 +239,9 @@ CASE = CutIn(
     space=SPACE,
     grids=GRIDS,
     map_axes=("dx0", "v_lat"),
-    boxes={"jrc": {"v_ego": (20.0, 130.0), "v_cut": (10.0, 100.0), "dx0": (1.0, 119.0), "v_lat": (0.0, 1.7)}},
+    # The hull of the two reference grids: the logical scenario of the JRC comparison.
+    boxes={"jrc": {"v_ego": (20.0, 130.0), "v_cut": (10.0, 100.0), "dx0": (1.0, 119.0),
+                   "v_lat": (0.0, 1.7)}},
     horizon=36.0,
 )
 

@@ -43,7 +43,7 @@ class CCParams:
     max_decel: float = 0.774 * GRAVITY
     """m/s², 0.774 g, R157 Annex 4 App. 3 (reference CC_max_deceleration)."""
     critical_ttc: float = 2.0
-    """s, TTC at which the driver starts to react (R157 Annex 4 App. 3; reference CC_critical_ttc)."""
+    """s, TTC at which the driver reacts (R157 Annex 4 App. 3; reference CC_critical_ttc)."""
     ego_to_marking: float = 0.8
     """m, e: the ego's side to its lane marking when centred ((3.5 − 1.9)/2)."""
     perception_offset: float = 0.72

@@ -13,7 +13,7 @@ A comparison returns a :class:`BoolInterval`, a three-valued truth per element (
 
 from __future__ import annotations
 
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -129,22 +129,22 @@ class Interval:
         return Interval(np.maximum(_down(np.sqrt(lo)), 0.0), _up(np.sqrt(hi)))
 
     # -- comparisons: three-valued ------------------------------------------------------------
-    def __lt__(self, other: IntervalLike) -> BoolInterval:  # type: ignore[override]
+    def __lt__(self, other: IntervalLike) -> BoolInterval:
         o = as_interval(other)
         return BoolInterval(self.lo < o.hi, self.hi >= o.lo)
 
-    def __le__(self, other: IntervalLike) -> BoolInterval:  # type: ignore[override]
+    def __le__(self, other: IntervalLike) -> BoolInterval:
         o = as_interval(other)
         return BoolInterval(self.lo <= o.hi, self.hi > o.lo)
 
-    def __gt__(self, other: IntervalLike) -> BoolInterval:  # type: ignore[override]
+    def __gt__(self, other: IntervalLike) -> BoolInterval:
         return as_interval(other) < self
 
-    def __ge__(self, other: IntervalLike) -> BoolInterval:  # type: ignore[override]
+    def __ge__(self, other: IntervalLike) -> BoolInterval:
         return as_interval(other) <= self
 
 
-IntervalLike = Union[Interval, float, int, np.floating, FloatArray]
+IntervalLike = Interval | float | int | np.floating | FloatArray
 
 
 def as_interval(x: Any) -> Interval:
@@ -204,7 +204,7 @@ class BoolInterval:
         return f"BoolInterval(can_true={self.can_true!r}, can_false={self.can_false!r})"
 
 
-BoolLike = Union[BoolInterval, bool, BoolArray]
+BoolLike = BoolInterval | bool | BoolArray
 
 
 def as_bool_interval(x: Any) -> BoolInterval:

@@ -108,7 +108,7 @@ class RSS(SafetyModel):
         return Assessment(unsafe=unsafe, demand=self.params.max_decel)
 
     def following_distance(self, speed: Value, profile: Profile = DEFAULT) -> Value:
-        """m: default = d_lon(v, v); jrc = the reference's RSS_distance (leader braking during ρ)."""
+        """m: default d_lon(v, v); jrc the reference's RSS_distance (leader braking during ρ)."""
         p = self.params
         if profile.world == "reference":
             rho, a, b = p.response_time, p.max_accel, p.min_brake_rear

@@ -181,4 +181,4 @@ def _record(rows: dict[str, list[Any]], world: Any, ops: Ops, state: Any, k: int
 
 
 def steps_for(horizon: float, freq: float) -> int:
-    return int(math.ceil(horizon * freq - 1e-9))
+    return math.ceil(horizon * freq - 1e-9)

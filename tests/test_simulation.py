@@ -68,7 +68,7 @@ def test_rss_braking_ramp() -> None:
     res = simulate("car_following", "RSS", {"v_ego": [100.0], "decel": [0.5]}, trace=True)
     assert res.trace is not None
     a = res.trace["ego_a"][0]
-    first = int(round(res.measures["first_unsafe_time"][0] * 10))
+    first = round(res.measures["first_unsafe_time"][0] * 10)
     braking = np.flatnonzero(a < 0)
     assert braking[0] == first + 9  # accel of step k shows at sample k + 1
     ramp = -a[braking[0]:braking[0] + 7]

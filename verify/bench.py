@@ -71,7 +71,7 @@ def _peak_rss_mb() -> float:
 
 def _time_single(repeat: int) -> tuple[float, int, dict[str, dict[str, int]]]:
     best = np.inf
-    total, crashes = 0, {}
+    total, crashes = 0, dict[str, dict[str, int]]()
     for _ in range(repeat):
         t0 = time.perf_counter()
         total, crashes = _collect([run_task(t) for t in _tasks(1)])
@@ -82,7 +82,7 @@ def _time_single(repeat: int) -> tuple[float, int, dict[str, dict[str, int]]]:
 def _time_parallel(repeat: int, processes: int) -> tuple[float, int, dict[str, dict[str, int]]]:
     ctx = multiprocessing.get_context("fork")
     best = np.inf
-    total, crashes = 0, {}
+    total, crashes = 0, dict[str, dict[str, int]]()
     for _ in range(repeat):
         t0 = time.perf_counter()
         with ctx.Pool(processes) as pool:

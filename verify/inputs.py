@@ -59,7 +59,7 @@ def parse_values(text: str, space: ParameterSpace, name: str = "custom") -> Grid
                 parts = [float(p) for p in rhs.split(":")]
                 if len(parts) != 3:
                     raise InputError(f"grid values {item!r}: a range is start:stop:step")
-                values[key] = inclusive_range(*parts, where=key)
+                values[key] = inclusive_range(parts[0], parts[1], parts[2], where=key)
             else:
                 values[key] = [float(v) for v in rhs.split(",") if v.strip()]
         except ValueError:

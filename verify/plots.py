@@ -8,13 +8,13 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import ListedColormap  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.colors import ListedColormap
 
-from cases.base import Case  # noqa: E402
-from models.base import LANE_WIDTH  # noqa: E402
-from verify.io import atomic_path  # noqa: E402
+from cases.base import Case
+from models.base import LANE_WIDTH
+from verify.io import atomic_path
 
 TTC_DISPLAY_CAP = 6.0
 """s, colour scale of TTC maps (larger values, including infinity, share the top colour)."""

@@ -28,6 +28,9 @@ CHUNK = 50_000
 the arrays cache-friendly."""
 
 
+REFERENCE_CHUNK = 10_000
+
+
 def package_version() -> str:
     try:
         return metadata.version("cutin-verifier")
@@ -152,6 +155,10 @@ def simulate(
     parts: list[dict[str, np.ndarray]] = []
     traces: list[Trace] = []
     step = n if (trace or ops is not NUMPY) else max(1, chunk)
+    if prof.world == "reference":
+        # The reference's profiles are tables per distinct parameter value: bounded chunks
+        # keep them small when the values are continuous (random points in a box).
+        step = min(step, REFERENCE_CHUNK)
     for start in range(0, n, step):
         sel = slice(start, min(n, start + step))
         disp = {k: v[sel] for k, v in display.items()}

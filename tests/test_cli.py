@@ -1,0 +1,147 @@
+"""The command line: JSON contracts, outputs, and bad input (one line, exit 2, no files)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from verify.cli import main
+
+SIM = ["simulate", "cut_in", "--model", "RSS", "--v-ego", "90", "--v-cut", "40", "--dx0", "21",
+       "--v-lat", "1.0"]
+
+
+def run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    code = main(args)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_simulate_json_contract(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run([*SIM, "--json"], capsys)
+    assert code == 0
+    data = json.loads(out)
+    for key in ("contact", "contact_time", "crash_type", "impact_speed", "min_gap", "min_ttc",
+                "max_deceleration"):
+        assert key in data
+    assert data["contact"] is True and data["crash_type"] == 2 and data["min_gap"] < 0
+    assert data["provenance"]["profile"] == "default"
+
+
+def test_simulate_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    png = tmp_path / "trace.png"
+    code, out, _ = run([*SIM, "--plot", str(png)], capsys)
+    assert code == 0 and "CONTACT" in out
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_sweep_json_contract_and_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(["sweep", "cut_in", "--grid", "jrc-low", "--model", "RSS,Reg157",
+                        "--profile", "jrc", "--out", str(tmp_path), "--format", "csv", "--json"],
+                       capsys)
+    assert code == 0
+    data = json.loads(out)
+    assert (data["case"], data["grid"], data["profile"]) == ("cut_in", "jrc-low", "jrc")
+    rss = data["models"]["RSS"]
+    assert {"n", "crashes", "crash_pct", "min_ttc_mean", "min_ttc_std"} <= set(rss)
+    assert rss["n"] == 15930 and rss["crashes"] == 880  # the reference's count
+    rows = Path(data["files"]["rows"]).read_text().splitlines()
+    assert len(rows) == 1 + 2 * 15930
+    assert Path(data["files"]["crash_map_RSS"]).stat().st_size > 10_000
+
+
+def test_sweep_user_grid_inline_and_toml(tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(["sweep", "cut_in", "--values",
+                        "v_ego=90;v_cut=40;dx0=1:41:20;v_lat=0.5,1.0", "--model", "FSM",
+                        "--json"], capsys)
+    assert code == 0 and json.loads(out)["models"]["FSM"]["n"] == 6
+    toml = tmp_path / "grid.toml"
+    toml.write_text('[grid]\nname = "mine"\nv_ego = [70, 90]\nv_cut = 40\n'
+                    'dx0 = { start = 1, stop = 21, step = 10 }\nv_lat = [1.0]\n')
+    code, out, _ = run(["sweep", "cut_in", "--grid-file", str(toml), "--model", "RSS",
+                        "--json"], capsys)
+    data = json.loads(out)
+    assert code == 0 and data["grid"] == "mine" and data["models"]["RSS"]["n"] == 6
+
+
+def test_sweep_box_samples(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(["sweep", "cut_in", "--box", "v_ego=70:130,v_lat=0.5:1.5", "--samples",
+                        "64", "--seed", "3", "--model", "CC_human_driver", "--json"], capsys)
+    assert code == 0 and json.loads(out)["models"]["CC_human_driver"]["n"] == 64
+
+
+BAD = [
+    (["simulate", "cut_inn", "--model", "RSS"], "cut_inn"),
+    (["simulate", "cut_in", "--model", "XYZ", "--v-ego", "90", "--v-cut", "40", "--dx0", "21",
+      "--v-lat", "1"], "XYZ"),
+    ([*SIM, "--profile", "fast"], "fast"),
+    (["simulate", "cut_in", "--model", "RSS", "--v-ego", "90", "--v-cut", "40", "--dx0", "21"],
+     "--v-lat"),
+    (["simulate", "cut_in", "--model", "RSS", "--v-ego", "abc", "--v-cut", "40", "--dx0", "21",
+      "--v-lat", "1"], "abc"),
+    (["simulate", "cut_in", "--model", "RSS", "--v-ego", "nan", "--v-cut", "40", "--dx0", "21",
+      "--v-lat", "1"], "v_ego"),
+    (["simulate", "cut_in", "--model", "RSS", "--v-ego", "90", "--v-cut", "inf", "--dx0", "21",
+      "--v-lat", "1"], "v_cut"),
+    (["simulate", "cut_in", "--model", "RSS", "--v-ego", "-5", "--v-cut", "40", "--dx0", "21",
+      "--v-lat", "1"], "v_ego"),
+    (["simulate", "cut_in", "--model", "RSS", "--v-ego", "90", "--v-cut", "40", "--dx0", "-1",
+      "--v-lat", "1"], "dx0"),
+    (["simulate", "cut_in", "--model", "RSS", "--v-ego", "90", "--v-cut", "40", "--dx0", "21",
+      "--v-lat", "7"], "v_lat"),
+    (["simulate", "car_following", "--model", "Reg157", "--v-ego", "90", "--decel", "0.5"],
+     "Reg157"),
+    (["simulate", "cut_in", "--model", "RSS", "--v-ego", "90", "--v-cut", "40", "--dx0", "21",
+      "--v-lat", "1", "--decel", "0.3"], "--decel"),
+    (["sweep", "cut_in", "--grid", "jrc-huge"], "jrc-huge"),
+    (["sweep", "cut_in", "--values", "v_ego=90;v_cut=x;dx0=1;v_lat=1"], "v_cut"),
+    (["sweep", "cut_in", "--box", "v_ego=130:70"], "v_ego"),
+    ([*SIM, "--dt", "0"], "--dt"),
+]
+
+
+@pytest.mark.parametrize("args,culprit", BAD)
+def test_bad_input_is_one_line_exit_2(args: list[str], culprit: str,
+                                      capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as info:
+        raise SystemExit(main(args))
+    _, err = capsys.readouterr()
+    assert info.value.code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert culprit in lines[0]
+    assert "Traceback" not in err
+
+
+def test_malformed_toml_writes_nothing_and_keeps_old_files(tmp_path: Path,
+                                                          capsys: pytest.CaptureFixture[str]
+                                                          ) -> None:
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    old = out_dir / "cut_in_mine_default.parquet"
+    old.write_bytes(b"earlier results")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[grid\nv_ego = [70, 90\n")
+    code, _, err = run(["sweep", "cut_in", "--grid-file", str(bad), "--out", str(out_dir)],
+                       capsys)
+    assert code == 2 and "malformed TOML" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in out_dir.iterdir()) == [old.name]
+    assert old.read_bytes() == b"earlier results"
+    missing = tmp_path / "grid_missing.toml"
+    missing.write_text('[grid]\nv_ego = [70]\nv_cut = [40]\ndx0 = [1]\n')
+    code, _, err = run(["sweep", "cut_in", "--grid-file", str(missing)], capsys)
+    assert code == 2 and "v_lat" in err
+
+
+def test_no_traceback_from_the_installed_command() -> None:
+    proc = subprocess.run([sys.executable, "-m", "verify.cli", "simulate", "cut_in", "--model",
+                           "RSS", "--v-ego", "90", "--v-cut", "40", "--dx0", "21", "--v-lat",
+                           "nan"], capture_output=True, text=True, check=False)
+    assert proc.returncode == 2
+    assert proc.stdout == ""
+    assert proc.stderr.count("\n") == 1 and "v_lat" in proc.stderr
