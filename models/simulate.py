@@ -27,8 +27,10 @@ class Trace:
 
     time: np.ndarray
     series: dict[str, np.ndarray] = field(default_factory=dict)
-    """ego_x, ego_y, ego_v, ego_a, otherI_x, otherI_y, otherI_v, gapI, lat_gapI, ttcI,
-    unsafe, braking (per sample)."""
+    """Per sample: ego_x, ego_y, ego_v, ego_a (m, m/s, m/s²), otherI_x, otherI_y, otherI_v,
+    otherI_a for every other vehicle I, gapI, lat_gapI, ttcI, and the controller's unsafe and
+    braking flags.  In the default profile a run ends at its first contact: samples after
+    ``contact_time`` are not physics."""
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.series[name]
@@ -141,10 +143,13 @@ def run_world(
         n_samples = len(rows["ego_v"])
         rows.setdefault("unsafe", []).append(np.zeros(like.shape, bool))
         rows.setdefault("braking", []).append(np.zeros(like.shape, bool))
-        trace = Trace(
-            time=np.arange(n_samples) / freq,
-            series={name: np.stack(vals, axis=1) for name, vals in rows.items()},
-        )
+        series = {name: np.stack(vals, axis=1) for name, vals in rows.items()}
+        for name in [n for n in series if n.startswith("other") and n.endswith("_v")]:
+            # The other vehicles' mean acceleration over each step (last sample repeated).
+            speed = series[name]
+            accel = np.diff(speed, axis=1) * freq
+            series[name[:-2] + "_a"] = np.concatenate([accel, accel[:, -1:]], axis=1)
+        trace = Trace(time=np.arange(n_samples) / freq, series=series)
     return results, trace
 
 

@@ -178,7 +178,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         title = (f"{case.name}, {model.name} ({profile.name}): "
                  + ", ".join(f"{k}={v[0]:g} {case.space[k].unit}"
                              for k, v in res.params.items()))
-        plot_trace(res.trace, row, title, Path(args.plot))
+        end = row["contact_time"] if profile.stop_at_contact else None
+        plot_trace(res.trace, row, title, Path(args.plot), end_time=end)
         out["plot"] = args.plot
     if args.json:
         print(json.dumps(json_ready(out)))

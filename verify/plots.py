@@ -21,10 +21,14 @@ TTC_DISPLAY_CAP = 6.0
 
 
 def plot_trace(trace: Any, measures: dict[str, Any], title: str, target: Path,
-               index: int = 0) -> None:
-    """Top view, speeds, ego acceleration, gaps and TTC over time for scenario ``index``."""
-    s = trace.series
-    t = trace.time
+               index: int = 0, end_time: float | None = None) -> None:
+    """Top view, speeds, ego acceleration, gaps and TTC over time for scenario ``index``;
+    ``end_time``: where the run ended (the default profile stops at the first contact)."""
+    keep = slice(None)
+    if end_time is not None and np.isfinite(end_time):
+        keep = slice(0, int(np.searchsorted(trace.time, end_time + 1e-9)) + 1)
+    s = {k: v[:, keep] for k, v in trace.series.items()}
+    t = trace.time[keep]
     n_others = sum(1 for k in s if k.endswith("_x") and k.startswith("other"))
     fig, axes = plt.subplots(3, 2, figsize=(12, 10), constrained_layout=True)
     fig.suptitle(title)
@@ -40,16 +44,17 @@ def plot_trace(trace: Any, measures: dict[str, Any], title: str, target: Path,
     ax = axes[0, 0]
     for y in (-1.5 * LANE_WIDTH, -0.5 * LANE_WIDTH, 0.5 * LANE_WIDTH, 1.5 * LANE_WIDTH):
         ax.axhline(y, color="0.7", lw=0.8, ls="--")
-    ax.plot(s["ego_x"][index], s["ego_y"][index], color="tab:blue", label="ego")
+    ax.plot(s["ego_x"][index], s["ego_y"][index], color="C0", label="ego")
     for i in range(n_others):
-        ax.plot(s[f"other{i}_x"][index], s[f"other{i}_y"][index], label=f"other {i}")
+        ax.plot(s[f"other{i}_x"][index], s[f"other{i}_y"][index], color=f"C{i + 1}",
+                label=f"other {i}")
     ax.set(xlabel="x (m)", ylabel="y (m)", title="top view (lanes dashed)")
     ax.legend(loc="best", fontsize=8)
 
     ax = axes[0, 1]
-    ax.plot(t, s["ego_v"][index] * 3.6, label="ego")
+    ax.plot(t, s["ego_v"][index] * 3.6, color="C0", label="ego")
     for i in range(n_others):
-        ax.plot(t, s[f"other{i}_v"][index] * 3.6, label=f"other {i}")
+        ax.plot(t, s[f"other{i}_v"][index] * 3.6, color=f"C{i + 1}", label=f"other {i}")
     mark(ax)
     ax.set(xlabel="t (s)", ylabel="speed (km/h)", title="longitudinal speed")
     ax.legend(loc="best", fontsize=8)
@@ -79,7 +84,7 @@ def plot_trace(trace: Any, measures: dict[str, Any], title: str, target: Path,
         ax.plot(t, ttc, label=f"TTC {i} (in path)")
     mark(ax)
     ax.set(xlabel="t (s)", ylabel="s", title="TTC to vehicles in the ego's path",
-           ylim=(0, 10))
+           ylim=(0, 10), xlim=(t[0], t[-1]))
     ax.legend(loc="best", fontsize=8)
 
     ax = axes[2, 1]
