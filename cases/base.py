@@ -20,6 +20,9 @@ from models.profile import Profile
 
 F64 = NDArray[np.float64]
 
+REFERENCE_FREQ = 10.0
+"""Hz, the JRC reference's sample rate (global_parameters.freq)."""
+
 
 class InputError(ValueError):
     """Bad user input: the message names the culprit (the CLI prints it on one line)."""
@@ -160,11 +163,23 @@ class Case:
 
     def build(self, ops: Ops, profile: Profile, model: SafetyModel, theta: dict[str, Any],
               display: dict[str, F64] | None, freq: float, n_steps: int) -> Any:
+        """The world of ``profile`` for the scenarios ``theta`` (SI) / ``display``."""
         if profile.world == "reference":
             if display is None:
                 raise InputError("the jrc profile needs display-unit parameters")
-            return self.build_reference(model, theta, display, freq)
-        return self.build_default(ops, model, theta, freq, n_steps)
+            if freq != REFERENCE_FREQ:
+                raise InputError("the jrc profile runs at the reference's 10 Hz (dt = 0.1 s)")
+            world = self.build_reference(model, theta, display, freq)
+            world.has_fuzzy = bool(model.diagnostics)
+            world.stops_runs = model.stops_runs(profile)
+            return world
+        world = self.build_default(ops, model, theta, freq, n_steps)
+        if ops.exact:
+            # Batch compaction rebuilds the same world for the scenarios still running.
+            world.rebuild = lambda keep: self.build(
+                ops, profile, model, {k: v[keep] for k, v in theta.items()}, None, freq, n_steps
+            )
+        return world
 
 
 def parse_box(text: str, space: ParameterSpace) -> dict[str, tuple[float, float]]:

@@ -65,14 +65,10 @@ class CarFollowing(Case):
         )
         return ExactWorld(
             ego_speed0=v0, plan_speed=v0, others=[leader], n_steps=n_steps, freq=freq,
-            rebuild=lambda keep: self.build_default(
-                ops, model, {n: v[keep] for n, v in theta.items()}, freq, n_steps),
         )
 
     def build_reference(self, model: SafetyModel, theta: dict[str, Any],
                         display: dict[str, Any], freq: float) -> ReferenceWorld:
-        if freq != 10:
-            raise ValueError("the jrc profile runs at the reference's 10 Hz")
         f = 10
         shape = VehicleShape()
         v = np.asarray(display["v_ego"], dtype=np.float64) / 3.6
@@ -95,8 +91,6 @@ class CarFollowing(Case):
             last_sample=np.full(v.shape[0], REFERENCE_ITERATIONS - 1, dtype=np.int64),
             freq=float(f),
             ego_shape=shape,
-            has_fuzzy=bool(model.diagnostics),
-            stops_runs=model.stops_runs(JRC),
             end_at_rest=True,
             end_at_contact=True,
         )

@@ -20,7 +20,6 @@ import numpy as np
 from cases.base import Case, Grid, Parameter, ParameterSpace, float_range
 from models.base import LANE_WIDTH, SafetyModel, VehicleShape
 from models.ops import Ops, Value
-from models.profile import JRC
 from models.reference_world import (
     ReferenceTrack,
     ReferenceWorld,
@@ -120,16 +119,11 @@ class CutIn(Case):
         )
         return ExactWorld(
             ego_speed0=v_ego, plan_speed=v_ego, others=[cut_in], n_steps=n_steps, freq=freq,
-            rebuild=lambda keep: self.build_default(
-                ops, model, {n: v[keep] for n, v in theta.items()}, freq, n_steps),
         )
 
     def build_reference(self, model: SafetyModel, theta: dict[str, Any],
                         display: dict[str, Any], freq: float) -> ReferenceWorld:
-        world = reference_cut_in_world(display, freq)
-        world.has_fuzzy = bool(model.diagnostics)
-        world.stops_runs = model.stops_runs(JRC)
-        return world
+        return reference_cut_in_world(display, freq)
 
 
 def _reference_lateral(v_lat: float, iterations: int,
@@ -161,8 +155,6 @@ def _reference_offsets(speed: float, n_ramp: int, iterations: int, freq: int) ->
 
 def reference_cut_in_world(display: dict[str, Any], freq: float) -> ReferenceWorld:
     """The reference comparison's cut-in (utility/comparison_cut_in.py semantics)."""
-    if freq != REFERENCE_FREQ:
-        raise ValueError("the jrc profile runs at the reference's 10 Hz")
     iterations, f = REFERENCE_ITERATIONS, REFERENCE_FREQ
     shape = VehicleShape()
     ego_kmh = np.asarray(display["v_ego"], dtype=np.float64)

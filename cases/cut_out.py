@@ -110,16 +110,12 @@ class CutOut(Case):
         )
         world = ExactWorld(
             ego_speed0=v0, plan_speed=v0, others=[leader, stopped], n_steps=n_steps, freq=freq,
-            rebuild=lambda keep: self.build_default(
-                ops, model, {n: v[keep] for n, v in theta.items()}, freq, n_steps),
         )
         world.extra = {"leader_crash": np.asarray(crashes)} if ops.exact else {}
         return world
 
     def build_reference(self, model: SafetyModel, theta: dict[str, Any],
                         display: dict[str, Any], freq: float) -> ReferenceWorld:
-        if freq != 10:
-            raise ValueError("the jrc profile runs at the reference's 10 Hz")
         f, iters = 10, REFERENCE_ITERATIONS
         shape = VehicleShape()
         v = np.asarray(display["v_ego"], dtype=np.float64) / 3.6
@@ -176,8 +172,6 @@ class CutOut(Case):
             last_sample=np.full(n, iters - 1, dtype=np.int64),
             freq=float(f),
             ego_shape=shape,
-            has_fuzzy=bool(model.diagnostics),
-            stops_runs=model.stops_runs(JRC),
             end_at_rest=True,
             extra={"leader_crash_step": crash_step},
         )

@@ -23,6 +23,7 @@ import numpy as np
 from cases import CASES, InputError
 from models import MODELS
 from models.controller import Controller
+from models.ops import NUMPY
 from models.profile import JRC
 from models.simulate import run_world
 from verify.io import json_ready
@@ -48,7 +49,7 @@ def run_task(task: tuple[str, str, int, int]) -> tuple[str, str, int, int]:
     sel = slice(part * n // parts, (part + 1) * n // parts)
     pts = {k: v[sel] for k, v in pts.items()}
     model = MODELS[model_name]()
-    world = case.build_reference(model, case.space.to_si(pts), pts, 10.0)
+    world = case.build(NUMPY, JRC, model, case.space.to_si(pts), pts, 10.0, 0)
     measures, _ = run_world(world, Controller(model, JRC, 10.0), JRC)
     return grid, model_name, int(pts["v_ego"].shape[0]), int(np.sum(measures["contact"]))
 
