@@ -172,7 +172,7 @@ class ExactWorld:
 
     def take(self, keep: Any) -> ExactWorld:
         if self.rebuild is None:
-            raise ValueError("this world cannot be compacted")
+            raise ValueError("this world cannot be compacted (build it with Case.build)")
         return self.rebuild(keep)
 
     @staticmethod

@@ -24,7 +24,7 @@ MODEL_NAMES = list(MODELS)
 
 def _numeric(model_name: str, display: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     model = MODELS[model_name]()
-    world = CASE.build_default(NUMPY, model, CASE.space.to_si(display), 10.0, N_STEPS)
+    world = CASE.build(NUMPY, DEFAULT, model, CASE.space.to_si(display), None, 10.0, N_STEPS)
     measures, _ = run_world(world, Controller(model, DEFAULT, 10.0), DEFAULT)
     return measures
 
@@ -39,7 +39,7 @@ def test_casadi_equals_numpy_at_1000_points(model_name: str) -> None:
     model = MODELS[model_name]()
     x = casadi.SX.sym("theta", len(NAMES))
     theta = {k: x[i] for i, k in enumerate(NAMES)}
-    world = CASE.build_default(CASADI, model, theta, 10.0, N_STEPS)
+    world = CASE.build(CASADI, DEFAULT, model, theta, None, 10.0, N_STEPS)
     measures, _ = run_world(world, Controller(model, DEFAULT, 10.0), DEFAULT, ops=CASADI,
                             like=x[0])
     f = casadi.Function("cut_in", [x], [measures["robustness"], measures["contact"]])
@@ -71,7 +71,7 @@ def _interval(model_name: str, lo: np.ndarray, hi: np.ndarray) -> dict[str, obje
         p = CASE.space[k]
         theta[k] = Interval(np.nextafter(p.to_si(lo[:, i]), -np.inf),
                             np.nextafter(p.to_si(hi[:, i]), np.inf))
-    world = CASE.build_default(INTERVAL, model, theta, 10.0, N_STEPS)
+    world = CASE.build(INTERVAL, DEFAULT, model, theta, None, 10.0, N_STEPS)
     measures, _ = run_world(world, Controller(model, DEFAULT, 10.0), DEFAULT, ops=INTERVAL,
                             like=theta["v_ego"])
     return measures

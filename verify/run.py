@@ -144,11 +144,11 @@ def simulate(
         raise InputError(f"freq: {freq!r} Hz must be a positive number")
     if prof.world == "reference" and freq != 10.0:
         raise InputError("the jrc profile runs at the reference's 10 Hz (dt = 0.1 s)")
+    if horizon is not None and not (np.isfinite(horizon) and horizon > 0):
+        raise InputError(f"horizon: {horizon!r} s must be a positive number")
     display = c.space.validate(params)
     n = next(iter(display.values())).shape[0]
     n_steps = None if prof.world == "reference" else steps_for(horizon or c.horizon, freq)
-    if horizon is not None and not (np.isfinite(horizon) and horizon > 0):
-        raise InputError(f"horizon: {horizon!r} s must be a positive number")
     if ops is not NUMPY and prof.world == "reference":
         raise InputError("the jrc profile runs with the numpy backend only")
     controller = Controller(m, prof, freq)
