@@ -159,7 +159,8 @@ class Case:
 
     def build_reference(self, model: SafetyModel, theta: dict[str, F64],
                         display: dict[str, F64], freq: float) -> Any:
-        raise NotImplementedError(f"case {self.name} has no jrc profile")
+        raise InputError(f"case {self.name} has no jrc profile (the reference has no such "
+                         "case)")
 
     def build(self, ops: Ops, profile: Profile, model: SafetyModel, theta: dict[str, Any],
               display: dict[str, F64] | None, freq: float, n_steps: int) -> Any:

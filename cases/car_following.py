@@ -19,7 +19,6 @@ import numpy as np
 
 from cases.base import Case, Grid, Parameter, ParameterSpace, float_range
 from cases.reference_profiles import constant_plan, reference_track
-from models import kinematics
 from models.base import SafetyModel, VehicleShape
 from models.ops import Ops, Value
 from models.profile import DEFAULT, JRC
@@ -52,10 +51,20 @@ class CarFollowing(Case):
         def speed(ops_: Ops, t: float) -> Value:
             return ops_.maximum(v0 - decel * t, 0.0)
 
+        gap0 = model.following_distance(v0, DEFAULT)
+
+        def travelled(ops_: Ops, t: float) -> Value:
+            # Constant deceleration to rest: non-decreasing in v0, non-increasing in decel.
+            def closed(v: Value, b: Value) -> Value:
+                b = ops_.maximum(b, 1e-9)
+                moving = t * b < v
+                return ops_.where(moving, v * t - 0.5 * b * t * t, v * v / (2 * b))
+
+            return ops_.monotone(closed, (v0, decel), (+1, -1))
+
         leader = ScriptedVehicle(
-            gap0=model.following_distance(v0, DEFAULT),
+            front=lambda ops_, t: gap0 + travelled(ops_, t),
             speed=speed,
-            advance=lambda ops_, t, dt: kinematics.displacement(ops_, speed(ops_, t), -decel, dt),
             lateral=lambda ops_, t: ops_.full(v0, 0.0),
             lateral_speed=lambda ops_, t: ops_.full(v0, 0.0),
             hazard_on_sight=True,

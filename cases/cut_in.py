@@ -89,37 +89,79 @@ def lateral_displacement(ops: Ops, v_lat: Value, t: float) -> Value:
     return ops.where(t < ramp_end, 0.5 * a * t * t, v_lat * t - (v_lat * v_lat) / (2 * a))
 
 
+def arrival_time(ops: Ops, v_lat: Value) -> Value:
+    """s, when the cut-in vehicle's centre reaches the ego lane's centre (1e9 for v_lat = 0):
+    v_lat/(2a) + 3.5/v_lat, non-increasing in v_lat on the case's range (v_lat < √(7a))."""
+    moving = v_lat > 0
+    safe = ops.where(moving, v_lat, 1.0)
+    return ops.where(moving, safe / (2 * LATERAL_ACCEL) + LANE_WIDTH / safe, 1e9)
+
+
+def cut_in_vehicle(ops: Ops, theta: dict[str, Any], braking: tuple[Value, Value] | None = None
+                   ) -> ScriptedVehicle:
+    """The cut-in vehicle of spec/models.md in closed form; ``braking`` = (a_brake m/s²,
+    t_brake s): once its centre is in the ego lane it brakes at a_brake for t_brake
+    (cut_in_brake)."""
+    v_ego, v_cut, dx0, v_lat = theta["v_ego"], theta["v_cut"], theta["dx0"], theta["v_lat"]
+    y0 = LANE_WIDTH
+    a = LATERAL_ACCEL
+
+    def lateral(ops_: Ops, t: float) -> Value:
+        return ops_.monotone(
+            lambda v: y0 - ops_.minimum(lateral_displacement(ops_, v, t), y0), (v_lat,), (-1,)
+        )
+
+    def lateral_speed(ops_: Ops, t: float) -> Value:
+        moving = lateral_displacement(ops_, v_lat, t) < y0
+        return -ops_.where(moving, ops_.minimum(a * t, v_lat), 0.0)
+
+    settled = lambda ops_, t: ops_.logical_not(  # noqa: E731
+        lateral_displacement(ops_, v_lat, t) < y0)
+    if braking is None:
+        return ScriptedVehicle(
+            # Both cars keep their planned speed until the reference instant v_lat/a, when the
+            # gap is dx0: at t the cut-in's rear is dx0 + v_ego·t0 + v_cut·(t − t0) from the
+            # ego's start (each speed appears once: tight intervals).
+            front=lambda ops_, t: dx0 + v_ego * (v_lat / a) + v_cut * (t - v_lat / a),
+            speed=lambda ops_, t: v_cut,
+            lateral=lateral,
+            lateral_speed=lateral_speed,
+            lateral_settled=settled,
+            name="cut_in",
+        )
+    a_brake, t_brake = braking
+
+    def braked(ops_: Ops, t: float, v: Value, b: Value, tb: Value, vl: Value) -> tuple[
+            Value, Value]:
+        """(distance covered since t = 0, speed) with braking b for tb from the arrival."""
+        arrive = arrival_time(ops_, vl)
+        stop_after = ops_.minimum(tb, v / ops_.maximum(b, 1e-9))
+        u = ops_.clip(t - arrive, 0.0, stop_after)  # time spent braking so far
+        w = ops_.maximum(t - arrive - stop_after, 0.0)  # time since the braking ended
+        return v * t - b * (0.5 * u * u + u * w), ops_.maximum(v - b * u, 0.0)
+
+    # Both closed forms are non-decreasing in v_cut and non-increasing in a_brake, t_brake and
+    # v_lat (an earlier arrival brakes earlier).
+    signs = (+1, -1, -1, -1)
+    args = (v_cut, a_brake, t_brake, v_lat)
+    return ScriptedVehicle(
+        front=lambda ops_, t: dx0 + (v_ego - v_cut) * (v_lat / a) + ops_.monotone(
+            lambda *x: braked(ops_, t, *x)[0], args, signs),
+        speed=lambda ops_, t: ops_.monotone(lambda *x: braked(ops_, t, *x)[1], args, signs),
+        lateral=lateral,
+        lateral_speed=lateral_speed,
+        lateral_settled=settled,
+        constant_speed=False,
+        name="cut_in",
+    )
+
+
 class CutIn(Case):
     def build_default(self, ops: Ops, model: SafetyModel, theta: dict[str, Any],
                       freq: float, n_steps: int) -> ExactWorld:
-        v_ego, v_cut, dx0, v_lat = theta["v_ego"], theta["v_cut"], theta["dx0"], theta["v_lat"]
-        y0 = LANE_WIDTH
-        a = LATERAL_ACCEL
-
-        def lateral(ops_: Ops, t: float) -> Value:
-            return ops_.monotone(
-                lambda v: y0 - ops_.minimum(lateral_displacement(ops_, v, t), y0), (v_lat,), (-1,)
-            )
-
-        def lateral_speed(ops_: Ops, t: float) -> Value:
-            moving = lateral_displacement(ops_, v_lat, t) < y0
-            return -ops_.where(moving, ops_.minimum(a * t, v_lat), 0.0)
-
-        cut_in = ScriptedVehicle(
-            # Both cars keep their planned speed until the reference instant v_lat/a.
-            gap0=dx0 + (v_ego - v_cut) * (v_lat / a),
-            speed=lambda ops_, t: v_cut,
-            advance=lambda ops_, t, dt: v_cut * dt,
-            lateral=lateral,
-            lateral_speed=lateral_speed,
-            lateral_settled=lambda ops_, t: ops_.logical_not(
-                lateral_displacement(ops_, v_lat, t) < y0
-            ),
-            name="cut_in",
-        )
-        return ExactWorld(
-            ego_speed0=v_ego, plan_speed=v_ego, others=[cut_in], n_steps=n_steps, freq=freq,
-        )
+        v_ego = theta["v_ego"]
+        return ExactWorld(ego_speed0=v_ego, plan_speed=v_ego, others=[cut_in_vehicle(ops, theta)],
+                          n_steps=n_steps, freq=freq)
 
     def build_reference(self, model: SafetyModel, theta: dict[str, Any],
                         display: dict[str, Any], freq: float) -> ReferenceWorld:

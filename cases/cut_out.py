@@ -86,9 +86,8 @@ class CutOut(Case):
             return ops_.where(moving, -ops_.minimum(LATERAL_ACCEL * t, v_lat), 0.0)
 
         leader = ScriptedVehicle(
-            gap0=gap_leader,
+            front=lambda ops_, t: gap_leader + v0 * ops_.minimum(t_stop, t),
             speed=lambda ops_, t: ops_.where(t < t_stop, v0, 0.0),
-            advance=lambda ops_, t, dt_: v0 * ops_.clip(t_stop - t, 0.0, dt_),
             lateral=lateral,
             lateral_speed=lateral_speed,
             lateral_settled=lambda ops_, t: ops_.logical_or(t >= t_stop,
@@ -97,9 +96,8 @@ class CutOut(Case):
             name="leader",
         )
         stopped = ScriptedVehicle(
-            gap0=gap_leader + half + dx_front,
+            front=lambda ops_, t: gap_leader + half + dx_front,
             speed=lambda ops_, t: ops_.full(v0, 0.0),
-            advance=lambda ops_, t, dt_: ops_.full(v0, 0.0),
             lateral=lambda ops_, t: ops_.full(v0, 0.0),
             lateral_speed=lambda ops_, t: ops_.full(v0, 0.0),
             visible=lambda ops_, t: ops_.logical_or(shift(ops_, ops_.minimum(t_stop, t))

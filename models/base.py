@@ -41,6 +41,16 @@ class EgoObs:
     """m/s, speed minus planned speed (kept as its own state by the default world, so that
     tracking the plan adds no interval dependency between speed and plan)."""
     shape: VehicleShape
+    plan_speed: Value = 0.0
+    """m/s, the planned (desired) speed."""
+    lateral: Value = 0.0
+    """m, lateral position of the ego's centre (its start lane's centre is y = 0)."""
+    lateral_speed: Value = 0.0
+    """m/s, lateral speed (left positive)."""
+    escape_lanes: tuple[int, ...] = ()
+    """Case-level fact: lanes the ego may change to (-1 right, +1 left); empty: none."""
+    changing_lane: Bool = False
+    """The ego has started its (single) lane change."""
 
 
 @dataclass
@@ -61,6 +71,8 @@ class TargetObs:
     """m/s, the other vehicle's lateral speed toward the ego (positive = approaching)."""
     ego_ahead: Bool
     """The ego's centre is ahead of the other vehicle's centre."""
+    lateral: Value
+    """m, lateral position of the other vehicle's centre (start lane of the ego: y = 0)."""
     visible: Bool
     """The ego perceives this vehicle (e.g. the stopped car of cut-out once revealed)."""
     shape: VehicleShape
@@ -126,6 +138,27 @@ class SafetyModel:
 
     def assess(self, ops: Ops, profile: Profile, ego: EgoObs, target: TargetObs) -> Assessment:
         raise NotImplementedError
+
+    direct: ClassVar[bool] = False
+    """The model sets the acceleration itself every step (IDM) instead of check + reaction."""
+    profiles: ClassVar[tuple[str, ...]] = ("default", "jrc")
+    """Profiles the model runs in (the jrc profile only knows the reference's four models)."""
+
+    @property
+    def changes_lanes(self) -> bool:
+        """The model may start an evasive lane change (see :meth:`lane_change_request`)."""
+        return False
+
+    def acceleration(self, ops: Ops, profile: Profile, ego: EgoObs,
+                     targets: list[TargetObs]) -> tuple[Value, Bool]:
+        """Direct models: (acceleration m/s², "interacting" flag) for this sample."""
+        raise NotImplementedError
+
+    def lane_change_request(self, ops: Ops, profile: Profile, ego: EgoObs,
+                            targets: list[TargetObs], assessments: list[Assessment],
+                            lane: int) -> Bool:
+        """Models that change lanes: start a lane change to ``lane`` at this sample."""
+        return False
 
     def stops_runs(self, profile: Profile) -> bool:
         """The model can end a run early (the reference CC's "large TTC" stop)."""

@@ -73,6 +73,8 @@ class Command:
     stop_run: Bool | None
     pfs: Value | None
     cfs: Value | None
+    lane_change: Bool | None = None
+    """Start the evasive lane change now (models that change lanes)."""
 
 
 def combine(ops: Ops, assessments: list[Assessment], targets: list[TargetObs]) -> Assessment:
@@ -135,10 +137,13 @@ class Controller:
         targets: list[TargetObs],
         state: ControllerState,
     ) -> tuple[Command, ControllerState]:
-        verdict = combine(ops, [self.model.assess(ops, self.profile, ego, t) for t in targets],
-                          targets)
-        # (or with an all-false array: a model may answer with a plain True)
-        unsafe = ops.logical_or(verdict.unsafe, ops.logical_and(state.latched, False))
+        none = ops.logical_and(state.latched, False)  # all-false, batch-shaped
+        if self.model.direct:
+            return self._direct_step(ops, ego, targets, state, none)
+        assessments = [self.model.assess(ops, self.profile, ego, t) for t in targets]
+        verdict = combine(ops, assessments, targets)
+        # (or with the all-false array: a model may answer with a plain True)
+        unsafe = ops.logical_or(verdict.unsafe, none)
         latched = ops.logical_or(state.latched, unsafe)
         hold_decel = self.model.reaction.hold_decel
         if self.profile.delay_counts_unsafe_steps:
@@ -158,6 +163,15 @@ class Controller:
             track_accel,
             ops.where(braking, -brake_decel, ops.where(holding, -hold_decel, 0.0)),
         )
+        lane_change = None
+        if self.model.changes_lanes and ego.escape_lanes:
+            request = self.model.lane_change_request(ops, self.profile, ego, targets,
+                                                     assessments, ego.escape_lanes[0])
+            # Like braking, the manoeuvre waits for the reaction delay.
+            lane_change = ops.logical_and(
+                ops.logical_and(request, ops.logical_not(holding)),
+                ops.logical_not(ego.changing_lane),
+            )
         command = Command(
             accel=accel,
             holding=holding,
@@ -167,5 +181,19 @@ class Controller:
             stop_run=verdict.stop_run,
             pfs=verdict.pfs,
             cfs=verdict.cfs,
+            lane_change=lane_change,
         )
+        return command, ControllerState(latched=latched, clock=clock, decel=decel, unsafe=unsafe)
+
+    def _direct_step(self, ops: Ops, ego: EgoObs, targets: list[TargetObs],
+                     state: ControllerState, none: Bool) -> tuple[Command, ControllerState]:
+        """Models that set the acceleration themselves (IDM): no delay, no latch logic."""
+        accel, interacting = self.model.acceleration(ops, self.profile, ego, targets)
+        unsafe = ops.logical_or(interacting, none)
+        latched = ops.logical_or(state.latched, unsafe)
+        clock = ops.where(state.latched, state.clock, ops.where(unsafe, 0.0, state.clock))
+        command = Command(accel=accel, holding=none, braking=accel < 0,
+                          tracking=ops.logical_not(latched), unsafe=unsafe, stop_run=None,
+                          pfs=None, cfs=None)
+        decel = ops.maximum(-accel, 0.0)
         return command, ControllerState(latched=latched, clock=clock, decel=decel, unsafe=unsafe)

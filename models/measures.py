@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models.base import EgoObs, TargetObs
+from models.base import LANE_WIDTH, EgoObs, TargetObs
 from models.ops import Bool, Ops, Value, maximum_of, minimum_of
 from models.profile import Profile
 from models.reference_world import reference_lateral_ttc
@@ -61,6 +61,12 @@ MEASURES: dict[str, MeasureInfo] = {
     ),
     "max_pfs": MeasureInfo("-", "higher", "FSM: maximum proactive fuzzy safety metric"),
     "max_cfs": MeasureInfo("-", "higher", "FSM: maximum critical fuzzy safety metric"),
+    "lane_change": MeasureInfo("-", "higher", "the ego started an evasive lane change"),
+    "lane_change_time": MeasureInfo("s", "lower", "start of the lane change (NaN if none)"),
+    "lane_change_crash": MeasureInfo(
+        "-", "higher", "first contact, after the lane change started, with a vehicle in the "
+        "escape lane (a crash the lane change caused)"),
+    "contact_vehicle": MeasureInfo("-", "higher", "index of the vehicle first hit (-1: none)"),
 }
 
 _BIG = 1.0e12  # stands for "no such sample" in min/max accumulators (kept finite: 0 * inf = nan)
@@ -105,12 +111,16 @@ class Recorder:
         self.first_unsafe = np.full(n, np.nan)
         self.max_pfs = np.zeros(n)
         self.max_cfs = np.zeros(n)
+        self.lane_change_time = np.full(n, np.nan)
+        self.lane_change_crash = np.zeros(n, dtype=bool)
+        self.contact_vehicle = np.full(n, -1, dtype=np.int16)
         self.frozen = _GENERIC + (_REFERENCE_OWN if profile.stop_at_contact else ())
         self.snapshot = {name: np.zeros(n) for name in self.frozen}
 
     _BATCH = ("closed", "contact", "robustness", "contact_time", "crash_type", "impact_speed",
               "max_ittc", "min_dhw", "min_thw", "min_ttc_2d", "max_deceleration", "max_jerk",
-              "prev_accel", "first_unsafe", "max_pfs", "max_cfs")
+              "prev_accel", "first_unsafe", "max_pfs", "max_cfs", "lane_change_time",
+              "lane_change_crash", "contact_vehicle")
 
     def take(self, keep: np.ndarray) -> None:
         """Keep only the scenarios ``keep`` (numeric backend; the batch is being compacted)."""
@@ -138,6 +148,11 @@ class Recorder:
             return
         np.minimum(self.robustness, sep, out=self.robustness)
         self._headways(ego, targets)
+        if ego.changing_lane is not False:
+            started = np.asarray(ego.changing_lane) & np.isnan(self.lane_change_time) \
+                & ~self.closed
+            if started.any():
+                self.lane_change_time[started] = k / self.freq
         new = contact_now & ~self.closed
         if untested is not None:
             new &= ~untested
@@ -150,12 +165,19 @@ class Recorder:
         self.contact_time[new] = t
         # The first vehicle found in contact decides type and impact speed.
         hit = np.zeros_like(new)
-        for target in targets:
+        changing = np.broadcast_to(ego.changing_lane, new.shape)
+        for i, target in enumerate(targets):
             now = new & ~hit & (np.maximum(target.lon_sep, target.lat_gap) < 0) & target.tested
             ahead = np.broadcast_to(target.ego_ahead, new.shape)
             self.crash_type[now] = np.where(ahead[now], 1, 2)
             rel = np.abs(np.broadcast_to(ego.speed - target.speed, new.shape))
             self.impact_speed[now] = rel[now]
+            self.contact_vehicle[now] = i
+            if ego.escape_lanes:
+                escape_y = ego.escape_lanes[0] * LANE_WIDTH
+                in_escape = np.abs(np.broadcast_to(target.lateral, new.shape) - escape_y) \
+                    < LANE_WIDTH / 2
+                self.lane_change_crash[now] = (changing & in_escape)[now]
             hit |= now
         self.contact = self.contact | new
         self.close(new)
@@ -263,6 +285,10 @@ class Recorder:
             "first_unsafe_time": generic("first_unsafe"),
             "max_pfs": generic("max_pfs"),
             "max_cfs": generic("max_cfs"),
+            "lane_change": ~np.isnan(self.lane_change_time[sel]),
+            "lane_change_time": self.lane_change_time[sel].copy(),
+            "lane_change_crash": self.lane_change_crash[sel].copy(),
+            "contact_vehicle": self.contact_vehicle[sel].copy(),
         }
         return out
 

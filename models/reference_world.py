@@ -147,7 +147,7 @@ class ReferenceWorld:
     def observe(self, ops: Any, state: ReferenceState, k: int) -> tuple[EgoObs, list[TargetObs]]:
         accel = (state.v - state.v_prev) * self.freq
         ego = EgoObs(speed=state.v, accel=accel, speed_error=state.v - self.plan_speed,
-                     shape=self.ego_shape)
+                     shape=self.ego_shape, plan_speed=self.plan_speed)
         half_e = self.ego_shape.length / 2
         targets = []
         for tr in self.others:
@@ -155,16 +155,19 @@ class ReferenceWorld:
             centre = x - state.x
             half_o = tr.shape.length / 2
             seen = tr.attended(k)
+            lat_gap = tr.lat_gap_rows[k].take(tr.lat_index)
+            side = (self.ego_shape.width + tr.shape.width) / 2
             targets.append(
                 TargetObs(
                     gap=(centre - half_e) - half_o,
                     centre_distance=centre,
                     lon_sep=(np.abs(centre) - half_e) - half_o,
-                    lat_gap=tr.lat_gap_rows[k].take(tr.lat_index),
+                    lat_gap=lat_gap,
                     speed=tr.speed_rows[k].take(tr.speed_index),
                     lat_speed_toward=tr.toward_rows[k].take(tr.lat_index),
                     ttc_lat=tr.ttc_lat_rows[k].take(tr.lat_index),
                     ego_ahead=state.x > x,
+                    lateral=lat_gap + side,  # unsigned: the reference cases keep the ego at 0
                     visible=seen,
                     shape=tr.shape,
                     hazard_on_sight=tr.hazard_on_sight,

@@ -1,10 +1,13 @@
 """The default-profile world: the ego and scripted other vehicles in relative coordinates.
 
-The state is the ego's speed and last acceleration and, for every other vehicle, the signed
-bumper gap to it.  The other vehicles' motion is given by closed forms in time (a case builds
-them from its parameters), so the only quantities carried and rounded from step to step are
-the ego's speed and the gaps; this keeps interval enclosures tight (no absolute positions
-that grow with time and cancel).  The ego integrates exactly (:mod:`models.kinematics`).
+The other vehicles' motion is given by closed forms in time, built by a case from its
+parameters: for each, ``front(t)``, the bumper gap it would have to an ego that stayed at its
+start, so the gap is ``front(t) − X_ego``.  The state carried and rounded from step to step is
+only the ego's: speed, last acceleration, speed error, travelled distance X_ego and the start
+step of its lane change; this keeps interval enclosures tight (no absolute positions that grow
+with time and cancel).  The ego integrates exactly (:mod:`models.kinematics`); its lane change
+is the minimum-jerk profile of :mod:`models.lane_change`, a closed form of the time since its
+start, which is an integer step index (exact under interval arithmetic).
 """
 
 from __future__ import annotations
@@ -13,9 +16,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from models import kinematics
+from models import kinematics, lane_change
 from models.base import EgoObs, TargetObs, VehicleShape
-from models.controller import Command
+from models.controller import NEVER, Command
+from models.lane_change import LaneChangeParams
 from models.ops import NUMPY, Bool, Ops, Value
 
 TimeFn = Callable[[Ops, float], Value]
@@ -25,12 +29,11 @@ TimeFn = Callable[[Ops, float], Value]
 class ScriptedVehicle:
     """Another vehicle whose motion does not depend on the ego (closed forms of time t, s)."""
 
-    gap0: Value
-    """m, signed bumper gap to the ego at t = 0 (positive = ahead)."""
+    front: TimeFn
+    """m, signed bumper gap at time t to an ego that stayed at its start (positive = ahead);
+    the gap to the ego is front(t) − X_ego(t)."""
     speed: TimeFn
     """m/s, longitudinal speed at time t."""
-    advance: Callable[[Ops, float, float], Value]
-    """m, longitudinal displacement over [t, t + dt]."""
     lateral: TimeFn
     """m, lateral position of the centre at time t (ego lane centre y = 0, left positive)."""
     lateral_speed: TimeFn
@@ -54,9 +57,10 @@ class ExactState:
     ego_accel: Value
     speed_error: Value
     """m/s, ego speed minus planned speed, integrated alongside the speed."""
-    gaps: list[Value]
     ego_position: Value
-    """m, the ego's travelled distance (for traces only; no measure depends on it)."""
+    """m, X_ego: the ego's travelled distance since t = 0."""
+    lane_change_start: Value
+    """Sample index at which the ego's lane change started (NEVER: none)."""
 
 
 @dataclass
@@ -69,6 +73,9 @@ class ExactWorld:
     n_steps: int
     freq: float
     ego_shape: VehicleShape = field(default_factory=VehicleShape)
+    escape_lanes: tuple[int, ...] = ()
+    """Lanes the ego may change to (-1 right, +1 left); the first one is used."""
+    maneuver: LaneChangeParams = field(default_factory=LaneChangeParams)
     rebuild: Callable[[Any], ExactWorld] | None = None
     """Numeric backend: the same world for a subset of the scenarios (batch compaction)."""
     extra: dict[str, Any] = field(default_factory=dict)
@@ -85,23 +92,45 @@ class ExactWorld:
             speed_error=self.ego_speed0 - self.plan_speed
             if self.ego_speed0 is not self.plan_speed
             else ops.full(self.ego_speed0, 0.0),
-            gaps=[o.gap0 for o in self.others],
             ego_position=ops.full(self.ego_speed0, 0.0),
+            lane_change_start=ops.full(self.ego_speed0, NEVER),
         )
+
+    def ego_lateral(self, ops: Ops, state: ExactState, k: int) -> tuple[Value, Value, Bool]:
+        """Lateral position and speed of the ego at sample k, and whether it changes lane."""
+        if not self.escape_lanes:
+            return 0.0, 0.0, False
+        m = self.maneuver
+        lane = self.escape_lanes[0]
+        duration = m.duration
+        # Normalised time since the start, non-increasing in the (integer) start index.
+        s = ops.monotone(lambda start: (k - start) / (self.freq * duration),
+                         (state.lane_change_start,), (-1,))
+        y = lane * m.lateral_distance * lane_change.progress(ops, s)
+        vy = lane * m.lateral_distance / duration * lane_change.progress_rate(ops, s)
+        return y, vy, state.lane_change_start <= k
 
     def observe(self, ops: Ops, state: ExactState, k: int) -> tuple[EgoObs, list[TargetObs]]:
         t = k * self.dt
+        y_ego, vy_ego, changing = self.ego_lateral(ops, state, k)
         ego = EgoObs(speed=state.ego_speed, accel=state.ego_accel,
-                     speed_error=state.speed_error, shape=self.ego_shape)
+                     speed_error=state.speed_error, shape=self.ego_shape,
+                     plan_speed=self.plan_speed, lateral=y_ego, lateral_speed=vy_ego,
+                     escape_lanes=self.escape_lanes, changing_lane=changing)
         targets = []
-        for other, gap in zip(self.others, state.gaps):
+        for other in self.others:
             half = (self.ego_shape.length + other.shape.length) / 2
+            gap = other.front(ops, t) - state.ego_position
             y = other.lateral(ops, t)
             vy = other.lateral_speed(ops, t)
             side = (self.ego_shape.width + other.shape.width) / 2
-            # Ego at y = 0 (no lane change in these cases): the lateral gap is |y| - side.
-            lat_gap = ops.abs(y) - side
-            toward = ops.where(y > 0, -vy, vy)
+            if self.escape_lanes:
+                offset = y - y_ego
+                lat_gap = ops.abs(offset) - side
+                toward = ops.where(offset > 0, vy_ego - vy, vy - vy_ego)
+            else:  # the ego keeps y = 0: |y| alone keeps the enclosure tight
+                lat_gap = ops.abs(y) - side
+                toward = ops.where(y > 0, -vy, vy)
             centre = gap + half
             visible = True if other.visible is None else other.visible(ops, t)
             targets.append(
@@ -114,6 +143,7 @@ class ExactWorld:
                     speed=other.speed(ops, t),
                     lat_speed_toward=toward,
                     ego_ahead=centre < 0,
+                    lateral=y,
                     visible=visible,
                     shape=other.shape,
                     hazard_on_sight=other.hazard_on_sight,
@@ -124,18 +154,20 @@ class ExactWorld:
     def advance(self, ops: Ops, state: ExactState, k: int, command: Command) -> ExactState:
         accel = command.accel
         dt = self.dt
-        t = k * dt
         v = state.ego_speed
         moved = kinematics.displacement(ops, v, accel, dt)
-        gaps = [gap + other.advance(ops, t, dt) - moved for other, gap in
-                zip(self.others, state.gaps)]
         applied = kinematics.applied_accel(ops, v, accel, dt)
+        start = state.lane_change_start
+        if self.escape_lanes and command.lane_change is not None:
+            # One lane change at most: the first request latches its start index.
+            start = ops.where(start < NEVER, start, ops.where(command.lane_change, float(k),
+                                                              NEVER))
         return ExactState(
             ego_speed=kinematics.next_speed(ops, v, accel, dt),
             ego_accel=applied,
             speed_error=state.speed_error + applied * dt,
-            gaps=gaps,
             ego_position=state.ego_position + moved,
+            lane_change_start=start,
         )
 
     def finished(self, state: ExactState, k: int, ego: EgoObs, targets: list[TargetObs],
@@ -155,6 +187,14 @@ class ExactWorld:
         hold_done = controller.hold_done(cstate, k)
         quiet = (state.ego_accel == 0) & ((latched & hold_done)
                                          | (~latched & (state.speed_error == 0)))
+        if self.escape_lanes:
+            # The ego's own lateral motion must be over (or never start: a model that changes
+            # lanes could still start one, so only finished lane changes count as settled).
+            done_by = state.lane_change_start + self.maneuver.duration * self.freq
+            settled_ego = done_by <= k
+            if not controller.model.changes_lanes:
+                settled_ego |= state.lane_change_start >= NEVER
+            quiet &= settled_ego
         at_rest = (state.ego_speed == 0) & quiet & latched
         cruising = quiet & latched & ~cstate.unsafe
         if not controller.model.stays_safe_receding:
@@ -181,8 +221,8 @@ class ExactWorld:
             ego_speed=state.ego_speed[keep],
             ego_accel=state.ego_accel[keep],
             speed_error=state.speed_error[keep],
-            gaps=[g[keep] for g in state.gaps],
             ego_position=state.ego_position[keep],
+            lane_change_start=state.lane_change_start[keep],
         )
 
     def applied_accel(self, state: ExactState) -> Value:
@@ -191,10 +231,12 @@ class ExactWorld:
     def positions(self, ops: Ops, state: ExactState, k: int) -> dict[str, Value]:
         """Absolute positions for traces: ego at x = travelled distance, y = 0."""
         t = k * self.dt
-        out: dict[str, Value] = {"ego_x": state.ego_position, "ego_y": state.ego_position * 0.0}
-        for i, (other, gap) in enumerate(zip(self.others, state.gaps)):
+        y_ego, _, _ = self.ego_lateral(ops, state, k)
+        out: dict[str, Value] = {"ego_x": state.ego_position,
+                                 "ego_y": state.ego_position * 0.0 + y_ego}
+        for i, other in enumerate(self.others):
             half = (self.ego_shape.length + other.shape.length) / 2
-            out[f"other{i}_x"] = state.ego_position + gap + half
+            out[f"other{i}_x"] = other.front(ops, t) + half
             out[f"other{i}_y"] = other.lateral(ops, t)
             out[f"other{i}_v"] = other.speed(ops, t)
         return out

@@ -49,12 +49,14 @@ def test_rss_lateral_distance_at_rest_is_0_8625() -> None:
 def _obs(gap: float, v_ego: float, v_other: float, lat_gap: float = -1.9,
          toward: float = 0.0, accel: float = 0.0) -> tuple[EgoObs, TargetObs]:
     shape = VehicleShape()
-    ego = EgoObs(np.array([v_ego]), np.array([accel]), np.array([0.0]), shape)
+    ego = EgoObs(np.array([v_ego]), np.array([accel]), np.array([0.0]), shape,
+                 plan_speed=np.array([v_ego]))
     centre = gap + shape.length
     target = TargetObs(gap=np.array([gap]), centre_distance=np.array([centre]),
                        lon_sep=np.array([gap]), lat_gap=np.array([lat_gap]),
                        speed=np.array([v_other]), lat_speed_toward=np.array([toward]),
-                       ego_ahead=np.array([centre < 0]), visible=True, shape=shape)
+                       ego_ahead=np.array([centre < 0]), lateral=np.array([lat_gap + 1.9]),
+                       visible=True, shape=shape)
     return ego, target
 
 
@@ -135,11 +137,14 @@ def test_reaction_delays() -> None:
 def test_ego_ahead_is_safe_for_every_model() -> None:
     from models import MODELS
 
-    for name, cls in MODELS.items():
+    for name, make in MODELS.items():
+        model = make()
+        if model.direct:
+            continue
         ego, t = _obs(-8.0, 30.0, 20.0, lat_gap=-1.9)  # centre 3.7 m behind the ego's
         assert bool(t.ego_ahead[0])
         for profile in (DEFAULT, JRC):
-            a = cls().assess(NUMPY, profile, ego, t)
+            a = model.assess(NUMPY, profile, ego, t)
             assert not np.any(a.unsafe), (name, profile.name)
 
 

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from cases import CASES
 from cases.cut_in import JRC_LAT_SPEEDS, LATERAL_ACCEL, _reference_lateral
-from models import MODELS, kinematics
+from models import MODELS, REFERENCE_MODELS, kinematics
 from models.ops import NUMPY
 from verify.run import simulate
 
@@ -42,7 +42,7 @@ def test_reference_lateral_profile_counts() -> None:
 def test_no_cut_in_means_no_contact_and_the_lateral_gap_as_robustness(profile: str) -> None:
     pts = {"v_ego": [130.0, 70.0, 50.0], "v_cut": [10.0, 40.0, 40.0], "dx0": [5.0, 50.0, 1.0],
            "v_lat": [0.0, 0.0, 0.0]}
-    for model in MODELS:
+    for model in MODELS if profile == "default" else REFERENCE_MODELS:
         m = simulate("cut_in", model, pts, profile=profile).measures
         assert not m["contact"].any()
         # The ego passes the other car 1.6 m beside it (3.5 m lane offset − 1.9 m width).
@@ -98,7 +98,7 @@ def test_retiring_finished_scenarios_changes_no_result(case_name: str, profile: 
     n = pts[case.space.names[0]].shape[0]
     take = np.random.default_rng(3).choice(n, min(n, 3000), replace=False)
     pts = {k: v[take] for k, v in pts.items()}
-    for model in case.supported_models or MODELS:
+    for model in case.supported_models or (MODELS if profile == "default" else REFERENCE_MODELS):
         a = simulate(case, model, pts, profile=profile, retire=True).measures
         b = simulate(case, model, pts, profile=profile, retire=False).measures
         for k in a:

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from cases import CASES, InputError
-from models import MODELS
+from models import MODELS, REFERENCE_MODELS
 from models.controller import Controller
 from models.ops import NUMPY
 from models.profile import JRC
@@ -34,7 +34,7 @@ GRIDS = ("jrc-high", "jrc-low")
 def _tasks(parts: int) -> list[tuple[str, str, int, int]]:
     tasks = []
     for grid in GRIDS:
-        for model in MODELS:
+        for model in REFERENCE_MODELS:
             for part in range(parts):
                 tasks.append((grid, model, part, parts))
     return tasks

@@ -134,8 +134,8 @@ def _out_path(path: str, what: str) -> Path:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     case = api.get_case(args.case)
-    model = api.get_model(args.model, case)
     profile = api.get_profile(args.profile)
+    model = api.get_model(args.model, case, profile)
     freq = _freq(args.dt)
     given = {n: getattr(args, n) for n in _all_parameters() if getattr(args, n) is not None}
     foreign = [n for n in given if n not in case.space.names]
@@ -234,7 +234,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     case = api.get_case(args.case)
     profile = api.get_profile(args.profile)
     freq = _freq(args.dt)
-    models = api.model_names(args.model, case)
+    models = api.model_names(args.model, case, profile)
     out_dir = _out_path(args.out, "--out") if args.out else None
     grid_name, points = _points_for(args, case)
     case.space.validate(points, f"grid {grid_name}")
@@ -322,7 +322,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     summaries: dict[str, dict[str, Any]] = {}
     files: dict[str, dict[str, str]] = {}
     for grid in ("jrc-high", "jrc-low"):
-        result = api.sweep(case, case.grids[grid].points(), api.model_names("all", case),
+        result = api.sweep(case, case.grids[grid].points(),
+                           api.model_names("all", case, profile),
                            grid_name=grid, profile=profile, progress=_progress)
         if not args.json:
             print_summary(result)

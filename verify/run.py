@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from cases import CASES, Case, InputError
-from models import MODELS, SafetyModel
+from models import MODELS, REFERENCE_MODELS, VARIANTS, SafetyModel
 from models.controller import Controller
 from models.ops import BACKENDS, NUMPY, Ops
 from models.profile import PROFILES, Profile
@@ -46,19 +46,24 @@ def get_case(name: str | Case) -> Case:
     return CASES[name]
 
 
-def get_model(name: str | SafetyModel, case: Case | None = None) -> SafetyModel:
+def get_model(name: str | SafetyModel, case: Case | None = None,
+              profile: Profile | None = None) -> SafetyModel:
     if isinstance(name, SafetyModel):
         model = name
     else:
-        if name not in MODELS:
-            raise InputError(f"unknown model {name!r}; expected one of {', '.join(MODELS)}")
-        model = MODELS[name]()
+        known = {**MODELS, **VARIANTS}
+        if name not in known:
+            raise InputError(f"unknown model {name!r}; expected one of {', '.join(known)}")
+        model = known[name]()
     if case is not None and case.supported_models is not None \
             and model.name not in case.supported_models:
         raise InputError(
             f"model {model.name} is not run in case {case.name} "
             f"(supported: {', '.join(case.supported_models)})"
         )
+    if profile is not None and profile.name not in model.profiles:
+        raise InputError(f"model {model.name} has no {profile.name} profile (the reference "
+                         f"implementation knows {', '.join(REFERENCE_MODELS)})")
     return model
 
 
@@ -70,13 +75,19 @@ def get_profile(name: str | Profile) -> Profile:
     return PROFILES[name]
 
 
-def model_names(spec: str, case: Case) -> list[str]:
-    """``all`` or a comma-separated list of model names."""
+def model_names(spec: str, case: Case, profile: Profile | None = None) -> list[str]:
+    """``all`` (every model the case and the profile run) or a comma-separated list."""
     if spec == "all":
-        return [m for m in MODELS if case.supported_models is None or m in case.supported_models]
-    names = [s.strip() for s in spec.split(",") if s.strip()]
+        names = [m for m in MODELS
+                 if case.supported_models is None or m in case.supported_models]
+        if profile is not None:
+            names = [m for m in names if profile.name in MODELS[m]().profiles]
+        return names
+    names = [s.strip() for s in spec.split(",")]
+    if not all(names):
+        raise InputError(f"--model {spec!r}: empty model name in the list")
     for n in names:
-        get_model(n, case)
+        get_model(n, case, profile)
     return names
 
 
@@ -137,8 +148,8 @@ def simulate(
     ``horizon``: simulated time in s for the ``default`` profile (the case's default if None).
     """
     c = get_case(case)
-    m = get_model(model, c)
     prof = get_profile(profile)
+    m = get_model(model, c, prof)
     ops = BACKENDS[backend] if isinstance(backend, str) else backend
     if not (np.isfinite(freq) and freq > 0):
         raise InputError(f"freq: {freq!r} Hz must be a positive number")
