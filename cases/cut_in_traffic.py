@@ -56,9 +56,10 @@ def _grid(name: str, adjacent: tuple[tuple[float, ...], tuple[float, ...]], text
 GRIDS = {
     "free": _grid("free", ((-250.0,), (60.0,)),
                   "escape lane free (its only vehicle 250 m behind, at 60 km/h)"),
-    "rear-approach": _grid("rear-approach", ((-10.0, -30.0), (160.0,)),
-                           "a vehicle 10 m or 30 m behind in the escape lane, at 160 km/h"),
-    "default": _grid("default", ((-250.0, -30.0, -10.0, 40.0), (60.0, 160.0)),
+    "rear-approach": _grid("rear-approach", ((-10.0, -40.0), (150.0, 160.0)),
+                           "a vehicle 10 m or 40 m behind in the escape lane, at 150 or "
+                           "160 km/h"),
+    "default": _grid("default", ((-250.0, -40.0, -10.0, 40.0), (60.0, 160.0)),
                      "escape-lane vehicle ahead, behind or approaching from behind"),
 }
 

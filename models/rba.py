@@ -70,6 +70,9 @@ class RBAParams:
     """m/s, V_min of eq. 3 (ours: braking to a stop is allowed)."""
     lane_change: bool = True
     """Evasive lane change of §3.5 (False: braking only, "RBA_brake")."""
+    check_rear: bool = True
+    """Consider vehicles behind in the escape lane (False only to study what the check
+    prevents: the paper's Step 1 without sensors looking backwards)."""
     maneuver: LaneChangeParams = field(default_factory=LaneChangeParams)
 
 
@@ -154,6 +157,8 @@ class RBA(SafetyModel):
                 ops.logical_and(ops.logical_and(behind, not_faster),
                                 rear_gap > self.safe_distance(ops, t.speed)),
                 self.stopping_margin_clear(ops, rear_gap, t.speed - ego.speed))
+            if not p.check_rear:
+                ok_behind = behind
             ok = ops.logical_or(ops.logical_not(in_lane), ops.logical_or(ok_ahead, ok_behind))
             clear = ops.logical_and(clear, ok)
         return ops.logical_and(needed, clear)

@@ -145,3 +145,24 @@ def test_no_traceback_from_the_installed_command() -> None:
     assert proc.returncode == 2
     assert proc.stdout == ""
     assert proc.stderr.count("\n") == 1 and "v_lat" in proc.stderr
+
+
+def test_compare_json_contract(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(["compare", "cut_in_traffic", "--grid", "free", "--model",
+                        "RBA,RBA_brake,IDM,TTC_rule", "--out", str(tmp_path), "--json"], capsys)
+    assert code == 0
+    data = json.loads(out)
+    keys = {"n", "crashes", "crash_pct", "min_ttc_mean", "min_ttc_std", "harsh_braking_share",
+            "max_jerk", "lane_changes", "lane_change_crashes"}
+    for name in ("RBA", "RBA_brake", "IDM", "TTC_rule"):
+        assert keys <= set(data["models"][name])
+    assert data["models"]["RBA"]["lane_changes"] > 0 == data["models"]["RBA_brake"]["lane_changes"]
+    assert data["models"]["RBA"]["crashes"] < data["models"]["RBA_brake"]["crashes"]
+    assert Path(data["files"]["comparison"]).stat().st_size > 10_000
+
+
+def test_new_models_have_no_jrc_profile(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run([*SIM[:3], "RBA", *SIM[4:], "--profile", "jrc"], capsys)
+    assert code == 2 and "RBA" in err and "jrc" in err
+    code, _, err = run(["sweep", "cut_in_traffic", "--grid", "free", "--profile", "jrc"], capsys)
+    assert code == 2 and "cut_in_traffic" in err

@@ -54,22 +54,24 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--plot", help="write a PNG of trajectories, speeds, gaps and TTC")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
 
-    sw = sub.add_parser("sweep", help="run a grid of scenarios for one or more models")
-    sw.add_argument("case", help=f"one of {', '.join(CASES)}")
-    src = sw.add_mutually_exclusive_group()
-    src.add_argument("--grid", help="a named grid of the case")
-    src.add_argument("--grid-file", help="a TOML file with a [grid] table")
-    src.add_argument("--values", help='inline grid, e.g. "v_ego=70,90;dx0=1:59:2;..."')
-    src.add_argument("--box", help="a named box or NAME=LOW:HIGH,... (with --samples)")
-    sw.add_argument("--samples", type=int, default=1000, help="Sobol points in --box")
-    sw.add_argument("--seed", type=int, default=1, help="seed of the Sobol points")
-    sw.add_argument("--model", default="all", help="'all' or a comma-separated list")
-    sw.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILES)}")
-    sw.add_argument("--dt", type=float, default=0.1, help="time step (s), default 0.1")
-    sw.add_argument("--out", help="folder for the rows, the summary and the crash maps")
-    sw.add_argument("--format", choices=("parquet", "csv"), default="parquet")
-    sw.add_argument("--no-plots", action="store_true", help="skip the crash maps")
-    sw.add_argument("--json", action="store_true", help="print one JSON object")
+    for name, text in (("sweep", "run a grid of scenarios for one or more models"),
+                       ("compare", "compare models on a grid: safety, comfort, lane changes")):
+        sw = sub.add_parser(name, help=text)
+        sw.add_argument("case", help=f"one of {', '.join(CASES)}")
+        src = sw.add_mutually_exclusive_group()
+        src.add_argument("--grid", help="a named grid of the case")
+        src.add_argument("--grid-file", help="a TOML file with a [grid] table")
+        src.add_argument("--values", help='inline grid, e.g. "v_ego=70,90;dx0=1:59:2;..."')
+        src.add_argument("--box", help="a named box or NAME=LOW:HIGH,... (with --samples)")
+        sw.add_argument("--samples", type=int, default=1000, help="Sobol points in --box")
+        sw.add_argument("--seed", type=int, default=1, help="seed of the Sobol points")
+        sw.add_argument("--model", default="all", help="'all' or a comma-separated list")
+        sw.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILES)}")
+        sw.add_argument("--dt", type=float, default=0.1, help="time step (s), default 0.1")
+        sw.add_argument("--out", help="folder for the rows, the summary and the plots")
+        sw.add_argument("--format", choices=("parquet", "csv"), default="parquet")
+        sw.add_argument("--no-plots", action="store_true", help="skip the plots")
+        sw.add_argument("--json", action="store_true", help="print one JSON object")
 
     rn = sub.add_parser("run", help="the main job: the reference cut-in comparison")
     rn.add_argument("--out", default="results", help="output folder (default results/)")
@@ -108,6 +110,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return cmd_simulate(args)
     if args.command == "sweep":
         return cmd_sweep(args)
+    if args.command == "compare":
+        return cmd_sweep(args, compare=True)
     if args.command == "run":
         return cmd_run(args)
     if args.command == "bench":
@@ -230,7 +234,7 @@ def _progress(name: str, done: int, total: int) -> None:
     print(f"  {name}: {done:,}/{total:,} scenarios", file=sys.stderr, flush=True)
 
 
-def cmd_sweep(args: argparse.Namespace) -> int:
+def cmd_sweep(args: argparse.Namespace, compare: bool = False) -> int:
     case = api.get_case(args.case)
     profile = api.get_profile(args.profile)
     freq = _freq(args.dt)
@@ -240,8 +244,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     case.space.validate(points, f"grid {grid_name}")
     result = api.sweep(case, points, models, grid_name=grid_name, profile=profile, freq=freq,
                        progress=_progress)
-    files = write_sweep(result, out_dir, args.format, plots=not args.no_plots) if out_dir \
-        else {}
+    files = write_sweep(result, out_dir, args.format, plots=not args.no_plots,
+                        comparison=compare) if out_dir else {}
     payload = {
         "case": result.case,
         "grid": result.grid,
@@ -254,15 +258,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(json_ready(payload)))
         return 0
-    print_summary(result)
+    print_comparison(result) if compare else print_summary(result)
     for f in files.values():
         print(f"  wrote {f}")
     return 0
 
 
 def write_sweep(result: api.SweepResult, out_dir: Path, fmt: str, plots: bool = True,
-                tag: str | None = None) -> dict[str, str]:
-    """Rows (Parquet or CSV), summary JSON and one crash map per model."""
+                tag: str | None = None, comparison: bool = False) -> dict[str, str]:
+    """Rows (Parquet or CSV), summary JSON, one crash map per model and, for a comparison,
+    the models side by side against ego and cut-in speed."""
     case = api.get_case(result.case)
     profile = api.get_profile(result.profile)
     stem = tag or f"{result.case}_{_safe(result.grid)}_{result.profile}"
@@ -295,6 +300,15 @@ def write_sweep(result: api.SweepResult, out_dir: Path, fmt: str, plots: bool = 
                             f"{case.name} {result.grid}, {m} ({profile.name} profile): "
                             f"{s['crash_pct']:.2f}% crashes", png)
             files[f"crash_map_{m}"] = str(png)
+        if comparison:
+            from verify.plots import plot_model_comparison
+
+            png = out_dir / f"{stem}_comparison.png"
+            plot_model_comparison(
+                case, result.params, result.measures,
+                {m: api.headline_ttc(result.measures[m], profile) for m in names},
+                f"{case.name} {result.grid} ({profile.name} profile): models side by side", png)
+            files["comparison"] = str(png)
     return files
 
 
@@ -313,8 +327,21 @@ def print_summary(result: api.SweepResult) -> None:
               f"{std:>8} {result.seconds[m]:>9.2f}")
 
 
+def print_comparison(result: api.SweepResult) -> None:
+    print(f"{result.case} / grid {result.grid} / profile {result.profile}")
+    print(f"  {'model':<16} {'n':>7} {'crash %':>8} {'TTC mean':>9} {'TTC std':>8} "
+          f"{'harsh %':>8} {'max jerk':>9} {'lane ch.':>8} {'LC crash':>8}")
+    for m, s in result.summary.items():
+        mean = "-" if s["min_ttc_mean"] is None else f"{s['min_ttc_mean']:.3f}"
+        std = "-" if s["min_ttc_std"] is None else f"{s['min_ttc_std']:.3f}"
+        print(f"  {m:<16} {s['n']:>7,} {s['crash_pct']:>8.2f} {mean:>9} {std:>8} "
+              f"{100 * s['harsh_braking_share']:>8.1f} {s['max_jerk']:>9.1f} "
+              f"{s['lane_changes']:>8,} {s['lane_change_crashes']:>8,}")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    """Main job: the cut-in comparison on jrc-high and jrc-low, all four models."""
+    """Main job: the cut-in comparison on jrc-high and jrc-low, every model of the profile
+    (seven in default: the reference's four and the seed paper's IDM, TTC rule and RBA)."""
     out_dir = _out_path(args.out, "--out")
     profile = api.get_profile(args.profile)
     case = api.get_case("cut_in")
@@ -326,9 +353,9 @@ def cmd_run(args: argparse.Namespace) -> int:
                            api.model_names("all", case, profile),
                            grid_name=grid, profile=profile, progress=_progress)
         if not args.json:
-            print_summary(result)
+            print_comparison(result)
         summaries[grid] = result.summary
-        files[grid] = write_sweep(result, out_dir, "parquet")
+        files[grid] = write_sweep(result, out_dir, "parquet", comparison=True)
     from verify.plots import plot_comparison_bars
 
     bars = out_dir / f"cut_in_crash_rates_{profile.name}.png"

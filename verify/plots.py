@@ -10,7 +10,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.colors import ListedColormap
 
 from cases.base import Case
 from models.base import LANE_WIDTH
@@ -107,10 +106,13 @@ def _fmt(v: Any) -> str:
 
 def plot_crash_maps(case: Case, params: dict[str, np.ndarray], measures: dict[str, np.ndarray],
                     ttc: np.ndarray, title: str, target: Path) -> None:
-    """One panel per value of the other parameters: x × y coloured by the minimum TTC,
-    crashes drawn as red cells."""
+    """One panel per (v_ego, v_cut) pair (or per value of the other parameters of small cases):
+    x × y coloured by the minimum TTC, crashes drawn in red.  Parameters beyond the panels and
+    axes are aggregated: the cell shows the mean TTC and the crash share (red's opacity)."""
     x_name, y_name = case.map_axes
     panel_names = [n for n in case.space.names if n not in (x_name, y_name)]
+    if len(panel_names) > 2:
+        panel_names = [n for n in ("v_ego", "v_cut") if n in panel_names] or panel_names[:2]
     keys = np.stack([params[n] for n in panel_names], axis=1) if panel_names else np.zeros((
         len(params[x_name]), 0))
     panels = [tuple(r) for r in np.unique(keys, axis=0)] if panel_names else [()]
@@ -121,7 +123,6 @@ def plot_crash_maps(case: Case, params: dict[str, np.ndarray], measures: dict[st
                              squeeze=False, constrained_layout=True)
     fig.suptitle(title)
     cmap = plt.get_cmap("viridis").copy()
-    crash_cmap = ListedColormap(["none", "#d62728"])
     contact = np.asarray(measures["contact"], dtype=bool)
     shown_ttc = np.minimum(np.where(np.isfinite(ttc), ttc, TTC_DISPLAY_CAP), TTC_DISPLAY_CAP)
     image = None
@@ -129,17 +130,24 @@ def plot_crash_maps(case: Case, params: dict[str, np.ndarray], measures: dict[st
         sel = np.all(keys == np.asarray(panel), axis=1) if panel_names else np.ones(
             len(contact), bool)
         xs, ys = np.unique(params[x_name][sel]), np.unique(params[y_name][sel])
-        grid = np.full((ys.size, xs.size), np.nan)
-        crash = np.zeros((ys.size, xs.size))
         xi = np.searchsorted(xs, params[x_name][sel])
         yi = np.searchsorted(ys, params[y_name][sel])
-        grid[yi, xi] = shown_ttc[sel]
-        crash[yi, xi] = contact[sel]
+        count = np.zeros((ys.size, xs.size))
+        np.add.at(count, (yi, xi), 1.0)
+        ttc_sum = np.zeros_like(count)
+        np.add.at(ttc_sum, (yi, xi), shown_ttc[sel])
+        crash = np.zeros_like(count)
+        np.add.at(crash, (yi, xi), contact[sel].astype(float))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            grid = np.where(count > 0, ttc_sum / count, np.nan)
+            share = np.where(count > 0, crash / count, 0.0)
         extent = _extent(xs, ys)
         image = ax.imshow(grid, origin="lower", aspect="auto", extent=extent, cmap=cmap,
                           vmin=0, vmax=TTC_DISPLAY_CAP, interpolation="nearest")
-        ax.imshow(crash, origin="lower", aspect="auto", extent=extent, cmap=crash_cmap,
-                  vmin=0, vmax=1, interpolation="nearest")
+        red = np.zeros((ys.size, xs.size, 4))
+        red[..., 0], red[..., 1], red[..., 2] = 0.84, 0.15, 0.16
+        red[..., 3] = share
+        ax.imshow(red, origin="lower", aspect="auto", extent=extent, interpolation="nearest")
         pct = 100.0 * contact[sel].mean() if sel.any() else 0.0
         label = ", ".join(f"{nm}={v:g} {case.space[nm].unit}" for nm, v in zip(panel_names,
                                                                                panel))
@@ -151,7 +159,7 @@ def plot_crash_maps(case: Case, params: dict[str, np.ndarray], measures: dict[st
     if image is not None:
         bar = fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.8)
         bar.set_label(f"minimum TTC (s, ≥ {TTC_DISPLAY_CAP:g} shown as {TTC_DISPLAY_CAP:g}); "
-                      "red = crash")
+                      "red = crash (opacity: share of crashing scenarios in the cell)")
     _save(fig, target)
 
 
@@ -187,3 +195,34 @@ def _save(fig: Any, target: Path) -> None:
     with atomic_path(target) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
+
+
+def plot_model_comparison(case: Case, params: dict[str, np.ndarray],
+                          measures: dict[str, dict[str, np.ndarray]],
+                          ttc: dict[str, np.ndarray], title: str, target: Path) -> None:
+    """Crash rate and mean minimum TTC against ego speed and cut-in speed, one line a model."""
+    axes_params = [p for p in ("v_ego", "v_cut") if p in params]
+    fig, axes = plt.subplots(2, len(axes_params), figsize=(6.5 * len(axes_params), 8),
+                             squeeze=False, constrained_layout=True)
+    fig.suptitle(title)
+    for j, name in enumerate(axes_params):
+        values = np.unique(params[name])
+        for i, (model, m) in enumerate(measures.items()):
+            contact = np.asarray(m["contact"], dtype=bool)
+            rate = [100.0 * contact[params[name] == v].mean() for v in values]
+            finite_ttc = np.where(np.isfinite(ttc[model]), ttc[model], np.nan)
+            mean_ttc = [np.nanmean(finite_ttc[params[name] == v])
+                        if np.isfinite(finite_ttc[params[name] == v]).any() else np.nan
+                        for v in values]
+            style = {"marker": "os^vD<>p*"[i % 9], "color": f"C{i}", "label": model}
+            axes[0, j].plot(values, rate, **style)
+            axes[1, j].plot(values, mean_ttc, **style)
+        unit = case.space[name].unit
+        axes[0, j].set(xlabel=f"{name} ({unit})", ylabel="crashes (%)",
+                       title=f"crash rate against {name}")
+        axes[1, j].set(xlabel=f"{name} ({unit})", ylabel="mean minimum TTC (s, finite)",
+                       title=f"minimum TTC against {name}")
+        for ax in axes[:, j]:
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    _save(fig, target)
