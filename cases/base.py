@@ -20,11 +20,14 @@ from models.profile import Profile
 
 F64 = NDArray[np.float64]
 
+MAX_SCENARIOS = 20_000_000
+"""The largest user grid or sample accepted (about 3 GB of per-scenario results)."""
+
 REFERENCE_FREQ = 10.0
 """Hz, the JRC reference's sample rate (global_parameters.freq)."""
 
 
-class InputError(ValueError):
+class InputError(Exception):
     """Bad user input: the message names the culprit (the CLI prints it on one line)."""
 
 
@@ -92,10 +95,23 @@ class ParameterSpace:
             raise InputError(
                 f"unknown parameter {unknown[0]!r}; expected one of {', '.join(self.names)}"
             )
-        arrays = {n: np.atleast_1d(self[n].check(values[n], where)) for n in self.names}
+        arrays = {}
+        for n in self.names:
+            try:
+                arr = np.atleast_1d(self[n].check(values[n], where))
+            except (TypeError, ValueError):
+                raise InputError(f"{n}: expected numbers") from None
+            if arr.ndim != 1:
+                raise InputError(f"{n}: expected a number or a one-dimensional list")
+            if arr.size == 0:
+                raise InputError(f"{n}: no values")
+            arrays[n] = arr
         sizes = {a.shape[0] for a in arrays.values()}
         if len(sizes) > 1:
-            arrays = dict(zip(arrays, np.broadcast_arrays(*arrays.values())))
+            if len(sizes - {1}) > 1:
+                lengths = ", ".join(f"{n}: {a.shape[0]}" for n, a in arrays.items())
+                raise InputError(f"parameters of different lengths ({lengths})")
+            arrays = {n: a.copy() for n, a in zip(arrays, np.broadcast_arrays(*arrays.values()))}
         return arrays
 
     def to_si(self, values: Mapping[str, F64]) -> dict[str, F64]:
@@ -224,4 +240,7 @@ def grid_from_values(name: str, values: Mapping[str, Sequence[float]],
     extra = [n for n in values if n not in space.names]
     if extra:
         raise InputError(f"grid {name!r}: unknown parameter {extra[0]!r}")
+    size = int(np.prod([len(v) for _, v in axes], dtype=np.float64))
+    if size > MAX_SCENARIOS:
+        raise InputError(f"grid {name!r}: {size:,} scenarios is more than {MAX_SCENARIOS:,}")
     return Grid(name=name, axes=tuple(axes))

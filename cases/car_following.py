@@ -51,23 +51,25 @@ class CarFollowing(Case):
         def speed(ops_: Ops, t: float) -> Value:
             return ops_.maximum(v0 - decel * t, 0.0)
 
-        gap0 = model.following_distance(v0, DEFAULT)
+        gap0 = model.following_distance(v0, DEFAULT, ops)
 
-        def travelled(ops_: Ops, t: float) -> Value:
-            # Constant deceleration to rest: non-decreasing in v0, non-increasing in decel.
+        def lost(ops_: Ops, t: float) -> Value:
+            """m the leader lags behind constant speed v0 at t: b t²/2 while it moves, then
+            v0 t − v0²/(2b); non-decreasing in v0 and in b."""
             def closed(v: Value, b: Value) -> Value:
-                b = ops_.maximum(b, 1e-9)
                 moving = t * b < v
-                return ops_.where(moving, v * t - 0.5 * b * t * t, v * v / (2 * b))
+                stopped_at = (v * v) / (2 * ops_.maximum(b, 1e-12))
+                return ops_.where(moving, 0.5 * b * t * t, v * t - stopped_at)
 
-            return ops_.monotone(closed, (v0, decel), (+1, -1))
+            return ops_.monotone(closed, (v0, decel), (+1, +1))
 
         leader = ScriptedVehicle(
-            front=lambda ops_, t: gap0 + travelled(ops_, t),
+            front=lambda ops_, t: gap0 - lost(ops_, t),
             speed=speed,
             lateral=lambda ops_, t: ops_.full(v0, 0.0),
             lateral_speed=lambda ops_, t: ops_.full(v0, 0.0),
-            hazard_on_sight=True,
+            # Its brake lights are on from t = 0 whenever it brakes.
+            hazard=lambda ops_, t: decel > 0,
             lateral_settled=lambda ops_, t: True,
             constant_speed=False,
             name="leader",
@@ -89,7 +91,7 @@ class CarFollowing(Case):
         offsets = leader_speed.cumsum(axis=0) / f
         zeros = np.zeros_like(offsets)
         track = reference_track(offsets, x0, leader_speed, zeros, zeros, shape,
-                                hazard_on_sight=True, constant_speed=False)
+                                reference_cc_unsafe=True, constant_speed=False)
         plan_rows, ego_x0 = constant_plan(v, REFERENCE_ITERATIONS, f)
         return ReferenceWorld(
             ego_x0=ego_x0,

@@ -119,10 +119,9 @@ def cut_in_vehicle(ops: Ops, theta: dict[str, Any], braking: tuple[Value, Value]
         lateral_displacement(ops_, v_lat, t) < y0)
     if braking is None:
         return ScriptedVehicle(
-            # Both cars keep their planned speed until the reference instant v_lat/a, when the
-            # gap is dx0: at t the cut-in's rear is dx0 + v_ego·t0 + v_cut·(t − t0) from the
-            # ego's start (each speed appears once: tight intervals).
-            front=lambda ops_, t: dx0 + v_ego * (v_lat / a) + v_cut * (t - v_lat / a),
+            # Both cars keep their planned speed until the reference instant t0 = v_lat/a, when
+            # the gap is dx0: to a plan-following ego the gap is dx0 − (v_ego − v_cut)(t − t0).
+            front=lambda ops_, t: dx0 - (v_ego - v_cut) * (t - v_lat / a),
             speed=lambda ops_, t: v_cut,
             lateral=lateral,
             lateral_speed=lateral_speed,
@@ -133,21 +132,23 @@ def cut_in_vehicle(ops: Ops, theta: dict[str, Any], braking: tuple[Value, Value]
 
     def braked(ops_: Ops, t: float, v: Value, b: Value, tb: Value, vl: Value) -> tuple[
             Value, Value]:
-        """(distance covered since t = 0, speed) with braking b for tb from the arrival."""
+        """(distance lost to the braking by time t, speed) with braking b for tb from the
+        arrival on."""
         arrive = arrival_time(ops_, vl)
         stop_after = ops_.minimum(tb, v / ops_.maximum(b, 1e-9))
         u = ops_.clip(t - arrive, 0.0, stop_after)  # time spent braking so far
         w = ops_.maximum(t - arrive - stop_after, 0.0)  # time since the braking ended
-        return v * t - b * (0.5 * u * u + u * w), ops_.maximum(v - b * u, 0.0)
+        return b * (0.5 * u * u + u * w), ops_.maximum(v - b * u, 0.0)
 
-    # Both closed forms are non-decreasing in v_cut and non-increasing in a_brake, t_brake and
-    # v_lat (an earlier arrival brakes earlier).
-    signs = (+1, -1, -1, -1)
+    # The loss is non-decreasing in v_cut (it brakes longer before rest), a_brake, t_brake and
+    # v_lat (an earlier arrival brakes earlier); the speed non-decreasing in v_cut and
+    # non-increasing in the others.
     args = (v_cut, a_brake, t_brake, v_lat)
     return ScriptedVehicle(
-        front=lambda ops_, t: dx0 + (v_ego - v_cut) * (v_lat / a) + ops_.monotone(
-            lambda *x: braked(ops_, t, *x)[0], args, signs),
-        speed=lambda ops_, t: ops_.monotone(lambda *x: braked(ops_, t, *x)[1], args, signs),
+        front=lambda ops_, t: dx0 - (v_ego - v_cut) * (t - v_lat / a) - ops_.monotone(
+            lambda *x: braked(ops_, t, *x)[0], args, (+1, +1, +1, +1)),
+        speed=lambda ops_, t: ops_.monotone(lambda *x: braked(ops_, t, *x)[1], args,
+                                            (+1, -1, -1, -1)),
         lateral=lateral,
         lateral_speed=lateral_speed,
         lateral_settled=settled,

@@ -73,7 +73,7 @@ class CutInTraffic(Case):
         # dx_adj − 2 L (its front |dx_adj| behind the ego's rear).
         gap0 = ops.where(dx >= 0, dx, dx - 2 * shape.length)
         adjacent = ScriptedVehicle(
-            front=lambda ops_, t: gap0 + v_adj * t,
+            front=lambda ops_, t: gap0 + (v_adj - theta["v_ego"]) * t,
             speed=lambda ops_, t: v_adj,
             lateral=lambda ops_, t: ops_.full(v_adj, ESCAPE_LANE * LANE_WIDTH),
             lateral_speed=lambda ops_, t: ops_.full(v_adj, 0.0),

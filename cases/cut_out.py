@@ -63,7 +63,7 @@ class CutOut(Case):
         v0, dx_front, v_lat = theta["v_ego"], theta["dx_front"], theta["v_lat"]
         half = VehicleShape().length  # (L_leader + L_stopped) / 2 with equal shapes
         side = VehicleShape().width  # (W + W) / 2
-        gap_leader = model.following_distance(v0, DEFAULT)
+        gap_leader = model.following_distance(v0, DEFAULT, ops)
         # The leader reaches the stopped car's rear at t_hit (first sample with overlap); it
         # crashes iff it still overlaps laterally then.
         dt = 1.0 / freq
@@ -86,23 +86,24 @@ class CutOut(Case):
             return ops_.where(moving, -ops_.minimum(LATERAL_ACCEL * t, v_lat), 0.0)
 
         leader = ScriptedVehicle(
-            front=lambda ops_, t: gap_leader + v0 * ops_.minimum(t_stop, t),
+            front=lambda ops_, t: gap_leader - v0 * ops_.maximum(t - t_stop, 0.0),
             speed=lambda ops_, t: ops_.where(t < t_stop, v0, 0.0),
             lateral=lateral,
             lateral_speed=lateral_speed,
             lateral_settled=lambda ops_, t: ops_.logical_or(t >= t_stop,
                                                             shift(ops_, t) >= LANE_WIDTH),
+            hazard=lambda ops_, t: t >= t_stop,  # once it has crashed: stopped in the lane
             constant_speed=False,
             name="leader",
         )
         stopped = ScriptedVehicle(
-            front=lambda ops_, t: gap_leader + half + dx_front,
+            front=lambda ops_, t: gap_leader + half + dx_front - v0 * t,
             speed=lambda ops_, t: ops_.full(v0, 0.0),
             lateral=lambda ops_, t: ops_.full(v0, 0.0),
             lateral_speed=lambda ops_, t: ops_.full(v0, 0.0),
             visible=lambda ops_, t: ops_.logical_or(shift(ops_, ops_.minimum(t_stop, t))
                                                     > WANDERING_ZONE, t >= t_stop),
-            hazard_on_sight=True,
+            hazard=lambda ops_, t: True,  # a stopped car in the lane
             lateral_settled=lambda ops_, t: True,
             name="stopped",
         )
@@ -154,11 +155,11 @@ class CutOut(Case):
         reveal_step = np.where(revealed.any(axis=0), np.argmax(revealed, axis=0), NEVER)
         # Attended only once it has crashed: then a stopped car in the lane like the other.
         leader = reference_track(offsets, x0, speed, lat_pos, lat_speed, shape,
-                                 hazard_on_sight=True, visible_from=crash_step,
+                                 reference_cc_unsafe=True, visible_from=crash_step,
                                  constant_speed=False)
         zeros = np.zeros((iters, n))
         stopped = reference_track(zeros, x_stopped, zeros, zeros, zeros, stopped_shape,
-                                  hazard_on_sight=True, visible_from=reveal_step,
+                                  reference_cc_unsafe=True, visible_from=reveal_step,
                                   visible_until=crash_step)
         plan_rows, ego_x0 = constant_plan(v, iters, f)
         world = ReferenceWorld(

@@ -81,10 +81,12 @@ class TargetObs:
     vehicle its model attends to)."""
     ttc_lat: Value | None = None
     """s, the reference's capped lateral TTC when the world has it precomputed (jrc)."""
-    hazard_on_sight: bool = False
-    """Case-level fact (not a scenario value): this vehicle is a hazard as soon as it is seen,
-    e.g. a leader that brakes (its brake lights) or a stopped car revealed by a cut-out.
-    The reference's CC check returns "unsafe" at once for such vehicles."""
+    hazard: Bool = False
+    """The vehicle is a hazard as soon as it is seen: a leader that brakes (its brake lights
+    are on) or a stopped car in the lane.  The human-driver model reacts to it at once."""
+    reference_cc_unsafe: bool = False
+    """Case-level fact of the jrc profile: the reference's CC check for the following cases
+    (CC_check_safety), which answers "unsafe" at every step."""
 
 
 @dataclass
@@ -164,7 +166,8 @@ class SafetyModel:
         """The model can end a run early (the reference CC's "large TTC" stop)."""
         return False
 
-    def following_distance(self, speed: Value, profile: Profile) -> Value:
+    def following_distance(self, speed: Value, profile: Profile, ops: Ops | None = None
+                           ) -> Value:
         """m, the model's own safe following distance at equal speeds (car-following, cut-out)."""
         raise NotImplementedError(f"{self.name} defines no following distance")
 

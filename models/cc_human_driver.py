@@ -5,6 +5,9 @@ when TTC ≤ 2 s after a reaction delay of 0.75 s during which the accelerator i
 (0.4 m/s²), then brakes with a jerk of 12.65 m/s³ up to 0.774 g (spec/models.md,
 "CC_human_driver").
 
+A vehicle flagged as a hazard by the case (a leader that brakes: its brake lights; a stopped
+car in the lane) triggers the reaction as soon as it is seen, whatever the TTC.
+
 Perception:
 - ``default``: the "lane information" variant of the reference: the cut-in is perceived once
   ``lat_gap <= d_react``, d_react = e + (w_lane − W_c)/2 − 0.72 − 0.375 (e: ego's distance to
@@ -75,13 +78,9 @@ class CCHumanDriver(SafetyModel):
         p = self.params
         closing = ego.speed - target.speed
         not_ahead = ops.logical_not(target.ego_ahead)
-        if target.hazard_on_sight:
-            # A braking leader or a revealed stopped car: the driver reacts as soon as it is
-            # seen (reference CC_check_safety, which always answers "unsafe").
-            if profile.cc_reference_perception:
-                return Assessment(unsafe=True, demand=p.max_decel)
-            unsafe = ops.logical_and(target.visible, not_ahead)
-            return Assessment(unsafe=unsafe, demand=p.max_decel)
+        if target.reference_cc_unsafe:
+            # The reference's CC check of car-following and cut-out: always "unsafe".
+            return Assessment(unsafe=True, demand=p.max_decel)
         if profile.cc_reference_perception:
             perceived = ops.logical_not(target.lat_gap > 0)
             large_ttc = ops.abs(ops.abs(target.gap) / closing) > p.critical_ttc
@@ -94,12 +93,15 @@ class CCHumanDriver(SafetyModel):
             target.gap <= 0,
             ops.logical_and(closing > 0, target.gap <= p.critical_ttc * closing),
         )
-        unsafe = ops.logical_and(ops.logical_and(perceived, critical), not_ahead)
+        # A braking leader or a stopped car ahead: the driver reacts as soon as it is seen.
+        alarm = ops.logical_or(ops.logical_and(perceived, critical), target.hazard)
+        unsafe = ops.logical_and(alarm, not_ahead)
         return Assessment(unsafe=unsafe, demand=p.max_decel)
 
     def stops_runs(self, profile: Profile) -> bool:
         return profile.cc_reference_perception
 
-    def following_distance(self, speed: Value, profile: Profile) -> Value:
+    def following_distance(self, speed: Value, profile: Profile, ops: Ops | None = None
+                           ) -> Value:
         """m, 2 s time gap (reference CC_distance)."""
         return self.params.following_time_gap * speed

@@ -154,7 +154,8 @@ class FSM(SafetyModel):
         unsafe = ops.logical_or(pfs > 0, cfs > 0)
         return Assessment(unsafe=unsafe, demand=demand, pfs=pfs, cfs=cfs)
 
-    def following_distance(self, speed: Value, profile: Profile) -> Value:
+    def following_distance(self, speed: Value, profile: Profile, ops: Ops | None = None
+                           ) -> Value:
         """m, the distance at which PFS is 0 at equal speeds (reference FSM_distance)."""
         p = self.params
         return (

@@ -37,7 +37,12 @@ class Interval:
     """Elementwise closed intervals ``[lo, hi]``."""
 
     __slots__ = ("hi", "lo")
-    __array_priority__ = 1000  # numpy scalars defer to our reflected operators
+    # numpy functions must not see intervals: np.maximum(Interval, 0) would silently compare
+    # objects; with __array_ufunc__ = None numpy raises TypeError (and defers operators to us).
+    __array_ufunc__ = None
+
+    def __bool__(self) -> bool:
+        raise TypeError("an Interval has no truth value: use ops.where or its bounds")
 
     def __init__(self, lo: Any, hi: Any | None = None) -> None:
         lo_arr = np.asarray(lo, dtype=np.float64)
@@ -159,6 +164,11 @@ class BoolInterval:
     """Three-valued booleans: an element is certainly true, certainly false, or undecided."""
 
     __slots__ = ("can_false", "can_true")
+    __array_ufunc__ = None
+
+    def __bool__(self) -> bool:
+        raise TypeError("a BoolInterval has no single truth value: use ops.where, "
+                        "certainly_true or certainly_false")
 
     def __init__(self, can_true: Any, can_false: Any) -> None:
         ct, cf = np.broadcast_arrays(np.asarray(can_true, bool), np.asarray(can_false, bool))

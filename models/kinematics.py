@@ -3,8 +3,9 @@
 Over a step of length dt with constant commanded acceleration a from speed v >= 0, a vehicle
 moves ``v·dt + a·dt²/2`` unless it comes to rest within the step, in which case it moves the
 exact stopping distance ``v²/(2|a|)`` and stays at rest: no negative speed, no creep
-(spec/models.md, "Time and integration").  Both the displacement and the new speed are
-non-decreasing in v and in a, which the interval backend uses (``ops.monotone``).
+(spec/models.md, "Time and integration").  For v >= 0 (the only speeds the simulator produces)
+both the displacement and the new speed are non-decreasing in v and in a, which the interval
+backend uses (``ops.monotone``).
 """
 
 from __future__ import annotations

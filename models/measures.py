@@ -8,7 +8,7 @@ Robustness (DESIGN.md §4; the same number is used by the falsifier and the cert
 where ``lon_sep`` is the signed longitudinal separation of the two rectangles (bumper to bumper,
 whichever is ahead; negative = overlap) and ``lat_gap`` the signed lateral one.  The rectangles
 overlap (contact) iff both are negative, i.e. iff ``max(lon_sep, lat_gap) < 0``: robustness is
-positive exactly when no sample has contact.  Touching (a zero gap) is not contact.
+negative exactly when some sample has contact.  Touching (a zero gap) is not contact.
 
 Measures are taken up to the first contact (what follows a crash is not physics); the ``jrc``
 profile's own outputs (the capped 2-D TTC and FSM's maxima) follow the reference over the

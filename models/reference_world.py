@@ -69,7 +69,7 @@ class ReferenceTrack:
     settled_from: I64
     """Per scenario, the first sample from which the lateral motion is over for good."""
     shape: VehicleShape = field(default_factory=VehicleShape)
-    hazard_on_sight: bool = False
+    reference_cc_unsafe: bool = False
     visible_from: I64 | None = None
     """Per scenario, the first sample at which the ego attends to this vehicle (None: 0)."""
     visible_until: I64 | None = None
@@ -83,7 +83,7 @@ class ReferenceTrack:
         return ReferenceTrack(
             self.x_rows, self.x_index[keep], self.x_offset[keep], self.speed_rows,
             self.speed_index[keep], self.lat_gap_rows, self.toward_rows, self.ttc_lat_rows,
-            self.lat_index[keep], self.settled_from[keep], self.shape, self.hazard_on_sight,
+            self.lat_index[keep], self.settled_from[keep], self.shape, self.reference_cc_unsafe,
             sub(self.visible_from), sub(self.visible_until), self.constant_speed,
         )
 
@@ -170,7 +170,7 @@ class ReferenceWorld:
                     lateral=lat_gap + side,  # unsigned: the reference cases keep the ego at 0
                     visible=seen,
                     shape=tr.shape,
-                    hazard_on_sight=tr.hazard_on_sight,
+                    reference_cc_unsafe=tr.reference_cc_unsafe,
                     # The reference tests contact only with the vehicle its model attends to.
                     tested=seen,
                 )

@@ -107,7 +107,8 @@ class RSS(SafetyModel):
         )
         return Assessment(unsafe=unsafe, demand=self.params.max_decel)
 
-    def following_distance(self, speed: Value, profile: Profile = DEFAULT) -> Value:
+    def following_distance(self, speed: Value, profile: Profile = DEFAULT,
+                           ops: Ops | None = None) -> Value:
         """m: default d_lon(v, v); jrc the reference's RSS_distance (leader braking during ρ)."""
         p = self.params
         if profile.world == "reference":
@@ -120,4 +121,4 @@ class RSS(SafetyModel):
                 + -(slowed * slowed) / (2 * b)
                 + 1 / 2 * b * (rho * rho)
             )
-        return longitudinal_safe_distance(speed, speed, p)
+        return longitudinal_safe_distance(speed, speed, p, ops=ops or NUMPY)

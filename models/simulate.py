@@ -53,8 +53,9 @@ def run_world(
 
     Numeric backend: scenarios whose every measure is final (``world.finished``) leave the
     batch every :data:`RETIRE_EVERY` steps, so the batch shrinks as the run goes on; their
-    results are stored at once.  Retirement never changes a result (tested against
-    ``retire=False``); it is off while recording a trace.
+    results are stored at once.  Retirement changes no result (flags and counts exactly, values
+    up to 1e-9 of rounding noise; tested against ``retire=False``); it is off while recording a
+    trace.
     """
     freq = world.freq
     reference = isinstance(world, ReferenceWorld)

@@ -1,11 +1,13 @@
 """The default-profile world: the ego and scripted other vehicles in relative coordinates.
 
 The other vehicles' motion is given by closed forms in time, built by a case from its
-parameters: for each, ``front(t)``, the bumper gap it would have to an ego that stayed at its
-start, so the gap is ``front(t) − X_ego``.  The state carried and rounded from step to step is
-only the ego's: speed, last acceleration, speed error, travelled distance X_ego and the start
-step of its lane change; this keeps interval enclosures tight (no absolute positions that grow
-with time and cancel).  The ego integrates exactly (:mod:`models.kinematics`); its lane change
+parameters: for each, ``front(t)``, the bumper gap it would have to an ego that follows its
+plan (its planned speed from t = 0), so the gap is ``front(t) + lag`` where ``lag`` is how far
+the ego has fallen behind its plan.  The state carried and rounded from step to step is only the
+ego's: speed, last acceleration, speed error, lag and the start step of its lane change.  While
+the ego cruises on its plan the lag stays exactly 0, so the gap is the case's closed form (for
+the cut-in ``dx0 − (v_ego − v_cut)(t − t0)``, each speed once): interval enclosures stay tight
+and a vehicle started exactly at a model's safe distance stays exactly there.  The ego integrates exactly (:mod:`models.kinematics`); its lane change
 is the minimum-jerk profile of :mod:`models.lane_change`, a closed form of the time since its
 start, which is an integer step index (exact under interval arithmetic).
 """
@@ -30,8 +32,8 @@ class ScriptedVehicle:
     """Another vehicle whose motion does not depend on the ego (closed forms of time t, s)."""
 
     front: TimeFn
-    """m, signed bumper gap at time t to an ego that stayed at its start (positive = ahead);
-    the gap to the ego is front(t) − X_ego(t)."""
+    """m, signed bumper gap at time t to an ego that follows its plan (positive = ahead); the
+    gap to the ego is front(t) + lag(t)."""
     speed: TimeFn
     """m/s, longitudinal speed at time t."""
     lateral: TimeFn
@@ -41,7 +43,9 @@ class ScriptedVehicle:
     shape: VehicleShape = field(default_factory=VehicleShape)
     visible: Callable[[Ops, float], Bool] | None = None
     """Whether the ego perceives the vehicle at time t (None: always)."""
-    hazard_on_sight: bool = False
+    hazard: Callable[[Ops, float], Bool] | None = None
+    """Whether the vehicle is a hazard a driver reacts to at sight at time t (braking leader,
+    stopped car); None: never."""
     lateral_settled: Callable[[Ops, float], Bool] | None = None
     """True once the vehicle's lateral motion is over for good (used to retire scenarios)."""
     never_accelerates: bool = True
@@ -57,8 +61,8 @@ class ExactState:
     ego_accel: Value
     speed_error: Value
     """m/s, ego speed minus planned speed, integrated alongside the speed."""
-    ego_position: Value
-    """m, X_ego: the ego's travelled distance since t = 0."""
+    lag: Value
+    """m, how far the ego is behind its plan: v_plan·t − X_ego (0 while it cruises)."""
     lane_change_start: Value
     """Sample index at which the ego's lane change started (NEVER: none)."""
 
@@ -92,7 +96,7 @@ class ExactWorld:
             speed_error=self.ego_speed0 - self.plan_speed
             if self.ego_speed0 is not self.plan_speed
             else ops.full(self.ego_speed0, 0.0),
-            ego_position=ops.full(self.ego_speed0, 0.0),
+            lag=ops.full(self.ego_speed0, 0.0),
             lane_change_start=ops.full(self.ego_speed0, NEVER),
         )
 
@@ -120,7 +124,7 @@ class ExactWorld:
         targets = []
         for other in self.others:
             half = (self.ego_shape.length + other.shape.length) / 2
-            gap = other.front(ops, t) - state.ego_position
+            gap = other.front(ops, t) + state.lag
             y = other.lateral(ops, t)
             vy = other.lateral_speed(ops, t)
             side = (self.ego_shape.width + other.shape.width) / 2
@@ -146,7 +150,7 @@ class ExactWorld:
                     lateral=y,
                     visible=visible,
                     shape=other.shape,
-                    hazard_on_sight=other.hazard_on_sight,
+                    hazard=False if other.hazard is None else other.hazard(ops, t),
                 )
             )
         return ego, targets
@@ -166,7 +170,7 @@ class ExactWorld:
             ego_speed=kinematics.next_speed(ops, v, accel, dt),
             ego_accel=applied,
             speed_error=state.speed_error + applied * dt,
-            ego_position=state.ego_position + moved,
+            lag=state.lag + (self.plan_speed * dt - moved),
             lane_change_start=start,
         )
 
@@ -221,7 +225,7 @@ class ExactWorld:
             ego_speed=state.ego_speed[keep],
             ego_accel=state.ego_accel[keep],
             speed_error=state.speed_error[keep],
-            ego_position=state.ego_position[keep],
+            lag=state.lag[keep],
             lane_change_start=state.lane_change_start[keep],
         )
 
@@ -232,11 +236,11 @@ class ExactWorld:
         """Absolute positions for traces: ego at x = travelled distance, y = 0."""
         t = k * self.dt
         y_ego, _, _ = self.ego_lateral(ops, state, k)
-        out: dict[str, Value] = {"ego_x": state.ego_position,
-                                 "ego_y": state.ego_position * 0.0 + y_ego}
+        ego_x = self.plan_speed * t - state.lag
+        out: dict[str, Value] = {"ego_x": ego_x, "ego_y": ego_x * 0.0 + y_ego}
         for i, other in enumerate(self.others):
             half = (self.ego_shape.length + other.shape.length) / 2
-            out[f"other{i}_x"] = other.front(ops, t) + half
+            out[f"other{i}_x"] = self.plan_speed * t + other.front(ops, t) + half
             out[f"other{i}_y"] = other.lateral(ops, t)
             out[f"other{i}_v"] = other.speed(ops, t)
         return out

@@ -102,6 +102,24 @@ BAD = [
     (["sweep", "cut_in", "--values", "v_ego=90;v_cut=x;dx0=1;v_lat=1"], "v_cut"),
     (["sweep", "cut_in", "--box", "v_ego=130:70"], "v_ego"),
     ([*SIM, "--dt", "0"], "--dt"),
+    ([*SIM, "--dt", "5"], "--dt"),
+    ([*SIM, "--dt", "1e-9"], "--dt"),
+    ([*SIM, "--plot", ""], "--plot"),
+    ([*SIM, "--plot", "/proc/nope/x.png"], "--plot"),
+    (["sweep", "cut_in", "--values", "v_ego=90;v_cut=40;dx0=1:0:1;v_lat=1"], "stop below"),
+    (["sweep", "cut_in", "--values", "v_ego=90;v_cut=40;dx0=1:5:0;v_lat=1"], "step"),
+    (["sweep", "cut_in", "--values", "v_ego=90;v_cut=40;dx0=1:5;v_lat=1"], "start:stop:step"),
+    (["sweep", "cut_in", "--values", "v_ego=90;v_ego=80;v_cut=40;dx0=1;v_lat=1"], "twice"),
+    (["sweep", "cut_in", "--values", ""], "empty"),
+    (["sweep", "cut_in", "--grid", ""], "grid"),
+    (["sweep", "cut_in", "--grid", "jrc-low", "--samples", "10"], "--samples"),
+    (["sweep", "cut_in", "--box", "jrc", "--samples", "100000000000"], "--samples"),
+    (["sweep", "cut_in", "--box", "jrc", "--seed", "-1"], "--seed"),
+    (["sweep", "cut_in", "--model", ","], "--model"),
+    (["sweep", "cut_in", "--model", ""], "--model"),
+    (["sweep", "cut_in", "--grid", "jrc-low", "--out", "/proc/nope"], "/proc/nope"),
+    (["sweep", "cut_in", "--values",
+      "v_ego=1:250:0.001;v_cut=0:250:0.01;dx0=1;v_lat=1"], "scenarios"),
 ]
 
 
@@ -132,6 +150,15 @@ def test_malformed_toml_writes_nothing_and_keeps_old_files(tmp_path: Path,
     assert code == 2 and "malformed TOML" in err and len(err.strip().splitlines()) == 1
     assert sorted(p.name for p in out_dir.iterdir()) == [old.name]
     assert old.read_bytes() == b"earlier results"
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b"\xff\xfe[grid]\x00")
+    code, _, err = run(["sweep", "cut_in", "--grid-file", str(binary)], capsys)
+    assert code == 2 and "UTF-8" in err
+    reversed_range = tmp_path / "reversed.toml"
+    reversed_range.write_text('[grid]\nv_ego = 90\nv_cut = 40\ndx0 = {start = 5, stop = 1, '
+                              'step = 1}\nv_lat = 1\n')
+    code, _, err = run(["sweep", "cut_in", "--grid-file", str(reversed_range)], capsys)
+    assert code == 2 and "stop below start" in err
     missing = tmp_path / "grid_missing.toml"
     missing.write_text('[grid]\nv_ego = [70]\nv_cut = [40]\ndx0 = [1]\n')
     code, _, err = run(["sweep", "cut_in", "--grid-file", str(missing)], capsys)
@@ -166,3 +193,37 @@ def test_new_models_have_no_jrc_profile(capsys: pytest.CaptureFixture[str]) -> N
     assert code == 2 and "RBA" in err and "jrc" in err
     code, _, err = run(["sweep", "cut_in_traffic", "--grid", "free", "--profile", "jrc"], capsys)
     assert code == 2 and "cut_in_traffic" in err
+
+
+def test_list_json(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(["list", "--json"], capsys)
+    data = json.loads(out)
+    assert code == 0 and "cut_in" in data["cases"] and "RBA" in data["models"]
+    assert data["cases"]["cut_in"]["grids"]["jrc-high"] == 14040
+
+
+def test_outputs_are_ordinary_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import os
+    import stat
+
+    code, out, _ = run(["sweep", "cut_in", "--values", "v_ego=90;v_cut=40;dx0=1:21:10;v_lat=1",
+                        "--model", "RSS", "--out", str(tmp_path), "--json"], capsys)
+    assert code == 0
+    mask = os.umask(0)
+    os.umask(mask)
+    for f in json.loads(out)["files"].values():
+        assert stat.S_IMODE(Path(f).stat().st_mode) == 0o666 & ~mask
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_python_api_errors_are_input_errors() -> None:
+    from cases import InputError
+    from verify.run import simulate
+
+    base = {"v_ego": [90.0, 80.0], "v_cut": [40.0, 30.0, 20.0], "dx0": [21.0], "v_lat": [1.0]}
+    with pytest.raises(InputError, match="different lengths"):
+        simulate("cut_in", "RSS", base)
+    with pytest.raises(InputError, match="no values"):
+        simulate("cut_in", "RSS", {**base, "v_cut": [], "v_ego": [90.0]})
+    with pytest.raises(InputError, match="backend"):
+        simulate("cut_in", "RSS", {**base, "v_cut": [40.0], "v_ego": [90.0]}, backend="gpu")

@@ -104,35 +104,72 @@ def test_retiring_finished_scenarios_changes_no_result(case_name: str, profile: 
         for k in a:
             if k == "steps":
                 continue
-            np.testing.assert_array_equal(a[k], b[k], err_msg=f"{model} {k}")
+            if a[k].dtype.kind == "f":
+                # A retired scenario is final up to the rounding noise of the closed forms
+                # (a stopped ego's gap is a difference of two terms growing with t).
+                np.testing.assert_allclose(a[k], b[k], rtol=0, atol=1e-9,
+                                           err_msg=f"{model} {k}")
+            else:
+                np.testing.assert_array_equal(a[k], b[k], err_msg=f"{model} {k}")
 
 
 def test_robustness_sign_is_contact() -> None:
+    """Robustness (the measure) against contact read off the trace at every sample."""
     pts = CASES["cut_in"].grids["jrc-low"].points()
+    take = np.random.default_rng(4).choice(pts["v_ego"].shape[0], 400, replace=False)
+    pts = {k: v[take] for k, v in pts.items()}
     for model in MODELS:
-        m = simulate("cut_in", model, pts).measures
-        assert np.array_equal(m["robustness"] < 0, m["contact"])
-        assert m["contact"].any() and not m["contact"].all()
+        res = simulate("cut_in", model, pts, trace=True)
+        assert res.trace is not None
+        s = res.trace.series
+        lon = np.maximum(s["gap0"], -s["gap0"] - 8.6)
+        sep = np.maximum(lon, s["lat_gap0"])
+        contact = (sep < 0).any(axis=1)
+        assert np.array_equal(contact, res.measures["contact"])
+        assert np.array_equal(res.measures["robustness"] < 0, contact)
+        first = np.where(contact, np.argmax(sep < 0, axis=1), sep.shape[1] - 1)
+        expected = np.array([sep[i, : first[i] + 1].min() for i in range(sep.shape[0])])
+        np.testing.assert_allclose(res.measures["robustness"], expected, atol=1e-9)
+        assert contact.any() and not contact.all()
 
 
-def test_measures_at_constant_speeds() -> None:
-    """Leader at constant speed (decel 0) at CC's 2 s headway: nothing happens."""
-    m = simulate("car_following", "CC_human_driver", {"v_ego": [90.0], "decel": [0.0]},
+@pytest.mark.parametrize("model", ["RSS", "FSM", "CC_human_driver"])
+def test_measures_at_constant_speeds(model: str) -> None:
+    """A leader that never brakes (decel 0), at the model's own distance: nothing happens."""
+    m = simulate("car_following", model, {"v_ego": [90.0], "decel": [0.0]},
                  horizon=5.0).measures
-    assert m["min_dhw"][0] == pytest.approx(50.0)
-    assert m["min_thw"][0] == pytest.approx(2.0)
+    if model == "CC_human_driver":
+        assert m["min_dhw"][0] == pytest.approx(50.0)  # 2 s at 25 m/s
+        assert m["min_thw"][0] == pytest.approx(2.0)
+    assert m["min_thw"][0] == pytest.approx(m["min_dhw"][0] / 25.0)
     assert np.isinf(m["min_ttc"][0])
     assert m["max_ittc"][0] == 0.0
+    assert m["max_deceleration"][0] == 0.0
+    assert np.isnan(m["first_unsafe_time"][0])
 
 
-def test_ttc_and_impact_speed_of_a_rear_end() -> None:
-    """Ego at 20 m/s behind a stopped car (cut-out's revealed car) hits at known TTC values."""
+def test_cc_reacts_at_once_to_a_braking_leader() -> None:
+    """Brake lights: CC's delay starts at t = 0 although the TTC is still infinite."""
+    m = simulate("car_following", "CC_human_driver", {"v_ego": [90.0], "decel": [0.3]},
+                 horizon=5.0).measures
+    assert m["first_unsafe_time"][0] == 0.0
+
+
+def test_contact_time_type_and_impact_speed_agree_with_the_trace() -> None:
+    """A stopped car cuts in 10 m ahead of an ego at 100 km/h: the first sample at which the
+    rectangles overlap, and the closing speed there, read off the trace independently."""
     res = simulate("cut_in", "Reg157", {"v_ego": [100.0], "v_cut": [0.0], "dx0": [10.0],
                                         "v_lat": [1.7]}, trace=True)
     m = res.row()
-    assert m["contact"] and m["crash_type"] == 2
-    assert m["impact_speed"] > 0
-    assert m["min_ttc"] == 0.0 and m["min_ttc_2d"] == 0.0
+    assert res.trace is not None
+    s = res.trace.series
+    overlap = (s["gap0"][0] < 0) & (s["gap0"][0] > -8.6) & (s["lat_gap0"][0] < 0)
+    k = int(np.argmax(overlap))
+    assert overlap.any() and m["contact"]
+    assert m["contact_time"] == pytest.approx(res.trace.time[k])
+    assert m["crash_type"] == 2  # the ego runs into the car's rear
+    assert m["impact_speed"] == pytest.approx(s["ego_v"][0, k] - s["other0_v"][0, k])
+    assert m["robustness"] == pytest.approx(np.max([s["gap0"][0, k], s["lat_gap0"][0, k]]))
 
 
 def test_chunked_runs_equal_one_batch() -> None:

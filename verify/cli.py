@@ -17,13 +17,14 @@ from typing import Any, NoReturn
 import numpy as np
 
 from cases import CASES, InputError
-from models import MODELS
+from models import MODELS, VARIANTS
 from models.profile import PROFILES
 from verify import run as api
 from verify.inputs import grid_from_toml, parse_values, resolve_box, sample_box
-from verify.io import json_ready, write_json, write_table
+from verify.io import Stage, check_writable, json_ready, staged, write_json, write_table
 
 EXIT_BAD_INPUT = 2
+DEFAULT_SAMPLES = 1000
 
 
 class _Parser(argparse.ArgumentParser):
@@ -63,7 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
         src.add_argument("--grid-file", help="a TOML file with a [grid] table")
         src.add_argument("--values", help='inline grid, e.g. "v_ego=70,90;dx0=1:59:2;..."')
         src.add_argument("--box", help="a named box or NAME=LOW:HIGH,... (with --samples)")
-        sw.add_argument("--samples", type=int, default=1000, help="Sobol points in --box")
+        sw.add_argument("--samples", type=int, help=f"Sobol points in --box "
+                                                       f"(default {DEFAULT_SAMPLES})")
         sw.add_argument("--seed", type=int, default=1, help="seed of the Sobol points")
         sw.add_argument("--model", default="all", help="'all' or a comma-separated list")
         sw.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILES)}")
@@ -88,7 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
                          '{"simulations": N, "seconds": S}; its rate is set beside ours')
     bs.add_argument("--json", action="store_true", help="print one JSON object")
 
-    sub.add_parser("list", help="cases, grids, boxes, models and profiles")
+    ls = sub.add_parser("list", help="cases, grids, boxes, models and profiles")
+    ls.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
 
 
@@ -119,21 +122,39 @@ def _dispatch(args: argparse.Namespace) -> int:
 
         return bench.cmd_bench_sweep(args)
     if args.command == "list":
-        return cmd_list()
+        return cmd_list(args.json)
     raise InputError(f"unknown command {args.command!r}")
 
 
+MIN_DT, MAX_DT = 0.001, 0.1
+"""s.  Contact is tested at the samples: at 0.1 s and the cases' speed bounds (250 km/h) the
+relative motion per step stays below 7 m, less than two vehicle lengths (8.6 m), so no contact
+falls between two samples; below 1 ms the runs get needlessly long."""
+
+
 def _freq(dt: float) -> float:
-    if not (np.isfinite(dt) and dt > 0):
-        raise InputError(f"--dt: {dt!r} must be a positive number of seconds")
+    if not (np.isfinite(dt) and MIN_DT <= dt <= MAX_DT):
+        raise InputError(f"--dt: {dt!r} s must be between {MIN_DT:g} and {MAX_DT:g} s "
+                         "(larger steps could jump over a contact)")
     return 1.0 / dt
 
 
 def _out_path(path: str, what: str) -> Path:
+    if not path.strip():
+        raise InputError(f"{what}: empty folder name")
     p = Path(path)
-    if p.exists() and not p.is_dir():
-        raise InputError(f"{what} {path}: exists and is not a folder")
+    check_writable(p, what)
     return p
+
+
+def _plot_path(path: str | None) -> Path | None:
+    if path is None:
+        return None
+    if not path.strip() or Path(path).is_dir():
+        raise InputError(f"--plot {path!r}: expected a PNG file name")
+    target = Path(path)
+    check_writable(target.parent if str(target.parent) else Path("."), "--plot")
+    return target
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -150,10 +171,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if missing:
         flags = ", ".join("--" + n.replace("_", "-") for n in missing)
         raise InputError(f"missing parameter(s) {flags} for case {case.name}")
-    if args.plot and Path(args.plot).is_dir():
-        raise InputError(f"--plot {args.plot}: is a folder, expected a PNG file name")
+    plot = _plot_path(args.plot)
     res = api.simulate(case, model, given, profile=profile, freq=freq, horizon=args.horizon,
-                       trace=bool(args.plot))
+                       trace=plot is not None)
     row = res.row(0)
     out = {
         "contact": bool(row["contact"]),
@@ -175,7 +195,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     }
     if model.diagnostics:
         out["max_pfs"], out["max_cfs"] = row["max_pfs"], row["max_cfs"]
-    if args.plot:
+    if plot is not None:
         from verify.plots import plot_trace
 
         assert res.trace is not None
@@ -183,8 +203,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                  + ", ".join(f"{k}={v[0]:g} {case.space[k].unit}"
                              for k, v in res.params.items()))
         end = row["contact_time"] if profile.stop_at_contact else None
-        plot_trace(res.trace, row, title, Path(args.plot), end_time=end)
-        out["plot"] = args.plot
+        plot_trace(res.trace, row, title, plot, end_time=end)
+        out["plot"] = str(plot)
     if args.json:
         print(json.dumps(json_ready(out)))
         return 0
@@ -201,8 +221,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
           f"{_num(out['min_ttc'])} s, minimum 2-D TTC {_num(out['min_ttc_2d'])} s")
     print(f"  maximum deceleration {out['max_deceleration']:.2f} m/s², maximum jerk "
           f"{out['max_jerk']:.1f} m/s³, first unsafe verdict at {_num(out['first_unsafe_time'])} s")
-    if args.plot:
-        print(f"  plot: {args.plot}")
+    if plot is not None:
+        print(f"  plot: {plot}")
     return 0
 
 
@@ -213,17 +233,20 @@ def _num(x: Any) -> str:
 
 
 def _points_for(args: argparse.Namespace, case: Any) -> tuple[str, dict[str, np.ndarray]]:
-    if args.grid_file:
+    if args.box is None and args.samples is not None:
+        raise InputError("--samples: only with --box (a grid has its own points)")
+    if args.grid_file is not None:
         grid = grid_from_toml(args.grid_file, case)
         return grid.name, grid.points()
-    if args.values:
+    if args.values is not None:
         grid = parse_values(args.values, case.space)
         return grid.name, grid.points()
-    if args.box:
+    if args.box is not None:
+        samples = DEFAULT_SAMPLES if args.samples is None else args.samples
         box = resolve_box(args.box, case)
-        return f"box:{args.box}:sobol{args.samples}:seed{args.seed}", sample_box(
-            box, args.samples, args.seed)
-    name = args.grid or next(iter(case.grids))
+        return f"box:{args.box}:sobol{samples}:seed{args.seed}", sample_box(
+            box, samples, args.seed)
+    name = next(iter(case.grids)) if args.grid is None else args.grid
     if name not in case.grids:
         raise InputError(f"unknown grid {name!r} for case {case.name}; expected one of "
                          f"{', '.join(case.grids)}")
@@ -244,8 +267,11 @@ def cmd_sweep(args: argparse.Namespace, compare: bool = False) -> int:
     case.space.validate(points, f"grid {grid_name}")
     result = api.sweep(case, points, models, grid_name=grid_name, profile=profile, freq=freq,
                        progress=_progress)
-    files = write_sweep(result, out_dir, args.format, plots=not args.no_plots,
-                        comparison=compare) if out_dir else {}
+    files: dict[str, str] = {}
+    if out_dir is not None:
+        with staged() as stage:
+            files = write_sweep(result, out_dir, args.format, stage, plots=not args.no_plots,
+                                comparison=compare)
     payload = {
         "case": result.case,
         "grid": result.grid,
@@ -264,10 +290,12 @@ def cmd_sweep(args: argparse.Namespace, compare: bool = False) -> int:
     return 0
 
 
-def write_sweep(result: api.SweepResult, out_dir: Path, fmt: str, plots: bool = True,
-                tag: str | None = None, comparison: bool = False) -> dict[str, str]:
-    """Rows (Parquet or CSV), summary JSON, one crash map per model and, for a comparison,
-    the models side by side against ego and cut-in speed."""
+def write_sweep(result: api.SweepResult, out_dir: Path, fmt: str, stage: Stage,
+                plots: bool = True, tag: str | None = None,
+                comparison: bool = False) -> dict[str, str]:
+    """Rows (Parquet or CSV), summary JSON, one crash map per model (for grids, not for
+    scattered samples) and, for a comparison, the models side by side against ego and cut-in
+    speed.  Files go through ``stage``: they appear together once all are written."""
     case = api.get_case(result.case)
     profile = api.get_profile(result.profile)
     stem = tag or f"{result.case}_{_safe(result.grid)}_{result.profile}"
@@ -282,32 +310,33 @@ def write_sweep(result: api.SweepResult, out_dir: Path, fmt: str, plots: bool = 
     for k in keys:
         columns[k] = np.concatenate([result.measures[m][k] for m in names])
     table = out_dir / f"{stem}.{fmt}"
-    write_table(table, columns, fmt)
+    write_table(stage.path(table), columns, fmt)
     files["rows"] = str(table)
     summary = out_dir / f"{stem}_summary.json"
-    write_json(summary, {"case": result.case, "grid": result.grid, "profile": result.profile,
-                         "models": result.summary, "seconds": result.seconds,
-                         "provenance": result.provenance})
+    write_json(stage.path(summary), {"case": result.case, "grid": result.grid,
+                                     "profile": result.profile, "models": result.summary,
+                                     "seconds": result.seconds,
+                                     "provenance": result.provenance})
     files["summary"] = str(summary)
     if plots:
-        from verify.plots import plot_crash_maps
+        from verify.plots import crash_map_panels, plot_crash_maps, plot_model_comparison
 
-        for m in names:
-            png = out_dir / f"{stem}_{m}_crash_map.png"
-            s = result.summary[m]
-            plot_crash_maps(case, result.params, result.measures[m],
-                            api.headline_ttc(result.measures[m], profile),
-                            f"{case.name} {result.grid}, {m} ({profile.name} profile): "
-                            f"{s['crash_pct']:.2f}% crashes", png)
-            files[f"crash_map_{m}"] = str(png)
+        if crash_map_panels(case, result.params) is not None:
+            for m in names:
+                png = out_dir / f"{stem}_{m}_crash_map.png"
+                s = result.summary[m]
+                plot_crash_maps(case, result.params, result.measures[m],
+                                api.headline_ttc(result.measures[m], profile),
+                                f"{case.name} {result.grid}, {m} ({profile.name} profile): "
+                                f"{s['crash_pct']:.2f}% crashes", stage.path(png))
+                files[f"crash_map_{m}"] = str(png)
         if comparison:
-            from verify.plots import plot_model_comparison
-
             png = out_dir / f"{stem}_comparison.png"
             plot_model_comparison(
                 case, result.params, result.measures,
                 {m: api.headline_ttc(result.measures[m], profile) for m in names},
-                f"{case.name} {result.grid} ({profile.name} profile): models side by side", png)
+                f"{case.name} {result.grid} ({profile.name} profile): models side by side",
+                stage.path(png))
             files["comparison"] = str(png)
     return files
 
@@ -348,6 +377,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     summaries: dict[str, dict[str, Any]] = {}
     files: dict[str, dict[str, str]] = {}
+    results = []
     for grid in ("jrc-high", "jrc-low"):
         result = api.sweep(case, case.grids[grid].points(),
                            api.model_names("all", case, profile),
@@ -355,15 +385,19 @@ def cmd_run(args: argparse.Namespace) -> int:
         if not args.json:
             print_comparison(result)
         summaries[grid] = result.summary
-        files[grid] = write_sweep(result, out_dir, "parquet", comparison=True)
+        results.append(result)
     from verify.plots import plot_comparison_bars
 
     bars = out_dir / f"cut_in_crash_rates_{profile.name}.png"
-    plot_comparison_bars(summaries, bars)
-    elapsed = time.perf_counter() - started
-    payload = {"case": "cut_in", "profile": profile.name, "grids": summaries, "files": files,
-               "crash_rate_plot": str(bars), "seconds": elapsed}
-    write_json(out_dir / f"cut_in_comparison_{profile.name}.json", payload)
+    with staged() as stage:  # nothing is written unless every file is
+        for result in results:
+            files[result.grid] = write_sweep(result, out_dir, "parquet", stage,
+                                             comparison=True)
+        plot_comparison_bars(summaries, stage.path(bars))
+        elapsed = time.perf_counter() - started
+        payload = {"case": "cut_in", "profile": profile.name, "grids": summaries,
+                   "files": files, "crash_rate_plot": str(bars), "seconds": elapsed}
+        write_json(stage.path(out_dir / f"cut_in_comparison_{profile.name}.json"), payload)
     if args.json:
         print(json.dumps(json_ready(payload)))
     else:
@@ -371,7 +405,23 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_list() -> int:
+def cmd_list(as_json: bool = False) -> int:
+    if as_json:
+        print(json.dumps(json_ready({
+            "cases": {c.name: {
+                "description": c.description,
+                "parameters": {p.name: {"unit": p.unit, "low": p.low, "high": p.high,
+                                        "description": p.description}
+                               for p in c.space.parameters},
+                "grids": {g.name: g.size for g in c.grids.values()},
+                "boxes": c.boxes,
+                "models": list(c.supported_models or MODELS),
+            } for c in CASES.values()},
+            "models": list(MODELS),
+            "variants": list(VARIANTS),
+            "profiles": list(PROFILES),
+        })))
+        return 0
     for case in CASES.values():
         print(f"case {case.name}: {case.description}")
         for p in case.space.parameters:

@@ -25,7 +25,15 @@ from typing import Any
 
 import numpy as np
 
-from cases.base import Case, Grid, InputError, ParameterSpace, grid_from_values, parse_box
+from cases.base import (
+    MAX_SCENARIOS,
+    Case,
+    Grid,
+    InputError,
+    ParameterSpace,
+    grid_from_values,
+    parse_box,
+)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -46,24 +54,34 @@ def inclusive_range(start: float, stop: float, step: float, where: str) -> list[
     return [float(start + i * step) for i in range(count)]
 
 
+def _numbers(texts: list[str], where: str) -> list[float]:
+    try:
+        return [float(t) for t in texts]
+    except ValueError:
+        raise InputError(f"{where}: values must be numbers") from None
+
+
 def parse_values(text: str, space: ParameterSpace, name: str = "custom") -> Grid:
     values: dict[str, list[float]] = {}
-    for item in filter(None, (s.strip() for s in text.split(";"))):
+    items = [s.strip() for s in text.split(";") if s.strip()]
+    if not items:
+        raise InputError("--values: empty grid")
+    for item in items:
         key, sep, rhs = item.partition("=")
         key = key.strip()
         if not sep:
             raise InputError(f"grid values {item!r}: expected NAME=VALUES")
         space[key]  # unknown names fail here, with the list of valid ones
-        try:
-            if ":" in rhs:
-                parts = [float(p) for p in rhs.split(":")]
-                if len(parts) != 3:
-                    raise InputError(f"grid values {item!r}: a range is start:stop:step")
-                values[key] = inclusive_range(parts[0], parts[1], parts[2], where=key)
-            else:
-                values[key] = [float(v) for v in rhs.split(",") if v.strip()]
-        except ValueError:
-            raise InputError(f"grid values {item!r}: values must be numbers") from None
+        if key in values:
+            raise InputError(f"grid values: {key} is given twice")
+        where = f"grid values {item!r}"
+        if ":" in rhs:
+            parts = _numbers(rhs.split(":"), where)
+            if len(parts) != 3:
+                raise InputError(f"{where}: a range is start:stop:step")
+            values[key] = inclusive_range(parts[0], parts[1], parts[2], where=key)
+        else:
+            values[key] = _numbers([v for v in rhs.split(",") if v.strip()], where)
     return grid_from_values(name, values, space)
 
 
@@ -77,14 +95,14 @@ def _toml_values(raw: Any, key: str) -> list[float]:
             raise InputError(f"{key}: every value must be a number")
         return [float(v) for v in raw]
     if isinstance(raw, dict):
+        missing = [k for k in ("start", "stop", "step") if k not in raw]
+        if missing:
+            raise InputError(f"{key}: a range needs start, stop and step ({missing[0]} missing)")
         try:
-            return inclusive_range(float(raw["start"]), float(raw["stop"]), float(raw["step"]),
-                                   key)
-        except KeyError as missing:
-            raise InputError(f"{key}: a range needs start, stop and step ({missing} missing)") \
-                from None
+            bounds = [float(raw[k]) for k in ("start", "stop", "step")]
         except (TypeError, ValueError):
             raise InputError(f"{key}: start, stop and step must be numbers") from None
+        return inclusive_range(bounds[0], bounds[1], bounds[2], key)
     raise InputError(f"{key}: expected a number, a list or {{start, stop, step}}")
 
 
@@ -97,6 +115,8 @@ def load_toml(path: str) -> dict[str, Any]:
         raise InputError(f"{path}: no such file") from None
     except tomllib.TOMLDecodeError as err:
         raise InputError(f"{path}: malformed TOML ({err})") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a UTF-8 text file") from None
     except OSError as err:
         raise InputError(f"{path}: cannot read ({err.strerror})") from None
 
@@ -144,7 +164,11 @@ def sample_box(box: dict[str, tuple[float, float]], n: int, seed: int) -> dict[s
     from scipy.stats import qmc
 
     if n <= 0:
-        raise InputError(f"samples: {n} must be positive")
+        raise InputError(f"--samples: {n} must be positive")
+    if n > MAX_SCENARIOS:
+        raise InputError(f"--samples: {n:,} is more than {MAX_SCENARIOS:,} scenarios")
+    if seed < 0:
+        raise InputError(f"--seed: {seed} must be 0 or more")
     names = list(box)
     lo = np.array([box[k][0] for k in names])
     hi = np.array([box[k][1] for k in names])

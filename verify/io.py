@@ -15,19 +15,79 @@ from typing import Any
 import numpy as np
 
 
-@contextmanager
-def atomic_path(target: Path) -> Iterator[Path]:
-    """Yields a temporary path next to ``target``; renames it over ``target`` on success."""
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _temporary(target: Path) -> Path:
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.close(fd)
-    tmp_path = Path(tmp)
+    # mkstemp makes the file private (0600); results are ordinary files.
+    os.chmod(tmp, 0o666 & ~_umask())
+    return Path(tmp)
+
+
+@contextmanager
+def atomic_path(target: Path) -> Iterator[Path]:
+    """Yields a temporary path next to ``target``; renames it over ``target`` on success."""
+    tmp_path = _temporary(target)
     try:
         yield tmp_path
         os.replace(tmp_path, target)
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+
+
+class Stage:
+    """Several output files that appear together or not at all: each is written to a
+    temporary file next to its target, and all are renamed into place at the end."""
+
+    def __init__(self) -> None:
+        self._pending: list[tuple[Path, Path]] = []
+
+    def path(self, target: Path) -> Path:
+        tmp = _temporary(target)
+        self._pending.append((tmp, target))
+        return tmp
+
+    def commit(self) -> None:
+        for tmp, target in self._pending:
+            os.replace(tmp, target)
+        self._pending.clear()
+
+    def discard(self) -> None:
+        for tmp, _ in self._pending:
+            if tmp.exists():
+                tmp.unlink()
+        self._pending.clear()
+
+
+@contextmanager
+def staged() -> Iterator[Stage]:
+    stage = Stage()
+    try:
+        yield stage
+        stage.commit()
+    finally:
+        stage.discard()
+
+
+def check_writable(folder: Path, what: str) -> None:
+    """Fails early (before any computation) if ``folder`` cannot take new files."""
+    from cases.base import InputError
+
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"{what} {folder}: exists and is not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = _temporary(folder / ".write-test")
+        probe.unlink()
+    except OSError as err:
+        raise InputError(f"{what} {folder}: cannot write there ({err.strerror})") from None
 
 
 def json_ready(obj: Any) -> Any:

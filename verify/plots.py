@@ -110,12 +110,12 @@ def plot_crash_maps(case: Case, params: dict[str, np.ndarray], measures: dict[st
     x × y coloured by the minimum TTC, crashes drawn in red.  Parameters beyond the panels and
     axes are aggregated: the cell shows the mean TTC and the crash share (red's opacity)."""
     x_name, y_name = case.map_axes
-    panel_names = [n for n in case.space.names if n not in (x_name, y_name)]
-    if len(panel_names) > 2:
-        panel_names = [n for n in ("v_ego", "v_cut") if n in panel_names] or panel_names[:2]
+    panel_names = _panel_names(case)
     keys = np.stack([params[n] for n in panel_names], axis=1) if panel_names else np.zeros((
         len(params[x_name]), 0))
-    panels = [tuple(r) for r in np.unique(keys, axis=0)] if panel_names else [()]
+    panels = crash_map_panels(case, params)
+    if panels is None:
+        raise ValueError("too scattered for a crash map")
     n = len(panels)
     cols = min(4, n)
     rows = int(np.ceil(n / cols))
@@ -226,3 +226,29 @@ def plot_model_comparison(case: Case, params: dict[str, np.ndarray],
             ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8)
     _save(fig, target)
+
+
+MAX_PANELS = 64
+MAX_CELLS = 400
+
+
+def crash_map_panels(case: Case, params: dict[str, np.ndarray]) -> list[tuple[float, ...]] | None:
+    """The panels of a crash map, or None when the points are too scattered to draw one
+    (e.g. random samples in a box: every point would be a panel of its own)."""
+    x_name, y_name = case.map_axes
+    panel_names = _panel_names(case)
+    if np.unique(params[x_name]).size > MAX_CELLS or np.unique(params[y_name]).size > MAX_CELLS:
+        return None
+    if not panel_names:
+        return [()]
+    keys = np.stack([params[n] for n in panel_names], axis=1)
+    panels = [tuple(r) for r in np.unique(keys, axis=0)]
+    return panels if len(panels) <= MAX_PANELS else None
+
+
+def _panel_names(case: Case) -> list[str]:
+    x_name, y_name = case.map_axes
+    names = [n for n in case.space.names if n not in (x_name, y_name)]
+    if len(names) > 2:
+        names = [n for n in ("v_ego", "v_cut") if n in names] or names[:2]
+    return names

@@ -150,7 +150,13 @@ def simulate(
     c = get_case(case)
     prof = get_profile(profile)
     m = get_model(model, c, prof)
-    ops = BACKENDS[backend] if isinstance(backend, str) else backend
+    if isinstance(backend, str):
+        if backend not in BACKENDS:
+            raise InputError(f"unknown backend {backend!r}; expected one of "
+                             f"{', '.join(BACKENDS)}")
+        ops = BACKENDS[backend]
+    else:
+        ops = backend
     if not (np.isfinite(freq) and freq > 0):
         raise InputError(f"freq: {freq!r} Hz must be a positive number")
     if prof.world == "reference" and freq != 10.0:
