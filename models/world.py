@@ -7,9 +7,10 @@ the ego has fallen behind its plan.  The state carried and rounded from step to 
 ego's: speed, last acceleration, speed error, lag and the start step of its lane change.  While
 the ego cruises on its plan the lag stays exactly 0, so the gap is the case's closed form (for
 the cut-in ``dx0 − (v_ego − v_cut)(t − t0)``, each speed once): interval enclosures stay tight
-and a vehicle started exactly at a model's safe distance stays exactly there.  The ego integrates exactly (:mod:`models.kinematics`); its lane change
-is the minimum-jerk profile of :mod:`models.lane_change`, a closed form of the time since its
-start, which is an integer step index (exact under interval arithmetic).
+and a vehicle started exactly at a model's safe distance stays exactly there.  The ego
+integrates exactly (:mod:`models.kinematics`); its lane change is the minimum-jerk profile of
+:mod:`models.lane_change`, a closed form of the time since its start, which is an integer step
+index (exact under interval arithmetic).
 """
 
 from __future__ import annotations
