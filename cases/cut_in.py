@@ -49,7 +49,8 @@ SPACE = ParameterSpace(
 JRC_LAT_SPEEDS = float_range(0.0, 1.8, 0.1)  # numpy.arange(0., 1.8, 0.1): binary values
 
 
-def _slower(point: dict[str, np.ndarray]) -> np.ndarray:
+def slower_cut_in(point: dict[str, np.ndarray]) -> np.ndarray:
+    """Grid filter: the cut-in vehicle is slower than the ego (the reference's grids)."""
     return point["v_cut"] < point["v_ego"]
 
 
@@ -62,7 +63,7 @@ GRIDS = {
             ("dx0", float_range(1, 120, 2)),
             ("v_lat", JRC_LAT_SPEEDS),
         ),
-        keep=_slower,
+        keep=slower_cut_in,
         description="JRC high-speed cut-in comparison (14,040 scenarios)",
     ),
     "jrc-low": Grid(
@@ -73,7 +74,7 @@ GRIDS = {
             ("dx0", float_range(1, 60, 1)),
             ("v_lat", JRC_LAT_SPEEDS),
         ),
-        keep=_slower,
+        keep=slower_cut_in,
         description="JRC low-speed cut-in comparison (15,930 scenarios)",
     ),
 }

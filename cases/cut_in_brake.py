@@ -11,7 +11,7 @@ from typing import Any
 
 from cases.base import Case, Grid, Parameter, ParameterSpace, float_range
 from cases.cut_in import SPACE as CUT_IN_SPACE
-from cases.cut_in import cut_in_vehicle
+from cases.cut_in import cut_in_vehicle, slower_cut_in
 from models.base import SafetyModel
 from models.ops import Ops
 from models.world import ExactWorld
@@ -25,10 +25,6 @@ SPACE = ParameterSpace(
 )
 
 
-def _slower(point: dict[str, Any]) -> Any:
-    return point["v_cut"] < point["v_ego"]
-
-
 GRIDS = {
     "default": Grid(
         "default",
@@ -40,7 +36,7 @@ GRIDS = {
             ("a_brake", (3.0, 6.0, 9.0)),
             ("t_brake", (1.0, 3.0)),
         ),
-        keep=_slower,
+        keep=slower_cut_in,
         description="cut-in then brake: 4 ego × 3 cut-in speeds (slower), 14 gaps, 3 lateral "
                     "speeds, 3 decelerations, 2 durations",
     ),

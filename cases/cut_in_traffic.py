@@ -15,7 +15,7 @@ from typing import Any
 
 from cases.base import Case, Grid, Parameter, ParameterSpace, float_range
 from cases.cut_in import SPACE as CUT_IN_SPACE
-from cases.cut_in import cut_in_vehicle
+from cases.cut_in import cut_in_vehicle, slower_cut_in
 from models.base import LANE_WIDTH, SafetyModel, VehicleShape
 from models.ops import Ops
 from models.world import ExactWorld, ScriptedVehicle
@@ -33,10 +33,6 @@ SPACE = ParameterSpace(
 )
 
 
-def _slower(point: dict[str, Any]) -> Any:
-    return point["v_cut"] < point["v_ego"]
-
-
 def _grid(name: str, adjacent: tuple[tuple[float, ...], tuple[float, ...]], text: str) -> Grid:
     return Grid(
         name,
@@ -48,7 +44,7 @@ def _grid(name: str, adjacent: tuple[tuple[float, ...], tuple[float, ...]], text
             ("dx_adj", adjacent[0]),
             ("v_adj", adjacent[1]),
         ),
-        keep=_slower,
+        keep=slower_cut_in,
         description=text,
     )
 
