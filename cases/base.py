@@ -168,6 +168,8 @@ class Case:
     """Named parameter boxes (display units), e.g. the hull of the reference grids."""
     supported_models: tuple[str, ...] | None = None
     """None: every model; otherwise the models the case can run (e.g. a following distance)."""
+    start_depends_on_model: bool = False
+    """The initial scene depends on the model (the leader at its own following distance)."""
 
     def build_default(self, ops: Ops, model: SafetyModel, theta: dict[str, Any],
                       freq: float, n_steps: int) -> Any:

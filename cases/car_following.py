@@ -116,4 +116,5 @@ CASE = CarFollowing(
     boxes={"jrc": {"v_ego": (12.0, 128.0), "decel": (0.05, 0.95)}},
     horizon=35.0,
     supported_models=("RSS", "FSM", "CC_human_driver"),
+    start_depends_on_model=True,
 )

@@ -186,4 +186,5 @@ CASE = CutOut(
     boxes={"jrc": {"v_ego": (10.0, 130.0), "dx_front": (2.0, 147.0), "v_lat": (0.1, 2.9)}},
     horizon=35.0,
     supported_models=("RSS", "FSM", "CC_human_driver"),
+    start_depends_on_model=True,
 )

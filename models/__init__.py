@@ -24,6 +24,16 @@ MODELS: dict[str, Callable[[], SafetyModel]] = {
 }
 """The seven models of the comparison, by name (the reference's names for its four)."""
 
+
+def _mpc() -> SafetyModel:
+    from mpc.planner import MPC  # mpc builds on models: imported when first asked for
+
+    return MPC()
+
+
+PLANNERS: dict[str, Callable[[], SafetyModel]] = {"MPC": _mpc}
+"""Optimising controllers (numeric backend only; see mpc/)."""
+
 REFERENCE_MODELS = ("RSS", "FSM", "CC_human_driver", "Reg157")
 """The models of the JRC reference (the only ones the jrc profile knows)."""
 
@@ -32,4 +42,4 @@ VARIANTS: dict[str, Callable[[], SafetyModel]] = {
 }
 """Named variants, accepted wherever a model name is (not part of ``all``)."""
 
-__all__ = ["MODELS", "REFERENCE_MODELS", "VARIANTS", "SafetyModel"]
+__all__ = ["MODELS", "PLANNERS", "REFERENCE_MODELS", "VARIANTS", "SafetyModel"]

@@ -9,7 +9,7 @@ signed side-to-side gap.  SI units inside: m, s, m/s, m/s².
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from models.ops import Bool, Ops, Value
 from models.profile import Profile
@@ -51,6 +51,8 @@ class EgoObs:
     """Case-level fact: lanes the ego may change to (-1 right, +1 left); empty: none."""
     changing_lane: Bool = False
     """The ego has started its (single) lane change."""
+    lane_change_elapsed: Value | None = None
+    """s since the lane change started (negative: none); worlds with escape lanes."""
 
 
 @dataclass
@@ -76,6 +78,8 @@ class TargetObs:
     visible: Bool
     """The ego perceives this vehicle (e.g. the stopped car of cut-out once revealed)."""
     shape: VehicleShape
+    lateral_speed: Value = 0.0
+    """m/s, its lateral speed (left positive)."""
     tested: Bool = True
     """Contact with this vehicle counts (default: always; the reference tests only the
     vehicle its model attends to)."""
@@ -151,10 +155,21 @@ class SafetyModel:
         """The model may start an evasive lane change (see :meth:`lane_change_request`)."""
         return False
 
+    numeric_only: ClassVar[bool] = False
+    """The model cannot be written with ops (the MPC solves QPs): numpy backend only."""
+
     def acceleration(self, ops: Ops, profile: Profile, ego: EgoObs,
                      targets: list[TargetObs]) -> tuple[Value, Bool]:
         """Direct models: (acceleration m/s², "interacting" flag) for this sample."""
         raise NotImplementedError
+
+    def decide(self, ops: Ops, profile: Profile, ego: EgoObs, targets: list[TargetObs],
+               memory: dict[str, Any] | None) -> tuple[Value, Bool, Bool | None,
+                                                       dict[str, Any] | None]:
+        """Direct models: (acceleration, interacting, lane-change request, memory).  Memory is
+        per-scenario data the model carries from step to step (arrays, batch axis first)."""
+        accel, interacting = self.acceleration(ops, profile, ego, targets)
+        return accel, interacting, None, memory
 
     def lane_change_request(self, ops: Ops, profile: Profile, ego: EgoObs,
                             targets: list[TargetObs], assessments: list[Assessment],

@@ -59,6 +59,8 @@ class ControllerState:
     """m/s², the reaction's current deceleration state (persists across safe steps)."""
     unsafe: Bool
     """The last verdict."""
+    memory: dict[str, Any] | None = None
+    """Per-scenario data of models that plan (the MPC's warm starts), batch axis first."""
 
 
 @dataclass
@@ -107,6 +109,8 @@ class Controller:
         self.model = model
         self.profile = profile
         self.freq = freq
+        if hasattr(model, "control_period"):
+            model.control_period = 1.0 / freq
         r = model.reaction
         if profile.delay_counts_unsafe_steps:
             self.hold_steps = reference_hold_steps(r.reaction_time, freq)
@@ -126,8 +130,10 @@ class Controller:
 
     @staticmethod
     def take_state(state: ControllerState, keep: Any) -> ControllerState:
+        memory = None if state.memory is None else {
+            k: v[keep] for k, v in state.memory.items()}
         return ControllerState(state.latched[keep], state.clock[keep], state.decel[keep],
-                               state.unsafe[keep])
+                               state.unsafe[keep], memory)
 
     def step(
         self,
@@ -187,13 +193,17 @@ class Controller:
 
     def _direct_step(self, ops: Ops, ego: EgoObs, targets: list[TargetObs],
                      state: ControllerState, none: Bool) -> tuple[Command, ControllerState]:
-        """Models that set the acceleration themselves (IDM): no delay, no latch logic."""
-        accel, interacting = self.model.acceleration(ops, self.profile, ego, targets)
+        """Models that set the acceleration themselves (IDM, MPC): no delay, no latch logic."""
+        accel, interacting, lane_change, memory = self.model.decide(
+            ops, self.profile, ego, targets, state.memory)
         unsafe = ops.logical_or(interacting, none)
         latched = ops.logical_or(state.latched, unsafe)
         clock = ops.where(state.latched, state.clock, ops.where(unsafe, 0.0, state.clock))
+        if lane_change is not None:
+            lane_change = ops.logical_and(lane_change, ops.logical_not(ego.changing_lane))
         command = Command(accel=accel, holding=none, braking=accel < 0,
                           tracking=ops.logical_not(latched), unsafe=unsafe, stop_run=None,
-                          pfs=None, cfs=None)
+                          pfs=None, cfs=None, lane_change=lane_change)
         decel = ops.maximum(-accel, 0.0)
-        return command, ControllerState(latched=latched, clock=clock, decel=decel, unsafe=unsafe)
+        return command, ControllerState(latched=latched, clock=clock, decel=decel, unsafe=unsafe,
+                                        memory=memory)

@@ -19,6 +19,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from models import kinematics, lane_change
 from models.base import EgoObs, TargetObs, VehicleShape
 from models.controller import NEVER, Command
@@ -105,23 +107,31 @@ class ExactWorld:
         """Lateral position and speed of the ego at sample k, and whether it changes lane."""
         if not self.escape_lanes:
             return 0.0, 0.0, False
+        return self.lateral_after(ops, state.lane_change_start, k, self.escape_lanes[0])
+
+    def lateral_after(self, ops: Ops, start: Value, k: int, lane: int
+                      ) -> tuple[Value, Value, Bool]:
+        """Ego lateral position, speed and "changing" flag at sample k for a lane change to
+        ``lane`` started at sample index ``start`` (NEVER: none)."""
         m = self.maneuver
-        lane = self.escape_lanes[0]
         duration = m.duration
         # Normalised time since the start, non-increasing in the (integer) start index.
-        s = ops.monotone(lambda start: (k - start) / (self.freq * duration),
-                         (state.lane_change_start,), (-1,))
+        s = ops.monotone(lambda st: (k - st) / (self.freq * duration), (start,), (-1,))
         y = lane * m.lateral_distance * lane_change.progress(ops, s)
         vy = lane * m.lateral_distance / duration * lane_change.progress_rate(ops, s)
-        return y, vy, state.lane_change_start <= k
+        return y, vy, start <= k
 
     def observe(self, ops: Ops, state: ExactState, k: int) -> tuple[EgoObs, list[TargetObs]]:
         t = k * self.dt
         y_ego, vy_ego, changing = self.ego_lateral(ops, state, k)
+        elapsed = None
+        if self.escape_lanes and ops.exact:
+            elapsed = np.where(changing, (k - state.lane_change_start) / self.freq, -1.0)
         ego = EgoObs(speed=state.ego_speed, accel=state.ego_accel,
                      speed_error=state.speed_error, shape=self.ego_shape,
                      plan_speed=self.plan_speed, lateral=y_ego, lateral_speed=vy_ego,
-                     escape_lanes=self.escape_lanes, changing_lane=changing)
+                     escape_lanes=self.escape_lanes, changing_lane=changing,
+                     lane_change_elapsed=elapsed)
         targets = []
         for other in self.others:
             half = (self.ego_shape.length + other.shape.length) / 2
@@ -149,6 +159,7 @@ class ExactWorld:
                     lat_speed_toward=toward,
                     ego_ahead=centre < 0,
                     lateral=y,
+                    lateral_speed=vy,
                     visible=visible,
                     shape=other.shape,
                     hazard=False if other.hazard is None else other.hazard(ops, t),
