@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from cases import CASES, Case, InputError
-from models import MODELS, REFERENCE_MODELS, VARIANTS, SafetyModel
+from models import MODELS, PLANNERS, REFERENCE_MODELS, VARIANTS, SafetyModel
 from models.controller import Controller
 from models.ops import BACKENDS, NUMPY, Ops
 from models.profile import PROFILES, Profile
@@ -29,6 +29,9 @@ the arrays cache-friendly."""
 
 
 REFERENCE_CHUNK = 10_000
+
+PLANNER_CHUNK = 2_000
+"""Scenarios per batch for planners (the MPC keeps warm starts per scenario and option)."""
 
 
 def package_version() -> str:
@@ -51,7 +54,7 @@ def get_model(name: str | SafetyModel, case: Case | None = None,
     if isinstance(name, SafetyModel):
         model = name
     else:
-        known = {**MODELS, **VARIANTS}
+        known = {**MODELS, **PLANNERS, **VARIANTS}
         if name not in known:
             raise InputError(f"unknown model {name!r}; expected one of {', '.join(known)}")
         model = known[name]()
@@ -168,10 +171,14 @@ def simulate(
     n_steps = None if prof.world == "reference" else steps_for(horizon or c.horizon, freq)
     if ops is not NUMPY and prof.world == "reference":
         raise InputError("the jrc profile runs with the numpy backend only")
+    if ops is not NUMPY and m.numeric_only:
+        raise InputError(f"model {m.name} runs with the numpy backend only")
     controller = Controller(m, prof, freq)
     parts: list[dict[str, np.ndarray]] = []
     traces: list[Trace] = []
     step = n if (trace or ops is not NUMPY) else max(1, chunk)
+    if m.numeric_only:
+        step = min(step, PLANNER_CHUNK)
     if prof.world == "reference":
         # The reference's profiles are tables per distinct parameter value: bounded chunks
         # keep them small when the values are continuous (random points in a box).
@@ -232,7 +239,23 @@ def summarize(measures: Mapping[str, np.ndarray], profile: Profile) -> dict[str,
         "mean_max_jerk": float(jerk.mean()) if n else 0.0,
         "lane_changes": int(np.sum(measures["lane_change"])),
         "lane_change_crashes": int(np.sum(measures["lane_change_crash"])),
+        **_avoidable(measures, contact),
     }
+
+
+def _avoidable(measures: Mapping[str, np.ndarray], contact: np.ndarray) -> dict[str, Any]:
+    if "oracle_margin" not in measures:
+        return {}
+    margin = np.asarray(measures["oracle_margin"])
+    out = {
+        "avoidable_scenarios": int(np.sum(margin >= 0)),
+        "avoidable_crashes": int(np.sum(contact & (margin >= 0))),
+        "avoidable_crashes_margin_0_5": int(np.sum(contact & (margin >= 0.5))),
+    }
+    if "oracle_margin_causal" in measures:
+        causal = np.asarray(measures["oracle_margin_causal"])
+        out["causal_avoidable_crashes_margin_0_5"] = int(np.sum(contact & (causal >= 0.5)))
+    return out
 
 
 @dataclass
@@ -258,13 +281,25 @@ def sweep(
     freq: float = 10.0,
     horizon: float | None = None,
     progress: Callable[[str, int, int], None] | None = None,
+    oracle: bool = True,
 ) -> SweepResult:
+    """Every model on the same points.  In the ``default`` profile each scenario also gets the
+    avoidability oracle's margin (mpc.oracle: the best any admissible control could keep), and
+    each model's summary the crashes in avoidable scenarios (margin >= 0 and >= 0.5 m) and in
+    scenarios the CC human-driver model avoids (R157's "preventable")."""
     c = get_case(case)
     prof = get_profile(profile)
     display = c.space.validate(points)
     measures, summary, seconds = {}, {}, {}
     prov: dict[str, Any] = {}
     model_params: dict[str, Any] = {}
+    oracles: dict[str, dict[str, np.ndarray]] = {}
+    with_oracle = oracle and prof.world == "exact"
+    cc_contact = None
+    if with_oracle and (c.supported_models is None or "CC_human_driver" in c.supported_models) \
+            and "CC_human_driver" not in models:
+        cc_contact = simulate(c, "CC_human_driver", display, profile=prof, freq=freq,
+                              horizon=horizon).measures["contact"]
     for name in models:
         t0 = time.perf_counter()
 
@@ -276,9 +311,52 @@ def sweep(
                        progress=report)
         seconds[name] = time.perf_counter() - t0
         measures[name] = res.measures
+        if with_oracle:
+            key = name if c.start_depends_on_model else ""
+            if key not in oracles:
+                oracles[key] = oracle_columns(c, name, display, prof, freq, horizon)
+            res.measures.update(oracles[key])
+        if name == "CC_human_driver":
+            cc_contact = res.measures["contact"]
         summary[name] = summarize(res.measures, prof)
         prov = {k: v for k, v in res.provenance.items() if k not in ("model", "model_params")}
         model_params[name] = res.provenance["model_params"]
+    if with_oracle and cc_contact is not None:
+        for name in models:
+            contact = np.asarray(measures[name]["contact"], dtype=bool)
+            summary[name]["cc_avoided_crashes"] = int(np.sum(contact & ~cc_contact))
     prov["grid"] = grid_name
     prov["models"] = model_params
+    if with_oracle:
+        from mpc.oracle import OracleParams
+
+        prov["oracle"] = dataclasses.asdict(OracleParams())
+        prov["oracle_causal_blind_time"] = 1.0 / freq
     return SweepResult(c.name, grid_name, prof.name, display, measures, summary, seconds, prov)
+
+
+def oracle_columns(case: Case, model: str, display: Mapping[str, np.ndarray], profile: Profile,
+                   freq: float, horizon: float | None) -> dict[str, np.ndarray]:
+    """Per scenario, the avoidability oracle's columns (default-profile world, mpc.oracle):
+    ``oracle_margin`` (m, the best margin any admissible control keeps; the physical limit),
+    ``oracle_avoidable`` (margin >= 0), ``oracle_keep_margin`` (m, the best without a lane
+    change) and ``oracle_margin_causal`` (m, the same for a controller that sees the scene one
+    control step late: what any causal controller can at best do)."""
+    from mpc.oracle import OracleParams, oracle
+
+    m = get_model(model, case, profile)
+    n_steps = steps_for(horizon or case.horizon, freq)
+    causal = OracleParams(blind_time=1.0 / freq)
+    parts: dict[str, list[np.ndarray]] = {"oracle_margin": [], "oracle_keep_margin": [],
+                                          "oracle_margin_causal": []}
+    n = next(iter(display.values())).shape[0]
+    for start in range(0, n, CHUNK):
+        disp = {k: v[start:start + CHUNK] for k, v in display.items()}
+        world = case.build(NUMPY, profile, m, case.space.to_si(disp), disp, freq, n_steps)
+        best = oracle(world)
+        parts["oracle_margin"].append(best.margin)
+        parts["oracle_keep_margin"].append(best.keep_margin)
+        parts["oracle_margin_causal"].append(oracle(world, causal).margin)
+    out = {k: np.concatenate(v) for k, v in parts.items()}
+    out["oracle_avoidable"] = out["oracle_margin"] >= 0
+    return out

@@ -1,0 +1,306 @@
+"""The avoidability oracle: was a collision physically preventable at all?
+
+For a concrete scenario, with the other vehicles' future known (their closed forms in the
+``default`` world), is there an admissible ego control — acceleration in [−b_max, a_max], an
+optional jerk bound, at most one lane change to an escape lane with its start time free on a
+grid — that stays behind or passes ahead of each other vehicle whenever it overlaps the ego
+laterally?  The answer is the best achievable **margin**:
+
+    margin = max over admissible controls of
+             min over samples with lateral overlap of the longitudinal separation
+
+(+inf when no vehicle ever overlaps the ego laterally).  The scenario is avoidable iff
+margin >= 0 (contact is overlap in both axes, touching is not contact).
+
+Exactness.  For one choice of option (keep the lane, or change lane starting at sample s) and
+of side (behind / ahead) per vehicle, every constraint bounds the ego's position at a sample
+from one side.  If all constraints are upper bounds (stay behind every vehicle), braking as hard
+as allowed from t = 0 minimises the position at every sample at once, so it is optimal; if all
+are lower bounds, full acceleration is.  That is the fast path, vectorised over scenarios and
+exact for the simulator's kinematics.  A mixed choice (behind one vehicle, ahead of another) is
+an LP (:func:`mixed_lp`, scipy's HiGHS), solved only where an upper bound on its margin (each
+side alone, at its extremal control) beats the best so far.  The LP has piecewise-constant
+accelerations with v >= 0 at the samples, so it cannot stop inside a step as the simulator can;
+its positions differ from the fast path's by at most b_max·dt²/8 (9.5 mm at 0.1 s).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from models import kinematics
+from models.base import GRAVITY
+from models.controller import NEVER
+from models.ops import NUMPY
+
+F64 = NDArray[np.float64]
+B = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class OracleParams:
+    max_decel: float = 0.774 * GRAVITY
+    """m/s², b_max: the strongest braking the reference models use (0.774 g)."""
+    max_accel: float = 3.0
+    """m/s², a_max: RSS's a_acc (the reference), a brisk but ordinary car's acceleration."""
+    max_jerk: float | None = 50.0
+    """m/s³, bound on the rate of change of the acceleration (None: none).  50 m/s³ is how
+    fast brake-by-wire builds up full braking (about 0.15 s; ours, and the MPC's); an
+    instantaneous jump is not physical."""
+    max_speed: float = 250.0 / 3.6
+    """m/s, the cases' speed bound: full acceleration stops there."""
+    blind_time: float = 0.0
+    """s, the ego's acceleration stays at its initial value (0) for this long: the oracle of a
+    controller that sees the scene this much late.  0 is the physical limit; one control step
+    (0.1 s) is the limit of any causal controller in the cut-in cases, whose cut-in starts its
+    lateral motion from rest at t = 0, so that nothing shows it before the second sample."""
+    lane_change_step: float = 0.1
+    """s, grid of the lane change's start time."""
+    lane_change_latest: float = 8.0
+    """s, latest lane-change start considered (a later evasion no longer changes the outcome
+    of a cut-in; the grid is 0, 0.2, …, 8 s)."""
+
+
+@dataclass
+class OracleResult:
+    margin: F64
+    """m, best achievable minimum longitudinal separation during lateral overlap."""
+    option: NDArray[np.int16]
+    """-1 no conflict, 0 keep the lane, 1 change lane."""
+    lane_change_time: F64
+    """s, start of the best lane change (NaN when keeping the lane is best)."""
+    side: NDArray[np.int8]
+    """Per scenario, bit i set: the best plan passes ahead of vehicle i."""
+    keep_margin: F64
+    """m, the best margin without a lane change (braking or passing in the lane)."""
+
+    @property
+    def avoidable(self) -> B:
+        return np.asarray(self.margin >= 0)
+
+
+@dataclass
+class _Extremes:
+    """Samples of the ego's two extremal longitudinal motions (braking, accelerating)."""
+
+    lag_brake: list[F64] = field(default_factory=list)
+    lag_accel: list[F64] = field(default_factory=list)
+
+
+def _extremal_lags(v0: F64, plan: F64, n_steps: int, freq: float, p: OracleParams) -> _Extremes:
+    """lag = v_plan·t − X_ego for full braking and for full acceleration from t = 0, with the
+    simulator's exact kinematics (and the jerk bound, if any)."""
+    dt = 1.0 / freq
+    out = _Extremes()
+    blind = round(p.blind_time * freq)
+    for sign, extreme in ((-1.0, -p.max_decel), (+1.0, p.max_accel)):
+        v = v0.copy()
+        a = np.zeros_like(v0)
+        lag = np.zeros_like(v0)
+        lags = [lag.copy()]
+        for k in range(n_steps):
+            target = 0.0 if k < blind else extreme
+            if k < blind:
+                a = np.zeros_like(v0)
+            elif p.max_jerk is None:
+                a = np.full_like(v0, target)
+            else:
+                a = a + np.clip(target - a, -p.max_jerk * dt, p.max_jerk * dt)
+            if sign > 0:
+                a = np.minimum(a, np.maximum(p.max_speed - v, 0.0) / dt)
+            moved = kinematics.displacement(NUMPY, v, a, dt)
+            applied = kinematics.applied_accel(NUMPY, v, a, dt)
+            v = kinematics.next_speed(NUMPY, v, a, dt)
+            a = applied
+            lag = lag + (plan * dt - moved)
+            lags.append(lag.copy())
+        if sign < 0:
+            out.lag_brake = lags
+        else:
+            out.lag_accel = lags
+    return out
+
+
+def oracle(world: Any, p: OracleParams | None = None, use_lp: bool = True) -> OracleResult:
+    """The oracle for every scenario of a default-profile world (numeric backend)."""
+    p = p or OracleParams()
+    freq, n_steps = world.freq, world.n_steps
+    v0 = np.asarray(world.ego_speed0, dtype=np.float64)
+    plan = np.broadcast_to(np.asarray(world.plan_speed, dtype=np.float64), v0.shape).copy()
+    n = v0.shape[0]
+    ext = _extremal_lags(v0, plan, n_steps, freq, p)
+    shape_e = world.ego_shape
+    others = world.others
+    lanes = list(world.escape_lanes[:1])
+    starts = [NEVER]
+    if lanes:
+        step = max(1, round(p.lane_change_step * freq))
+        first = round(p.blind_time * freq)
+        starts += list(range(first, int(p.lane_change_latest * freq) + 1, step))
+    n_opt = len(starts)
+    inf = np.inf
+    # Per option and vehicle: margins of "behind" (full braking) and "ahead" (full accel).
+    behind = np.full((n_opt, len(others), n), inf)
+    ahead = np.full((n_opt, len(others), n), inf)
+    overlap_any = np.zeros((n_opt, len(others), n), dtype=bool)
+    keep_paths = use_lp and len(others) > 1  # the LP of mixed choices needs the paths
+    fronts: list[list[F64]] = []
+    lats: list[list[F64]] = []
+    for k in range(n_steps + 1):
+        t = k / freq
+        front_k = [np.broadcast_to(o.front(NUMPY, t), (n,)).astype(np.float64) for o in others]
+        lat_k = [np.broadcast_to(o.lateral(NUMPY, t), (n,)).astype(np.float64) for o in others]
+        if keep_paths:
+            fronts.append(front_k)
+            lats.append(lat_k)
+        for j, start in enumerate(starts):
+            if start >= NEVER:
+                y_ego: Any = 0.0
+            else:
+                y_ego = world.lateral_after(NUMPY, np.float64(start), k, lanes[0])[0]
+            for i, o in enumerate(others):
+                side = (shape_e.width + o.shape.width) / 2
+                over = np.abs(lat_k[i] - y_ego) - side < 0
+                half = (shape_e.length + o.shape.length) / 2
+                gap_b = front_k[i] + ext.lag_brake[k]
+                gap_a = front_k[i] + ext.lag_accel[k]
+                behind[j, i] = np.where(over, np.minimum(behind[j, i], gap_b), behind[j, i])
+                ahead[j, i] = np.where(over, np.minimum(ahead[j, i], -gap_a - 2 * half),
+                                       ahead[j, i])
+                overlap_any[j, i] |= over
+    # Uniform choices: behind every vehicle, or ahead of every vehicle.
+    best = np.full(n, -inf)
+    best_opt = np.full(n, -1, dtype=np.int16)
+    best_start = np.full(n, NEVER)
+    best_side = np.zeros(n, dtype=np.int8)
+    conflict = overlap_any.any(axis=(0, 1))
+    keep = np.full(n, -inf)
+    for j, start in enumerate(starts):
+        for side_bits, margins in ((0, behind[j].min(axis=0)),
+                                   ((1 << len(others)) - 1, ahead[j].min(axis=0))):
+            better = margins > best
+            if start >= NEVER:
+                keep = np.maximum(keep, margins)
+            best = np.where(better, margins, best)
+            best_opt = np.where(better, 0 if start >= NEVER else 1, best_opt)
+            best_start = np.where(better, start, best_start)
+            best_side = np.where(better, side_bits, best_side)
+    if use_lp and len(others) > 1:
+        for j, start in enumerate(starts):
+            for bits in range(1, (1 << len(others)) - 1):
+                sides = [(bits >> i) & 1 for i in range(len(others))]
+                bound = np.min([np.where(s, ahead[j, i], behind[j, i])
+                                for i, s in enumerate(sides)], axis=0)
+                # (without a lane change, against the best in-lane margin: keep_margin is
+                # exact too)
+                todo = np.flatnonzero(bound > (keep if start >= NEVER else best))
+                for s_idx in todo:
+                    m = mixed_lp(world, int(s_idx), start, sides, fronts, lats, v0[s_idx],
+                                 plan[s_idx], p)
+                    if start >= NEVER:
+                        keep[s_idx] = max(keep[s_idx], m)
+                    if m > best[s_idx]:
+                        best[s_idx] = m
+                        best_opt[s_idx] = 0 if start >= NEVER else 1
+                        best_start[s_idx] = start
+                        best_side[s_idx] = bits
+    best = np.where(conflict, best, inf)
+    keep = np.where(overlap_any[0].any(axis=0), keep, inf)
+    best_opt = np.where(conflict, best_opt, -1).astype(np.int16)
+    lc_time = np.where((best_opt == 1) & conflict, best_start / freq, np.nan)
+    return OracleResult(margin=best, option=best_opt, lane_change_time=lc_time,
+                        side=best_side.astype(np.int8), keep_margin=keep)
+
+
+def mixed_lp(world: Any, s_idx: int, start: float, sides: list[int], fronts: list[list[F64]],
+             lats: list[list[F64]], v0: float, plan: float, p: OracleParams) -> float:
+    """max m s.t. the ego stays behind (side 0) or ahead (side 1) of each vehicle by m on every
+    sample where they overlap laterally; piecewise-constant accelerations, v >= 0."""
+    from scipy.optimize import linprog
+
+    freq = world.freq
+    dt = 1.0 / freq
+    shape_e = world.ego_shape
+    lane = world.escape_lanes[0] if world.escape_lanes else 0
+    rows: list[tuple[int, int, float]] = []  # (sample k, +1 upper / -1 lower, rhs)
+    last = 0
+    for k in range(len(fronts)):
+        if start >= NEVER:
+            y_ego = 0.0
+        else:
+            y_ego = float(world.lateral_after(NUMPY, np.float64(start), k, lane)[0])
+        for i, o in enumerate(world.others):
+            side = (shape_e.width + o.shape.width) / 2
+            if abs(lats[k][i][s_idx] - y_ego) - side >= 0:
+                continue
+            half = (shape_e.length + o.shape.length) / 2
+            front = float(fronts[k][i][s_idx])
+            # gap = front + lag, lag = plan·t − X;  X = v0·t + Σ_j c_kj a_j.
+            # behind: gap >= m  ⇔  X − plan·t + m <= front;
+            # ahead: −gap − 2h >= m  ⇔  −X + plan·t + m <= −front − 2 half.
+            offset = (plan - v0) * k * dt
+            if sides[i] == 0:
+                rows.append((k, +1, front + offset))
+            else:
+                rows.append((k, -1, -front - 2 * half - offset))
+            last = max(last, k)
+    if not rows:
+        return np.inf
+    n_a = max(last, 1)
+    # c_kj = dt² (k − j − 1/2) for j < k: the position's dependence on the accelerations.
+    kk = np.arange(n_a + 1)[:, None]
+    jj = np.arange(n_a)[None, :]
+    c = np.where(jj < kk, dt * dt * (kk - jj - 0.5), 0.0)
+    a_ub: list[F64] = []
+    b_ub: list[float] = []
+    for k, sign, rhs in rows:
+        a_ub.append(np.concatenate([sign * c[k], [1.0]]))
+        b_ub.append(rhs)
+    # v_k >= 0:  −Σ_{j<k} a_j dt <= v0.
+    speed = np.where(jj < kk, dt, 0.0)[1:]
+    a_ub.extend(np.concatenate([-speed, np.zeros((n_a, 1))], axis=1))
+    b_ub.extend([v0] * n_a)
+    # Speed cap while accelerating: v0 + Σ a_j dt <= max_speed.
+    a_ub.extend(np.concatenate([speed, np.zeros((n_a, 1))], axis=1))
+    b_ub.extend([p.max_speed - v0] * n_a)
+    if p.max_jerk is not None:
+        diff = np.zeros((n_a, n_a + 1))
+        for j in range(n_a):
+            diff[j, j] = 1.0
+            if j > 0:
+                diff[j, j - 1] = -1.0
+        for direction in (+1.0, -1.0):
+            a_ub.extend(direction * diff)
+            b_ub.extend([p.max_jerk * dt] * n_a)
+    cost = np.zeros(n_a + 1)
+    cost[-1] = -1.0
+    blind = round(p.blind_time * freq)
+    bounds = ([(0.0, 0.0)] * min(blind, n_a) + [(-p.max_decel, p.max_accel)] * (n_a - blind)
+              + [(None, None)])
+    res = linprog(cost, A_ub=np.asarray(a_ub), b_ub=np.asarray(b_ub), bounds=bounds,
+                  method="highs")
+    if res.status == 2:  # infeasible: no control keeps both sides (margin unbounded below)
+        return -np.inf
+    if res.status != 0:
+        raise RuntimeError(f"oracle LP failed: {res.message}")
+    return float(res.x[-1])
+
+
+def lp_margin(world: Any, index: int, p: OracleParams | None = None,
+              start: float = NEVER, sides: list[int] | None = None) -> float:
+    """The LP's margin for one scenario and one option (a cross-check of the fast path)."""
+    p = p or OracleParams()
+    fronts, lats = [], []
+    n = np.asarray(world.ego_speed0).shape[0]
+    for k in range(world.n_steps + 1):
+        t = k / world.freq
+        fronts.append([np.broadcast_to(o.front(NUMPY, t), (n,)) for o in world.others])
+        lats.append([np.broadcast_to(o.lateral(NUMPY, t), (n,)) for o in world.others])
+    v0 = float(np.asarray(world.ego_speed0)[index])
+    plan = float(np.broadcast_to(np.asarray(world.plan_speed), (n,))[index])
+    return mixed_lp(world, index, start, sides or [0] * len(world.others), fronts, lats, v0,
+                    plan, p)

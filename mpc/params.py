@@ -1,0 +1,113 @@
+"""The MPC planner's parameters, each with its unit and the reason for its value."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from models.base import GRAVITY
+from models.lane_change import LaneChangeParams
+
+
+@dataclass(frozen=True)
+class MPCParams:
+    fine_steps: int = 10
+    """Prediction steps of the simulator's 0.1 s first (the braking build-up is resolved as
+    the simulator applies it: a coarse first step would cost a lasting speed deficit)."""
+    fine_step: float = 0.1
+    """s, their length."""
+    coarse_steps: int = 16
+    """Then steps of ``coarse_step``: 10 × 0.1 + 16 × 0.25 = 5 s, enough to shed 120 km/h
+    at 0.774 g (4.4 s)."""
+    coarse_step: float = 0.25
+    """s."""
+    max_decel: float = 0.774 * GRAVITY
+    """m/s², strongest braking (0.774 g, as the reference models and the oracle)."""
+    max_accel: float = 3.0
+    """m/s², acceleration limit: the oracle's (RSS's a_acc), so the planner may pass a cut-in
+    wherever physics allows it."""
+    max_jerk: float = 50.0
+    """m/s³, how fast braking builds up (ours: brake-by-wire systems reach full braking in
+    about 0.15 s; far below this the planner would lose to the oracle's instant braking)."""
+    max_speed: float = 250.0 / 3.6
+    """m/s, the cases' speed bound."""
+    d_min: float = 2.0
+    """m, minimum standstill gap (IDM's s0, Treiber et al. 2000)."""
+    ttc: float = 1.0
+    """s, T_ttc: gap >= d_min + T_ttc·Δv keeps the TTC at or above ~1 s when closing (ours:
+    half R157's 2 s human TTC, since the planner reacts without delay)."""
+    time_headway: float = 0.5
+    """s, time-headway term T_h·v (ours: a short automated-driving headway; R157 §5.2.3.3
+    asks 1.6 s for steady following, which the slack lets a cut-in violate briefly)."""
+    other_lateral_accel: float = 3.0
+    """m/s², bound on the other vehicles' lateral acceleration estimated from two samples
+    (ours: a firm evasive lane change, as the ego's own; filters measurement jumps)."""
+    lateral_margin: float = 0.2
+    """m, a vehicle counts as in the ego's lane once its predicted side is within this of the
+    ego's (ours)."""
+    w_speed: float = 1.0
+    """1/(m/s)², weight of speed tracking."""
+    w_accel: float = 0.5
+    """1/(m/s²)², weight of acceleration."""
+    w_jerk: float = 0.01
+    """1/(m/s³)², weight of jerk."""
+    w_slack: float = 1.0e3
+    """1/m, weight of the safety slack (it only matters inside its tolerance band: the
+    planner learns an option's least slack exactly, see mpc.qp)."""
+    w_slack_quadratic: float = 10.0
+    """1/m², quadratic safety-slack weight (strict convexity)."""
+    w_headway: float = 20.0
+    """1/m, weight of the headway slack (ours: a metre of headway is worth about 4.5 m/s of
+    speed error held for 1 s, so a cut-in inside the headway is let back gently, not
+    braked away)."""
+    w_headway_quadratic: float = 1.0
+    """1/m², quadratic headway-slack weight (strict convexity)."""
+    switch_cost: float = 500.0
+    """cost units of switching between the last chosen option and another (ours: a plan to
+    pass a cut-in, or to stay behind it, is kept unless the other becomes clearly better;
+    switching back and forth ends alongside it)."""
+    switch_margin: float = 0.1
+    """m, when every option violates its margins, the last option is kept unless another
+    keeps a collision margin larger by this much (ours: no dithering between braking and
+    passing)."""
+    lane_change_cost: float = 200.0
+    """cost units of choosing a lane change (ours: worth about 14 m/s of speed error over 1 s,
+    so a free lane is not taken to keep a comfortable speed, only to avoid slack)."""
+    slack_tolerance: float = 1.0e-3
+    """m, a slack below this counts as zero (and bounds the slack of the comfort QP)."""
+    feasibility_bias_band: float = 0.5
+    """m, an option whose rows bound the ego from both sides is tried with hard rows when the
+    feasibility QP's least slack is below this (that slack is biased upward by its faint
+    comfort terms, see mpc.qp)."""
+    eps: float = 1.0e-4
+    """OSQP absolute and relative tolerances."""
+    max_iter: int = 2000
+    """OSQP iteration limit (a solve that hits it is inaccurate and is not trusted)."""
+    check_termination: int = 10
+    """OSQP checks convergence every this many iterations (its default 25 wastes most of
+    a warm-started solve, which converges in a few)."""
+    polish: bool = True
+    """OSQP's polishing: an exact active-set solve after ADMM (hard rows then hold to
+    round-off, not to eps)."""
+    other_lateral_speed: float = 2.0
+    """m/s, the lateral speed up to which an observed lateral acceleration is predicted to
+    continue (ours: above the cases' 1.7 m/s and most lane changes on highways, where lateral
+    speeds stay below about 1.5 m/s)."""
+    maneuver: LaneChangeParams = field(default_factory=LaneChangeParams)
+    """The lane change's lateral profile (the same as RBA's)."""
+
+    @property
+    def steps(self) -> int:
+        """N, prediction steps."""
+        return self.fine_steps + self.coarse_steps
+
+    def step_lengths(self) -> list[float]:
+        """s, the length of every prediction step."""
+        return [self.fine_step] * self.fine_steps + [self.coarse_step] * self.coarse_steps
+
+    def times(self) -> list[float]:
+        """s, the times of the predicted samples 1..N."""
+        out, t = [], 0.0
+        for h in self.step_lengths():
+            t += h
+            out.append(t)
+        return out

@@ -1,0 +1,470 @@
+"""MPC: the optimal counterpart to RBA, choosing between braking and a lane change.
+
+At every control step, for each option — keep the lane behind the vehicles ahead (KEEP), keep
+it passing ahead of the vehicles ahead that are not yet in it (PASS), and change lane (CHANGE,
+where the case has an escape lane and no lane change has started) — one QP (:mod:`mpc.qp`)
+plans jerk over a 5 s horizon under speed, acceleration and jerk bounds, the TTC/distance rows
+and a time-headway row for every vehicle predicted to occupy the ego's (predicted) lane, and
+rows that keep vehicles behind the ego (those approaching from behind in the target lane)
+behind it.
+
+Choice (``decide``):
+
+1. Every option's least safety slack s* (d_min and TTC rows; the headway is only a cost).
+   For an option whose rows bound the ego from one side (behind everything, or ahead of
+   everything) s* is known in closed form: full braking (or full acceleration) minimises
+   every row's violation at once.  Otherwise a feasibility QP gives it.
+2. If some option has s* = 0 (below the tolerance), each such option's comfort QP is solved
+   with the safety rows hard, and the cheapest plan is taken (lane-change cost, and a cost
+   for switching away from the last option, added).
+3. Otherwise every option violates the margins: the planner picks the option with the least
+   *collision* slack (the same rows with d_min = 0, no TTC, no lateral margin — as the
+   oracle judges; a lane change only if it is predicted collision-free) and follows that
+   option's least-slack plan (full braking behind, full acceleration ahead, the feasibility
+   QP's plan when mixed): when margins are violated, it
+   recovers them as fast as it can.
+
+The planner applies the acceleration its plan reaches after one control step.
+
+Prediction (documented choice, beside the issue's constant velocity): other vehicles keep
+their longitudinal speed; laterally, a lateral acceleration observed over the last step is
+predicted to continue up to a lateral speed of ``other_lateral_speed`` (2 m/s), then constant
+lateral speed, until the vehicle reaches the lane centre it is heading to.  A lateral
+manoeuvre that has just begun would otherwise be taken for a slow drift and the cut-in seen
+a second late; capping at a fixed lateral speed keeps the prediction consistent from step to
+step (the cautious case does not keep getting worse while the vehicle speeds up).  The ego's own
+lateral motion is its minimum-jerk lane change (the world's, continued when under way).
+
+Every solve's status is checked: options whose solve did not finish ("solved") are dropped;
+if none is left and a solve failed where the margins were satisfiable (or the least-slack QP
+failed), the planner falls back to maximum braking ("fallback"), counted in
+:attr:`MPC.telemetry`.  Numeric backend only (a QP is not an ops expression): the MPC is
+verified as a black box (falsification yes, interval certification no).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from models.base import LANE_WIDTH, EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.lane_change import progress
+from models.ops import NUMPY, Bool, Ops, Value
+from models.profile import Profile
+from mpc.params import MPCParams
+from mpc.qp import (
+    AHEAD_ROWS,
+    BEHIND_ROWS,
+    ROWS,
+    SOLVED,
+    CachedQP,
+    Extremal,
+    Prediction,
+    extremal,
+    row_values,
+)
+
+F64 = NDArray[np.float64]
+B = NDArray[np.bool_]
+KEEP, PASS, CHANGE = 0, 1, 2
+OPTION_NAMES = ("keep", "pass", "change")
+FALLBACK = -2
+"""Telemetry's option code of a fallback decision (maximum braking)."""
+
+
+@dataclass
+class PlanRecord:
+    """One decision of scenario 0 (recorded on request, for plots)."""
+
+    step: int
+    option: int
+    times: F64
+    positions: F64
+    """m, planned positions relative to the ego's position at the decision."""
+    speeds: F64
+
+
+@dataclass
+class Telemetry:
+    """Per-decision timings and solver counts (instrumentation; no effect on decisions)."""
+
+    decision_seconds: list[float] = field(default_factory=list)
+    """Per scenario and control step: the QP solves of that scenario plus its share of the
+    vectorised prediction (batch size 1: the whole decision)."""
+    iterations: list[int] = field(default_factory=list)
+    solves: int = 0
+    failed_solves: int = 0
+    fallbacks: int = 0
+    skipped: int = 0
+    """Decisions taken without a QP: nothing predicted in the ego's lane and the ego on its
+    plan (the QP's optimum is then known: keep cruising)."""
+    closed_form: int = 0
+    """Decisions whose plan is the closed-form least-slack plan (margins violated)."""
+    record: bool = False
+    """Record scenario 0's plans (:attr:`plans`)."""
+    plans: list[PlanRecord] = field(default_factory=list)
+    steps: int = 0
+
+
+@dataclass
+class _Options:
+    """Gap-row bounds of every option, (scenarios, vehicles, N, ROWS), and which exist."""
+
+    lower: dict[int, F64]
+    bare: dict[int, F64]
+    available: dict[int, B]
+    active: B
+    """Scenarios with any row of KEEP on."""
+
+
+@dataclass
+class MPC(SafetyModel):
+    name: ClassVar[str] = "MPC"
+    direct: ClassVar[bool] = True
+    numeric_only: ClassVar[bool] = True
+    profiles: ClassVar[tuple[str, ...]] = ("default",)
+    params: MPCParams = field(default_factory=MPCParams)
+    control_period: float = 0.1
+    """s, the simulator's step (set by the controller): the planner applies the acceleration
+    its plan reaches after one step."""
+    telemetry: Telemetry = field(default_factory=Telemetry)
+    _qps: dict[int, CachedQP] = field(default_factory=dict, repr=False)
+
+    @property
+    def reaction(self) -> ReactionParams:
+        p = self.params
+        return ReactionParams(0.0, 0.0, p.max_jerk, p.max_decel)
+
+    @property
+    def changes_lanes(self) -> bool:
+        return True
+
+    def qp(self, vehicles: int) -> CachedQP:
+        """The QP for ``vehicles`` other vehicles; every option only changes its vectors."""
+        if vehicles not in self._qps:
+            self._qps[vehicles] = CachedQP(self.params, vehicles)
+        return self._qps[vehicles]
+
+    # -- prediction ---------------------------------------------------------------------------
+    def _times(self) -> F64:
+        return np.asarray(self.params.times())
+
+    def other_lateral(self, y: F64, vy: F64, ay: F64) -> F64:
+        """Predicted lateral positions (scenarios, N): the observed lateral acceleration ay
+        while it speeds the vehicle up sideways, until ``other_lateral_speed`` (or the
+        current lateral speed, if faster), then constant lateral speed, until the lane centre
+        the vehicle is heading to."""
+        t = self._times()[None, :]
+        y, vy, ay = y[:, None], vy[:, None], ay[:, None]
+        direction = np.where(vy != 0, vy, ay)
+        speeding_up = ay * direction > 0
+        ay = np.where(speeding_up, ay, 0.0)
+        cap = np.maximum(np.abs(vy), self.params.other_lateral_speed)
+        duration = np.where(speeding_up, (cap - np.abs(vy)) / np.maximum(np.abs(ay), 1e-9), 0.0)
+        tau = np.minimum(t, duration)
+        path = y + vy * t + ay * tau * (t - tau / 2)
+        nearest = y / LANE_WIDTH
+        target = np.where(direction < 0, np.floor(nearest + 1e-9), np.ceil(nearest - 1e-9))
+        target = np.where(np.abs(target - nearest) < 1e-9, target + np.sign(direction), target)
+        target_y = target * LANE_WIDTH
+        path = np.clip(path, np.minimum(y, target_y), np.maximum(y, target_y))
+        return np.where(direction == 0, y, path)
+
+    def ego_lateral(self, ego: EgoObs, n: int, lane: int, change: bool) -> F64:
+        """Predicted ego lateral positions (scenarios, N): its lane change (started now when
+        ``change``, else the one under way), or its current lateral position."""
+        t = self._times()[None, :]
+        m = self.params.maneuver
+        y_now = np.broadcast_to(np.asarray(ego.lateral, dtype=np.float64), (n,))[:, None]
+        if not lane:
+            return np.broadcast_to(y_now, (n, t.shape[1]))
+        if change:
+            return np.broadcast_to(lane * m.lateral_distance * progress(NUMPY, t / m.duration),
+                                   (n, t.shape[1]))
+        elapsed = ego.lane_change_elapsed
+        if elapsed is None:
+            return np.broadcast_to(y_now, (n, t.shape[1]))
+        e = np.broadcast_to(np.asarray(elapsed, dtype=np.float64), (n,))[:, None]
+        under_way = lane * m.lateral_distance * progress(NUMPY, (e + t) / m.duration)
+        return np.where(e >= 0, under_way, y_now)
+
+    def options(self, ego: EgoObs, targets: list[TargetObs], n: int, lane: int,
+                lateral_accel: F64) -> _Options:
+        """Every option's gap-row bounds for every scenario (vectorised)."""
+        p = self.params
+        t = self._times()[None, :]
+        N = p.steps
+        V = len(targets)
+        y_now = np.broadcast_to(np.asarray(ego.lateral, dtype=np.float64), (n,))
+        y_keep = self.ego_lateral(ego, n, lane, change=False)
+        y_change = self.ego_lateral(ego, n, lane, change=True) if lane else y_keep
+        changing = np.broadcast_to(np.asarray(ego.changing_lane, dtype=bool), (n,))
+        lower = {o: np.full((n, V, N, ROWS), -np.inf) for o in (KEEP, PASS, CHANGE)}
+        bare = {o: np.full((n, V, N, ROWS), -np.inf) for o in (KEEP, PASS, CHANGE)}
+        passable = np.zeros(n, dtype=bool)
+
+        def arr(x: Any) -> F64:
+            return np.broadcast_to(np.asarray(x, dtype=np.float64), (n,))
+
+        for i, tg in enumerate(targets):
+            visible = np.broadcast_to(np.asarray(tg.visible, dtype=bool), (n,))
+            g, cd, v_i = arr(tg.gap)[:, None], arr(tg.centre_distance), arr(tg.speed)[:, None]
+            path = self.other_lateral(arr(tg.lateral), arr(tg.lateral_speed),
+                                      lateral_accel[:, i])
+            side = (ego.shape.width + tg.shape.width) / 2
+            half = (ego.shape.length + tg.shape.length) / 2
+            ahead = (cd > 0)[:, None]
+            in_lane_now = (np.abs(arr(tg.lateral) - y_now) < side + p.lateral_margin)[:, None]
+            lateral_keep = np.abs(path - y_keep)
+            lateral_change = np.abs(path - y_change)
+            over_keep = (lateral_keep < side + p.lateral_margin) & visible[:, None]
+            passable_i = ahead & ~in_lane_now & over_keep.any(axis=1, keepdims=True)
+            passable |= passable_i[:, 0]
+            # Stay behind it: gap = g + v_i t − x;  stay ahead: rear gap = rear + x − v_i t.
+            rear = -g - 2 * half
+            for opt, lat, be_ahead in ((KEEP, lateral_keep, ~ahead),
+                                       (PASS, lateral_keep, ~ahead | passable_i),
+                                       (CHANGE, lateral_change, ~ahead)):
+                for rows, d_min, margin, with_ttc in ((lower[opt], p.d_min, p.lateral_margin,
+                                                       True),
+                                                      (bare[opt], 0.0, 0.0, False)):
+                    over = (lat < side + margin) & visible[:, None]
+                    behind_on = over & ~be_ahead
+                    ahead_on = over & be_ahead
+                    blk = rows[:, i]
+                    if with_ttc:
+                        blk[..., 0] = np.where(behind_on, d_min - g - v_i * t - p.ttc * v_i,
+                                               -np.inf)
+                        blk[..., 1] = blk[..., 0]
+                        blk[..., 3] = np.where(ahead_on, d_min + p.ttc * v_i - rear + v_i * t,
+                                               -np.inf)
+                    blk[..., 2] = np.where(behind_on, d_min - g - v_i * t, -np.inf)
+                    blk[..., 4] = np.where(ahead_on, d_min - rear + v_i * t, -np.inf)
+        available = {KEEP: np.ones(n, dtype=bool), PASS: passable,
+                     CHANGE: (~changing if lane else np.zeros(n, dtype=bool))}
+        active = np.isfinite(lower[KEEP]).any(axis=(1, 2, 3))
+        return _Options(lower=lower, bare=bare, available=available, active=active)
+
+    # -- decision -----------------------------------------------------------------------------
+    @staticmethod
+    def least_slack(lower: F64, brake_rows: F64, accel_rows: F64, tolerance: float
+                    ) -> tuple[F64, B, B]:
+        """(s*, exact, brake): an option's least *signed* safety slack per scenario (negative:
+        the margin every row can keep; −inf: no row).  Exact where its rows bound the ego from
+        one side (``brake``: from above, so full braking attains it; else full acceleration);
+        where they bound it from both sides, the better extremal motion's value, an upper
+        bound (``exact`` then only says whether it proves the option feasible)."""
+        behind = np.isfinite(lower[..., list(BEHIND_ROWS)]).any(axis=(1, 2, 3))
+        ahead = np.isfinite(lower[..., list(AHEAD_ROWS)]).any(axis=(1, 2, 3))
+        safety = list(BEHIND_ROWS + AHEAD_ROWS)
+        # (−inf − finite = −inf: switched-off rows never bind)
+        need_b = np.max((lower - brake_rows[:, None])[..., safety], axis=(1, 2, 3))
+        need_a = np.max((lower - accel_rows[:, None])[..., safety], axis=(1, 2, 3))
+        brake = ~ahead | (behind & (need_b <= need_a))
+        slack = np.where(~ahead, need_b, np.where(~behind, need_a, np.minimum(need_b, need_a)))
+        exact = ~(behind & ahead) | (slack <= tolerance)
+        return slack, exact, brake
+
+    def decide(self, ops: Ops, profile: Profile, ego: EgoObs, targets: list[TargetObs],
+               memory: dict[str, Any] | None) -> tuple[Value, Bool, Bool | None,
+                                                       dict[str, Any] | None]:
+        if not ops.exact:
+            raise TypeError("the MPC runs with the numeric backend only")
+        qp = self.qp(len(targets))  # set up once (not part of a decision's time)
+        started = time.perf_counter()
+        p = self.params
+        tel = self.telemetry
+        speed = np.asarray(ego.speed, dtype=np.float64)
+        n = speed.shape[0]
+        accel_now = np.broadcast_to(np.asarray(ego.accel, dtype=np.float64), (n,)).copy()
+        plan = np.broadcast_to(np.asarray(ego.plan_speed, dtype=np.float64), (n,))
+        lane = ego.escape_lanes[0] if ego.escape_lanes else 0
+        memory = memory if memory is not None else {}
+        lay = qp.layout
+        for opt in (KEEP, PASS, CHANGE):
+            for kind in ("c", "f"):  # warm starts of the comfort and the feasibility QP
+                if f"x{kind}{opt}" not in memory:
+                    memory[f"x{kind}{opt}"] = np.zeros((n, lay.n))
+                    memory[f"y{kind}{opt}"] = np.zeros((n, lay.m))
+                    memory[f"warm{kind}{opt}"] = np.zeros(n, dtype=bool)
+        # Lateral acceleration of every vehicle over the last step (0 at the first).
+        vy_now = np.stack([np.broadcast_to(np.asarray(t.lateral_speed, dtype=np.float64), (n,))
+                           for t in targets], axis=1) if targets else np.zeros((n, 0))
+        vy_prev = memory.get("vy_prev", vy_now)
+        lateral_accel = np.clip((vy_now - vy_prev) / self.control_period,
+                                -p.other_lateral_accel, p.other_lateral_accel)
+        memory["vy_prev"] = vy_now.copy()
+        chosen = memory.setdefault("option", np.full(n, -1, dtype=np.int64))
+
+        opts = self.options(ego, targets, n, lane, lateral_accel)
+        brake = extremal(p, speed, accel_now, -1.0, self.control_period)
+        accel_ext = extremal(p, speed, accel_now, +1.0, self.control_period)
+        brake_rows, accel_rows = row_values(p, brake), row_values(p, accel_ext)
+        slack = {}
+        bare_slack = {}
+        for opt in (KEEP, PASS, CHANGE):
+            slack[opt] = self.least_slack(opts.lower[opt], brake_rows, accel_rows,
+                                          p.slack_tolerance)
+            bare_slack[opt] = self.least_slack(opts.bare[opt], brake_rows, accel_rows,
+                                               p.slack_tolerance)
+        shared = (time.perf_counter() - started) / max(n, 1)
+
+        accel = np.zeros(n)
+        interacting = opts.active | (opts.available[CHANGE]
+                                     & np.isfinite(opts.lower[CHANGE]).any(axis=(1, 2, 3)))
+        request = np.zeros(n, dtype=bool)
+        record = tel.record
+        for s in range(n):
+            t0 = time.perf_counter()
+            if (not opts.active[s] and abs(speed[s] - plan[s]) < 1e-9
+                    and abs(accel_now[s]) < 1e-9):
+                tel.skipped += 1
+                chosen[s] = KEEP
+                tel.decision_seconds.append(shared + time.perf_counter() - t0)
+                if record and s == 0:
+                    self._record(KEEP, None, None, speed[s])
+                continue
+            state = (float(speed[s]), float(accel_now[s]), float(plan[s]))
+            available = [o for o in (KEEP, PASS, CHANGE) if opts.available[o][s]]
+            decision, failed = self._feasible(qp, opts, slack, available, state, memory, s,
+                                              int(chosen[s]))
+            if decision is None and not failed:
+                decision = self._least_slack_plan(qp, opts, bare_slack, available, state,
+                                                  memory, s, int(chosen[s]), brake,
+                                                  accel_ext, slack)
+            if decision is None:
+                tel.fallbacks += 1
+                accel[s] = float(brake.first_accel[s])
+                interacting[s] = True
+                opt, plan_x, plan_v = FALLBACK, brake.x[s], brake.v[s]
+            else:
+                opt, accel[s], plan_x, plan_v = decision
+                request[s] = opt == CHANGE
+                chosen[s] = opt
+            if record and s == 0:
+                self._record(opt, plan_x, plan_v, speed[s])
+            tel.decision_seconds.append(shared + time.perf_counter() - t0)
+        tel.steps += 1
+        return accel, interacting, (request if lane else None), memory
+
+    def _record(self, opt: int, x: F64 | None, v: F64 | None, speed: float) -> None:
+        times = np.concatenate([[0.0], self._times()])
+        if x is None or v is None:  # cruising: the plan is the current speed
+            v = np.full(times.shape, speed)
+            x = speed * times
+        self.telemetry.plans.append(PlanRecord(self.telemetry.steps, opt, times,
+                                               np.asarray(x), np.asarray(v)))
+
+    def _solve(self, qp: CachedQP, lower: F64, state: tuple[float, float, float],
+               memory: dict[str, Any], s: int, opt: int, feasibility: bool,
+               slack_max: float = np.inf) -> Any:
+        """One solve of option ``opt`` for scenario s, warm-started; None if not solved."""
+        tel = self.telemetry
+        pred = Prediction(speed=state[0], accel=state[1], speed_ref=state[2],
+                          lower=lower.reshape(-1))
+        kind = "f" if feasibility else "c"
+        warm = ((memory[f"x{kind}{opt}"][s], memory[f"y{kind}{opt}"][s])
+                if memory[f"warm{kind}{opt}"][s] else None)
+        res = qp.solve(pred, warm, slack_max=slack_max, feasibility=feasibility)
+        tel.solves += 1
+        tel.iterations.append(int(res.info.iter))
+        if res.info.status_val != SOLVED:
+            tel.failed_solves += 1
+            memory[f"warm{kind}{opt}"][s] = False
+            return None
+        memory[f"x{kind}{opt}"][s] = res.x
+        memory[f"y{kind}{opt}"][s] = res.y
+        memory[f"warm{kind}{opt}"][s] = True
+        return res
+
+    def _plan_of(self, qp: CachedQP, res: Any, accel_now: float) -> tuple[float, F64, F64]:
+        p = self.params
+        lay = qp.layout
+        jerk = float(res.x[lay.u(0)])
+        accel = float(np.clip(accel_now + jerk * self.control_period, -p.max_decel,
+                              p.max_accel))
+        return accel, res.x[lay.x(0): lay.x(lay.steps) + 1], res.x[lay.v(0): lay.v(lay.steps) + 1]
+
+    def _feasible(self, qp: CachedQP, opts: _Options, slack: dict[int, tuple[F64, B, B]],
+                  available: list[int], state: tuple[float, float, float],
+                  memory: dict[str, Any], s: int, previous: int
+                  ) -> tuple[tuple[int, float, F64, F64] | None, bool]:
+        """Step 2: the cheapest plan among the options with zero least slack (None if none),
+        and whether a solve failed on the way; a failure with no plan left is a fallback, not
+        a reason to treat the margins as violated."""
+        p = self.params
+        best: tuple[float, int, Any] | None = None
+        failed = False
+        for opt in available:
+            least, exact, _ = (a[s] for a in slack[opt])
+            if least > p.slack_tolerance:
+                if exact:
+                    continue
+                res = self._solve(qp, opts.lower[opt][s], state, memory, s, opt,
+                                  feasibility=True)
+                # The feasibility QP's faint comfort terms bias its slack upward (a few per
+                # cent of it): near 0 the comfort QP with hard rows decides.
+                failed |= res is None
+                if res is None or float(res.x[qp.layout.s]) > p.feasibility_bias_band:
+                    continue
+            res = self._solve(qp, opts.lower[opt][s], state, memory, s, opt,
+                              feasibility=False, slack_max=p.slack_tolerance)
+            if res is None:
+                # Hard rows after a feasibility QP's bias band may be infeasible: a failure
+                # only counts where the margins were known to be satisfiable.
+                failed |= least <= p.slack_tolerance
+                continue
+            cost = float(res.info.obj_val) + (p.lane_change_cost if opt == CHANGE else 0.0)
+            if opt != previous and previous >= 0:
+                cost += p.switch_cost  # commit: no dithering between behind and ahead
+            if best is None or cost < best[0]:
+                best = (cost, opt, res)
+        if best is None:
+            return None, failed
+        return (best[1], *self._plan_of(qp, best[2], state[1])), failed
+
+    @staticmethod
+    def _sides(lower: F64) -> tuple[bool, bool]:
+        """Whether an option's rows (one scenario) bound the ego from above / from below."""
+        return (bool(np.isfinite(lower[..., list(BEHIND_ROWS)]).any()),
+                bool(np.isfinite(lower[..., list(AHEAD_ROWS)]).any()))
+
+    def _least_slack_plan(self, qp: CachedQP, opts: _Options,
+                          bare_slack: dict[int, tuple[F64, B, B]], available: list[int],
+                          state: tuple[float, float, float], memory: dict[str, Any], s: int,
+                          previous: int, brake: Extremal, accel_ext: Extremal,
+                          slack: dict[int, tuple[F64, B, B]]) -> tuple[int, float, F64, F64] | None:
+        """Step 3: the option with the least collision slack, and its least-slack plan."""
+        p = self.params
+        scored: list[tuple[float, int]] = []
+        for opt in available:
+            least = float(bare_slack[opt][0][s])
+            behind, ahead = self._sides(opts.bare[opt][s])
+            if behind and ahead:  # bounded from both sides: the feasibility QP's margin
+                res = self._solve(qp, opts.bare[opt][s], state, memory, s, opt,
+                                  feasibility=True)
+                least = np.inf if res is None else float(res.x[qp.layout.s])
+            if opt == CHANGE and least > p.slack_tolerance:
+                continue  # never change lane into a predicted collision (the ego's fault)
+            scored.append((least, opt))
+        if not scored or np.isnan(min(scored)[0]) or min(scored)[0] == np.inf:
+            return None
+        best_least, opt = min(scored)
+        # Keep the last option unless another keeps a clearly larger margin (no dithering).
+        for least, o in scored:
+            if o == previous and least <= best_least + p.switch_margin:
+                opt = o
+        least, _exact, use_brake = (a[s] for a in slack[opt])
+        behind, ahead = self._sides(opts.lower[opt][s])
+        if not (behind and ahead):
+            self.telemetry.closed_form += 1
+            ext = brake if use_brake else accel_ext
+            return opt, float(ext.first_accel[s]), ext.x[s], ext.v[s]
+        res = self._solve(qp, opts.lower[opt][s], state, memory, s, opt, feasibility=True)
+        if res is None:
+            return None
+        return (opt, *self._plan_of(qp, res, state[1]))

@@ -1,0 +1,301 @@
+"""The MPC planner (mpc.planner, mpc.qp) and the avoidability oracle (mpc.oracle): the cached
+OSQP solve against a fresh cvxpy solve, closed forms against fine integration, the oracle's
+fast path against its LP and against a hand-worked case, and the planner's behaviour."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cases import CASES
+from models import MODELS
+from models.base import GRAVITY
+from models.ops import NUMPY
+from models.profile import DEFAULT
+from mpc.oracle import OracleParams, lp_margin, oracle
+from mpc.params import MPCParams
+from mpc.planner import MPC
+from mpc.qp import ROWS, CachedQP, Prediction, extremal, row_values
+from mpc.reference import solve_reference
+from verify.run import simulate
+
+P = MPCParams()
+
+
+def _world(case: str, pts: dict[str, np.ndarray], horizon: float) -> object:
+    c = CASES[case]
+    return c.build(NUMPY, DEFAULT, MODELS["RSS"](), c.space.to_si(pts), None, 10.0,
+                   round(horizon * 10))
+
+
+def _random_rows(rng: np.random.Generator, vehicles: int, speed: float,
+                 feasible: bool) -> np.ndarray:
+    """Gap-row bounds of random vehicles (ahead of the ego, or behind it), over a random
+    stretch of the horizon; ``feasible``: loose enough for full braking to keep them."""
+    t = np.asarray(P.times())
+    lower = np.full((vehicles, P.steps, ROWS), -np.inf)
+    for i in range(vehicles):
+        first, last = sorted(rng.integers(0, P.steps, 2))
+        on = (np.arange(P.steps) >= first) & (np.arange(P.steps) <= last)
+        v_i = rng.uniform(0, 40)
+        if i == 0 or rng.random() < 0.5:  # ahead: gap = g + v_i t − x
+            g = rng.uniform(5, 80) + (speed * speed / (2 * P.max_decel) if feasible else 0)
+            lower[i, on, 0] = (P.d_min - g - v_i * t - P.ttc * v_i)[on]
+            lower[i, on, 1] = lower[i, on, 0]
+            lower[i, on, 2] = (P.d_min - g - v_i * t)[on]
+        else:  # behind: rear gap = r + x − v_i t
+            r = rng.uniform(5, 60)
+            lower[i, on, 3] = (P.d_min + P.ttc * v_i - r + v_i * t)[on]
+            lower[i, on, 4] = (P.d_min - r + v_i * t)[on]
+    return lower.reshape(-1)
+
+
+@pytest.mark.parametrize("feasibility", [False, True])
+def test_cached_osqp_equals_fresh_cvxpy(feasibility: bool) -> None:
+    # One cached, warm-started OSQP problem updated from state to state, against cvxpy /
+    # Clarabel solving every state from scratch.
+    rng = np.random.default_rng(3 if feasibility else 4)
+    vehicles = 2
+    qp = CachedQP(P, vehicles)
+    warm = None
+    checked = 0
+    for _ in range(40):
+        speed = rng.uniform(5, 40)
+        pred = Prediction(speed=speed, accel=rng.uniform(-3, 2), speed_ref=rng.uniform(5, 40),
+                          lower=_random_rows(rng, vehicles, speed, feasible=not feasibility))
+        slack_max = np.inf if feasibility else 0.05
+        res = qp.solve(pred, warm, slack_max=slack_max, feasibility=feasibility)
+        if res.info.status != "solved":
+            continue
+        warm = (res.x, res.y)
+        ref = solve_reference(P, vehicles, pred, slack_max=slack_max, feasibility=feasibility)
+        lay = qp.layout
+        assert res.info.obj_val == pytest.approx(ref.objective, rel=2e-3, abs=2e-2)
+        assert res.x[lay.s] == pytest.approx(ref.slack, abs=2e-2)
+        if not feasibility:
+            # (the feasibility QP's plan is pinned down only by its faint comfort terms, within
+            # OSQP's tolerance it is not unique: there, the value and the slack are compared)
+            assert res.x[lay.u(0)] == pytest.approx(ref.jerk0, abs=0.5)
+            # (the coarse tail is weakly determined by the cost: looser than the first steps)
+            speeds = res.x[lay.v(0): lay.v(lay.steps) + 1]
+            np.testing.assert_allclose(speeds[:11], ref.speeds[:11], atol=2e-2)
+            np.testing.assert_allclose(speeds, ref.speeds, atol=0.1)
+        checked += 1
+    assert checked >= 30
+
+
+def test_extremal_motion_matches_fine_integration() -> None:
+    rng = np.random.default_rng(5)
+    n = 200
+    speed = rng.uniform(0, 45, n)
+    accel = rng.uniform(-7, 3, n)
+    h = np.asarray(P.step_lengths())
+    for sign in (-1.0, 1.0):
+        ext = extremal(P, speed, accel, sign, 0.1)
+        for i in range(0, n, 7):
+            if sign > 0 and speed[i] - min(accel[i], 0) ** 2 / (2 * P.max_jerk) < 0:
+                continue  # stops before the acceleration turns: approximated (see extremal)
+            # Linear acceleration between samples (constant jerk), 400 sub-steps per step.
+            x, v = 0.0, speed[i]
+            xs, vs = [0.0], [v]
+            for k in range(P.steps):
+                for j in range(400):
+                    tau = h[k] / 400
+                    a = ext.a[i, k] + (ext.a[i, k + 1] - ext.a[i, k]) * (j + 0.5) / 400
+                    nv = min(max(v + a * tau, 0.0), P.max_speed)
+                    x += (v + nv) / 2 * tau
+                    v = nv
+                xs.append(x)
+                vs.append(v)
+            np.testing.assert_allclose(ext.x[i], xs, atol=2e-3)
+            np.testing.assert_allclose(ext.v[i], vs, atol=1e-6)
+        # The jerk bound and the limits hold; the first control step moves toward the limit.
+        assert np.all(np.abs(np.diff(ext.a, axis=1)) <= P.max_jerk * h + 1e-9)
+        assert np.all(ext.a >= -P.max_decel - 1e-12) and np.all(ext.a <= P.max_accel + 1e-12)
+        assert np.all(np.abs(ext.first_accel - accel) <= P.max_jerk * 0.1 + 1e-12)
+
+
+def test_closed_form_least_slack_equals_the_feasibility_qp() -> None:
+    # One-sided rows: full braking (or full acceleration) attains the least slack.
+    rng = np.random.default_rng(6)
+    qp = CachedQP(P, 1)
+    model = MPC()
+    compared = solved = 0
+    for _trial in range(400):
+        # Neither a stop nor v_max inside the 5 s horizon (where the closed form ends the
+        # motion with an instant jerk the QP does not have): both models coincide.
+        speed = rng.uniform(40, 50)
+        accel = rng.uniform(-3, 2)
+        lower = _random_rows(rng, 1, speed, feasible=False).reshape(1, 1, P.steps, ROWS)
+        if _trial % 2:  # the same vehicle, to be kept behind the ego instead
+            t = np.asarray(P.times())
+            on = np.isfinite(lower[0, 0, :, 0])
+            lower[0, 0, :, :3] = -np.inf
+            lower[0, 0, on, 3] = (P.d_min + P.ttc * 30 - 10 + 30 * t)[on]
+            lower[0, 0, on, 4] = (P.d_min - 10 + 30 * t)[on]
+        brake = row_values(P, extremal(P, np.array([speed]), np.array([accel]), -1, 0.1))
+        fast = row_values(P, extremal(P, np.array([speed]), np.array([accel]), +1, 0.1))
+        least, exact, _ = model.least_slack(lower, brake, fast, P.slack_tolerance)
+        assert exact[0]
+        pred = Prediction(speed=speed, accel=accel, speed_ref=speed, lower=lower.reshape(-1))
+        res = qp.solve(pred, None, feasibility=True)
+        if res.info.status != "solved":  # counted below: most solves must succeed
+            continue
+        solved += 1
+        expected = float(least[0])
+        if abs(expected) < 5:  # where the planner's decisions are made
+            # The closed form is the exact least slack: the QP cannot beat it (beyond its 2 cm
+            # tolerance on rows of ~100 m), and its faint comfort terms (min s + ε·comfort)
+            # keep it above by ε times the comfort a metre of slack costs: a few per cent of
+            # the margin (hence the planner's hard-row check near 0, mpc.planner).
+            found = float(res.x[qp.layout.s])
+            assert expected - 0.02 <= found <= expected + 0.05 + 0.06 * abs(expected)
+            compared += 1
+    assert compared >= 20 and solved >= 360
+
+
+def test_oracle_fast_path_agrees_with_the_lp() -> None:
+    # >= 1,000 random cut-ins: behind (full braking) and ahead (full acceleration), each
+    # against the LP over piecewise-constant accelerations.
+    rng = np.random.default_rng(7)
+    n = 1000
+    box = {"v_ego": (20, 130), "v_cut": (10, 100), "dx0": (1, 80), "v_lat": (0.3, 1.7)}
+    pts = {k: rng.uniform(*b, n) for k, b in box.items()}
+    world = _world("cut_in", pts, horizon=8.0)
+    fast = oracle(world)
+    lp = np.array([max(lp_margin(world, i, sides=[0]), lp_margin(world, i, sides=[1]))
+                   for i in range(n)])
+    both = np.isfinite(lp) & np.isfinite(fast.margin)
+    assert np.array_equal(np.isfinite(lp), np.isfinite(fast.margin))
+    assert both.sum() >= 900
+    # The LP cannot stop inside a sampling step as the simulator does: within 2 cm.
+    np.testing.assert_allclose(lp[both], fast.margin[both], atol=0.02)
+    # Both verdicts present, and they agree wherever the margin is not within that 2 cm.
+    clear = np.abs(fast.margin) > 0.02
+    assert np.array_equal((lp >= 0)[clear], fast.avoidable[clear])
+    assert 50 < fast.avoidable.sum() < n
+
+
+def _hand_braking_margin(v_ego: float, v_cut: float, dx0: float, v_lat: float,
+                         blind_steps: int = 0) -> float:
+    """The cut-in's minimum gap under full braking (0.774 g, 50 m/s³) from t = 0, worked
+    by hand: overlap once the cut-in's side passes the ego's (lateral gap 1.6 m, 1.5 m/s² up
+    to v_lat), gaps at the 10 Hz samples."""
+    v_e, v_c = v_ego / 3.6, v_cut / 3.6
+    ramp = v_lat / 1.5
+    travelled = lambda t: 0.75 * min(t, ramp) ** 2 + v_lat * max(t - ramp, 0.0)  # noqa: E731
+    gap = dx0 + (v_e - v_c) * ramp  # dx0 is the gap at the end of the ramp
+    v, a = v_e, 0.0
+    best = np.inf
+    for k in range(0, 400):
+        t = k / 10
+        if travelled(t) > 1.6:  # overlapping: the cut-in stays in the lane from then on
+            best = min(best, gap)
+        if k >= blind_steps:
+            a = max(a - 5.0, -0.774 * GRAVITY)
+        stop = v + a * 0.1 < 0
+        moved = v * v / (-2 * a) if stop else v * 0.1 + a * 0.005
+        v = 0.0 if stop else v + a * 0.1
+        gap += v_c * 0.1 - moved
+    return best
+
+
+@pytest.mark.parametrize("scenario", [(100.0, 40.0, 5.0, 1.5), (130.0, 10.0, 60.0, 1.0),
+                                      (60.0, 50.0, 2.0, 0.5)])
+def test_oracle_braking_margin_hand_worked(scenario: tuple[float, float, float, float]
+                                           ) -> None:
+    pts = {k: np.array([v]) for k, v in zip(("v_ego", "v_cut", "dx0", "v_lat"), scenario)}
+    world = _world("cut_in", pts, horizon=40.0)
+    res = oracle(world)
+    expected = _hand_braking_margin(*scenario)
+    # The oracle's margin is the better of braking (this) and passing ahead.
+    assert res.margin[0] >= expected - 1e-9
+    if res.side[0] == 0:
+        assert res.margin[0] == pytest.approx(expected, abs=1e-9)
+    blind = oracle(world, OracleParams(blind_time=0.1))
+    if blind.side[0] == 0:
+        assert blind.margin[0] == pytest.approx(_hand_braking_margin(*scenario, 1), abs=1e-9)
+
+
+def test_causal_oracle_never_beats_the_physical_limit() -> None:
+    for case, grid in (("cut_in", "jrc-low"), ("cut_in_traffic", "rear-approach")):
+        c = CASES[case]
+        pts = {k: v[::3] for k, v in c.grids[grid].points().items()}
+        world = _world(case, pts, horizon=c.horizon)
+        instant = oracle(world)
+        late = oracle(world, OracleParams(blind_time=0.1))
+        finite = np.isfinite(instant.margin)
+        assert np.all(late.margin[finite] <= instant.margin[finite] + 1e-9)
+        assert np.all(instant.keep_margin <= instant.margin + 1e-12)
+        # a stronger brake only helps
+        strong = oracle(world, OracleParams(max_decel=1.0 * GRAVITY))
+        assert np.all(strong.margin[finite] >= instant.margin[finite] - 1e-9)
+
+
+def _scenarios(case: str, grid: str, keep: np.ndarray) -> dict[str, np.ndarray]:
+    pts = CASES[case].grids[grid].points()
+    return {k: v[keep] for k, v in pts.items()}
+
+
+def test_mpc_changes_lane_where_braking_alone_cannot_avoid() -> None:
+    # cut_in_traffic, free escape lane: where the oracle says braking (or passing in the
+    # lane) cannot avoid the crash but a lane change can, the MPC changes lane and avoids it.
+    c = CASES["cut_in_traffic"]
+    pts = c.grids["free"].points()
+    res = oracle(_world("cut_in_traffic", pts, horizon=c.horizon))
+    need = np.flatnonzero((res.keep_margin < 0) & (res.margin >= 0.5))
+    assert len(need) >= 5
+    out = simulate("cut_in_traffic", "MPC", {k: v[need] for k, v in pts.items()}).measures
+    assert out["lane_change"].all()
+    assert not out["contact"].any()
+
+
+def test_mpc_never_changes_lane_into_a_vehicle_from_behind() -> None:
+    c = CASES["cut_in_traffic"]
+    pts = c.grids["rear-approach"].points()
+    sub = np.arange(0, len(pts["v_ego"]), 15)
+    out = simulate("cut_in_traffic", "MPC", {k: v[sub] for k, v in pts.items()}).measures
+    assert out["lane_change"].sum() > 50  # it does change lanes here, when that is safe
+    assert not out["lane_change_crash"].any()
+
+
+def test_mpc_lets_a_gentle_cut_in_in_without_harsh_braking() -> None:
+    # A cut-in 40 m ahead, 10 km/h slower: the headway is restored gently.
+    pts = {"v_ego": np.array([100.0]), "v_cut": np.array([90.0]), "dx0": np.array([40.0]),
+           "v_lat": np.array([1.0])}
+    out = simulate("cut_in", "MPC", pts).measures
+    assert not out["contact"][0]
+    assert out["max_deceleration"][0] < 2.0
+    # d_min = 2 m is a hard margin once the cut-in is in lane.
+    assert out["robustness"][0] > 2.0
+
+
+def test_mpc_failed_solves_fall_back_to_maximum_braking() -> None:
+    # An iteration limit of 1 makes every QP fail: the named fallback (full braking) acts and
+    # is counted.
+    model = MPC(params=dataclasses.replace(MPCParams(), max_iter=1, polish=False))
+    pts = {"v_ego": np.array([100.0]), "v_cut": np.array([60.0]), "dx0": np.array([30.0]),
+           "v_lat": np.array([1.0])}
+    out = simulate("cut_in", model, pts, horizon=5.0).measures
+    tel = model.telemetry
+    assert tel.fallbacks > 0 and tel.failed_solves >= tel.fallbacks
+    assert out["max_deceleration"][0] == pytest.approx(0.774 * GRAVITY)
+
+
+def test_sweep_counts_crashes_in_avoidable_scenarios() -> None:
+    from verify.run import sweep
+
+    pts = CASES["cut_in"].grids["jrc-high"].points()
+    sub = {k: v[::20] for k, v in pts.items()}
+    res = sweep("cut_in", sub, ["RSS", "RBA"])
+    margin = oracle(_world("cut_in", sub, horizon=CASES["cut_in"].horizon)).margin
+    for name in ("RSS", "RBA"):
+        m, s = res.measures[name], res.summary[name]
+        np.testing.assert_array_equal(m["oracle_margin"], margin)
+        assert s["avoidable_crashes"] == int(np.sum(m["contact"] & (margin >= 0)))
+        assert s["avoidable_crashes_margin_0_5"] <= s["avoidable_crashes"] <= s["crashes"]
+        assert np.all(m["oracle_margin_causal"] <= margin + 1e-9)
+    # RBA reacts late to cut-ins the oracle avoids: some of its crashes were avoidable.
+    assert res.summary["RBA"]["avoidable_crashes"] > 0
