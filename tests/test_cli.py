@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from verify.cli import main
@@ -227,3 +228,59 @@ def test_python_api_errors_are_input_errors() -> None:
         simulate("cut_in", "RSS", {**base, "v_cut": [], "v_ego": [90.0]})
     with pytest.raises(InputError, match="backend"):
         simulate("cut_in", "RSS", {**base, "v_cut": [40.0], "v_ego": [90.0]}, backend="gpu")
+
+
+def test_bench_mpc_json_contract_and_replay(tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    from verify.bench_mpc import SETS, set_points
+    from verify.run import simulate
+
+    code, out, _ = run(["bench", "mpc", "--timing", "3", "--sample", "12", "--processes", "1",
+                        "--out", str(tmp_path), "--json"], capsys)
+    assert code == 0
+    data = json.loads(out)
+    assert set(data["decision_ms"]) == {"median", "p95", "p99", "max"}
+    d = data["decision_ms"]
+    assert 0 < d["median"] <= d["p95"] <= d["p99"] <= d["max"]
+    assert data["solves"] > 0 and data["fallbacks"] >= 0
+    keys = {"n", "crashes", "avoidable_crashes", "avoidable_crashes_margin_0_5",
+            "harsh_braking_share", "max_jerk", "lane_changes"}
+    assert set(data["cases"]) == {"jrc-high", "jrc-low", "cut_in_traffic"}
+    for name, rows in data["cases"].items():
+        assert "MPC" in rows and "RBA" in rows
+        for s in rows.values():
+            assert keys <= set(s) and s["n"] == 12
+            assert s["avoidable_crashes_margin_0_5"] <= s["avoidable_crashes"] <= s["crashes"]
+        # Replay: the rows are the models' own results on the recorded scenarios.
+        idx = np.asarray(data["sample_indices"][name])
+        pts = {k: v[idx] for k, v in set_points(name).items()}
+        replay = simulate(SETS[name][0], "RBA", pts).measures
+        assert rows["RBA"]["crashes"] == int(replay["contact"].sum())
+    # No lane exists to change to in the jrc grids.
+    assert data["cases"]["jrc-high"]["MPC"]["lane_changes"] == 0
+    for f in data["files"].values():
+        assert Path(f).stat().st_size > 1_000
+
+
+def test_bench_mpc_bad_input(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(["bench", "mpc", "--timing", "0"], capsys)
+    assert code == 2 and "--timing" in err and len(err.strip().splitlines()) == 1
+
+
+def test_run_sets_the_mpc_beside_the_models_on_a_sample(monkeypatch: pytest.MonkeyPatch) -> None:
+    from cases import CASES
+    from verify import cli
+    from verify.run import get_profile, simulate, sweep
+
+    pts = {k: v[::100] for k, v in CASES["cut_in"].grids["jrc-low"].points().items()}
+    result = sweep("cut_in", pts, ["RBA"], grid_name="jrc-low")
+    monkeypatch.setattr(cli, "MPC_RUN_SAMPLE", 15)
+    sample = cli.mpc_on_sample(result, get_profile("default"))
+    assert list(sample.summary) == ["RBA", "MPC"] and sample.summary["MPC"]["n"] == 15
+    idx = np.unique(np.linspace(0, pts["v_ego"].size - 1, 15).round().astype(int))
+    np.testing.assert_array_equal(sample.measures["RBA"]["contact"],
+                                  result.measures["RBA"]["contact"][idx])
+    mpc = simulate("cut_in", "MPC", {k: v[idx] for k, v in pts.items()}).measures
+    np.testing.assert_array_equal(sample.measures["MPC"]["contact"], mpc["contact"])
+    np.testing.assert_array_equal(sample.measures["MPC"]["oracle_margin"],
+                                  result.measures["RBA"]["oracle_margin"][idx])

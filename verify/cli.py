@@ -90,6 +90,17 @@ def build_parser() -> argparse.ArgumentParser:
                          '{"simulations": N, "seconds": S}; its rate is set beside ours')
     bs.add_argument("--json", action="store_true", help="print one JSON object")
 
+    bm = bsub.add_parser("mpc", help="MPC decision time, and the MPC beside every model")
+    bm.add_argument("--timing", type=int, default=240,
+                    help="scenarios timed one at a time (default 240, over the three sets)")
+    bm.add_argument("--sample", type=int,
+                    help="scenarios per set in the comparison (default 300)")
+    bm.add_argument("--full", action="store_true", help="compare on the whole grids")
+    bm.add_argument("--seed", type=int, default=1, help="seed of the sample")
+    bm.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
+    bm.add_argument("--out", help="folder for the summary JSON and the plots")
+    bm.add_argument("--json", action="store_true", help="print one JSON object")
+
     ls = sub.add_parser("list", help="cases, grids, boxes, models and profiles")
     ls.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
@@ -118,6 +129,10 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "run":
         return cmd_run(args)
     if args.command == "bench":
+        if args.bench == "mpc":
+            from verify import bench_mpc
+
+            return bench_mpc.cmd_bench_mpc(args)
         from verify import bench
 
         return bench.cmd_bench_sweep(args)
@@ -358,19 +373,27 @@ def print_summary(result: api.SweepResult) -> None:
 
 def print_comparison(result: api.SweepResult) -> None:
     print(f"{result.case} / grid {result.grid} / profile {result.profile}")
+    oracle = "avoidable_crashes" in next(iter(result.summary.values()))
     print(f"  {'model':<16} {'n':>7} {'crash %':>8} {'TTC mean':>9} {'TTC std':>8} "
-          f"{'harsh %':>8} {'max jerk':>9} {'lane ch.':>8} {'LC crash':>8}")
+          f"{'harsh %':>8} {'max jerk':>9} {'lane ch.':>8} {'LC crash':>8}"
+          + (f" {'avoid.':>7} {'≥0.5 m':>7}" if oracle else ""))
     for m, s in result.summary.items():
         mean = "-" if s["min_ttc_mean"] is None else f"{s['min_ttc_mean']:.3f}"
         std = "-" if s["min_ttc_std"] is None else f"{s['min_ttc_std']:.3f}"
         print(f"  {m:<16} {s['n']:>7,} {s['crash_pct']:>8.2f} {mean:>9} {std:>8} "
               f"{100 * s['harsh_braking_share']:>8.1f} {s['max_jerk']:>9.1f} "
-              f"{s['lane_changes']:>8,} {s['lane_change_crashes']:>8,}")
+              f"{s['lane_changes']:>8,} {s['lane_change_crashes']:>8,}"
+              + (f" {s['avoidable_crashes']:>7,} {s['avoidable_crashes_margin_0_5']:>7,}"
+                 if oracle else ""))
+    if oracle:
+        print("  avoid. = crashes in scenarios the avoidability oracle avoids (margin ≥ 0); "
+              "≥0.5 m = margin ≥ 0.5 m")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Main job: the cut-in comparison on jrc-high and jrc-low, every model of the profile
-    (seven in default: the reference's four and the seed paper's IDM, TTC rule and RBA)."""
+    (seven in default: the reference's four and the seed paper's IDM, TTC rule and RBA), and
+    in default the MPC beside them on an even sample of each grid (``MPC_RUN_SAMPLE``)."""
     out_dir = _out_path(args.out, "--out")
     profile = api.get_profile(args.profile)
     case = api.get_case("cut_in")
@@ -386,14 +409,31 @@ def cmd_run(args: argparse.Namespace) -> int:
             print_comparison(result)
         summaries[grid] = result.summary
         results.append(result)
-    from verify.plots import plot_comparison_bars
+    samples = [mpc_on_sample(result, profile) for result in results] \
+        if profile.name == "default" else []
+    for sample in samples:
+        summaries[sample.grid] = sample.summary
+        if not args.json:
+            print_comparison(sample)
+    from verify.plots import plot_avoidability_maps, plot_comparison_bars, plot_mpc_run
 
     bars = out_dir / f"cut_in_crash_rates_{profile.name}.png"
     with staged() as stage:  # nothing is written unless every file is
         for result in results:
             files[result.grid] = write_sweep(result, out_dir, "parquet", stage,
                                              comparison=True)
-        plot_comparison_bars(summaries, stage.path(bars))
+        plot_comparison_bars({r.grid: r.summary for r in results}, stage.path(bars))
+        for sample in samples:
+            png = out_dir / f"mpc_vs_rba_{_safe(sample.grid)}.png"
+            plot_avoidability_maps(case, sample.params,
+                                   {m: sample.measures[m] for m in ("MPC", "RBA")},
+                                   f"cut_in {sample.grid}: MPC and RBA, oracle-unavoidable "
+                                   "region shaded", stage.path(png))
+            files.setdefault("mpc", {})[f"crash_maps_{sample.grid}"] = str(png)
+        if samples:
+            png = out_dir / "mpc_closed_loop.png"
+            plot_mpc_run(stage.path(png))
+            files.setdefault("mpc", {})["closed_loop"] = str(png)
         elapsed = time.perf_counter() - started
         payload = {"case": "cut_in", "profile": profile.name, "grids": summaries,
                    "files": files, "crash_rate_plot": str(bars), "seconds": elapsed}
@@ -403,6 +443,30 @@ def cmd_run(args: argparse.Namespace) -> int:
     else:
         print(f"wrote results and crash maps under {out_dir}/ in {elapsed:.1f} s")
     return 0
+
+
+MPC_RUN_SAMPLE = 400
+"""Scenarios per grid on which ``cutin run`` sets the MPC beside the other models (evenly
+spread over the grid; the whole grids are ``cutin bench mpc --full``)."""
+
+
+def mpc_on_sample(result: api.SweepResult, profile: Any) -> api.SweepResult:
+    """The MPC on an even sample of a sweep's grid, beside every model's rows there."""
+    n = next(iter(result.params.values())).shape[0]
+    idx = np.unique(np.linspace(0, n - 1, min(n, MPC_RUN_SAMPLE)).round().astype(int))
+    params = {k: v[idx] for k, v in result.params.items()}
+    measures = {m: {k: v[idx] for k, v in rows.items()} for m, rows in result.measures.items()}
+    t0 = time.perf_counter()
+    mpc = api.simulate(result.case, "MPC", params, profile=profile,
+                       progress=lambda done, total: _progress("MPC", done, total))
+    seconds = {**result.seconds, "MPC": time.perf_counter() - t0}
+    oracle_keys = [k for k in next(iter(measures.values())) if k.startswith("oracle_")]
+    first = next(iter(measures.values()))
+    measures["MPC"] = {**mpc.measures, **{k: first[k] for k in oracle_keys}}
+    summary = {m: api.summarize(rows, profile) for m, rows in measures.items()}
+    grid = f"{result.grid}-sample{idx.size}"
+    return api.SweepResult(result.case, grid, result.profile, params, measures, summary,
+                           seconds, {**result.provenance, "grid": grid})
 
 
 def cmd_list(as_json: bool = False) -> int:

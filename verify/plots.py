@@ -252,3 +252,129 @@ def _panel_names(case: Case) -> list[str]:
     if len(names) > 2:
         names = [n for n in ("v_ego", "v_cut") if n in names] or names[:2]
     return names
+
+
+MPC_RUN_SCENARIO = {"v_ego": 70.0, "v_cut": 10.0, "dx0": 29.0, "v_lat": 1.0,
+                    "dx_adj": -10.0, "v_adj": 150.0}
+"""cut_in_traffic: a slow cut-in 29 m ahead while a vehicle at 150 km/h comes up 10 m behind
+in the escape lane.  The MPC brakes in lane first and changes lane once the fast vehicle has
+passed: both options show in one run."""
+
+
+def plot_mpc_run(target: Path, case_name: str = "cut_in_traffic",
+                 scenario: dict[str, float] | None = None, every: int = 5,
+                 until: float = 12.0) -> None:
+    """One closed-loop run of the MPC: executed ego motion with the plan of every ``every``-th
+    decision drawn from where it was made (position relative to the cut-in vehicle, speed),
+    the top view and the option chosen at each control step."""
+    from mpc.planner import MPC, OPTION_NAMES
+    from verify.run import simulate
+
+    scenario = scenario or MPC_RUN_SCENARIO
+    model = MPC()
+    model.telemetry.record = True
+    res = simulate(case_name, model, {k: np.array([v]) for k, v in scenario.items()},
+                   trace=True)
+    assert res.trace is not None
+    # The first ``until`` seconds: the interaction (afterwards the ego cruises).
+    keep = res.trace.time <= until + 1e-9
+    s = {k: v[0][keep] for k, v in res.trace.series.items()}
+    t = res.trace.time[keep]
+    plans = [rec for rec in model.telemetry.plans if rec.step < t.size]
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8), constrained_layout=True)
+    fig.suptitle(f"{case_name}, MPC closed loop: "
+                 + ", ".join(f"{k}={v:g}" for k, v in scenario.items()))
+    ax = axes[0, 0]
+    ax.plot(t, s["gap0"], color="C0", lw=2, label="executed bumper gap to the cut-in")
+    ax.axhline(0, color="k", lw=0.8)
+    for rec in plans[::every]:
+        t0 = t[rec.step]
+        # The cut-in keeps its speed in the prediction: planned gap = predicted - ego shift.
+        other = s["other0_v"][rec.step] * rec.times
+        planned_gap = s["gap0"][rec.step] + other - rec.positions
+        ax.plot(t0 + rec.times, planned_gap, color="0.5", lw=0.8, alpha=0.7)
+    ax.plot([], [], color="0.5", lw=0.8, label="planned at a decision")
+    ax.set(xlabel="t (s)", ylabel="m", title="gap to the cut-in: executed and planned",
+           ylim=(min(-2.0, float(np.nanmin(s["gap0"])) - 2), float(np.nanmax(s["gap0"])) + 10))
+    ax.legend(fontsize=8)
+    ax = axes[0, 1]
+    ax.plot(t, s["ego_v"] * 3.6, color="C0", lw=2, label="ego, executed")
+    ax.plot(t, s["other0_v"] * 3.6, color="C1", label="cut-in")
+    for rec in plans[::every]:
+        ax.plot(t[rec.step] + rec.times, rec.speeds * 3.6, color="0.5", lw=0.8, alpha=0.7)
+    ax.plot([], [], color="0.5", lw=0.8, label="planned speed")
+    ax.set(xlabel="t (s)", ylabel="km/h", title="speed: executed and planned")
+    ax.legend(fontsize=8)
+    ax = axes[1, 0]
+    for y in (-1.5 * LANE_WIDTH, -0.5 * LANE_WIDTH, 0.5 * LANE_WIDTH):
+        ax.axhline(y, color="0.7", lw=0.8, ls="--")
+    ax.plot(s["ego_x"], s["ego_y"], color="C0", label="ego")
+    n_others = sum(1 for k in s if k.startswith("other") and k.endswith("_x"))
+    for i in range(n_others):
+        ax.plot(s[f"other{i}_x"], s[f"other{i}_y"], color=f"C{i + 1}", label=f"other {i}")
+    ax.set(xlabel="x (m)", ylabel="y (m)", title="top view (lanes dashed)")
+    ax.legend(fontsize=8)
+    ax = axes[1, 1]
+    codes = {-2: "fallback (max. braking)", **dict(enumerate(OPTION_NAMES))}
+    steps = np.array([rec.step for rec in plans])
+    chosen = np.array([rec.option for rec in plans])
+    ax.step(t[steps], chosen, where="post", color="C3")
+    ax.set_yticks(list(codes), list(codes.values()))
+    lc_time = float(res.measures["lane_change_time"][0])
+    if np.isfinite(lc_time):
+        for a in (axes[0, 0], axes[0, 1], ax):
+            a.axvline(lc_time, color="C2", ls="--", lw=1, label="lane change starts")
+        ax.text(lc_time, 0.3, " then 'keep': following the lane change under way",
+                fontsize=8, color="C2")
+    for a in (axes[0, 0], axes[0, 1], ax):
+        a.set_xlim(0.0, until)
+    ax2 = ax.twinx()
+    ax2.plot(t, s["ego_a"], color="C0", alpha=0.6)
+    ax2.set_ylabel("ego acceleration (m/s²)", color="C0")
+    ax.set(xlabel="t (s)", title="option chosen at each control step (red)")
+    _save(fig, target)
+
+
+def plot_avoidability_maps(case: Case, params: dict[str, np.ndarray],
+                           measures: dict[str, dict[str, np.ndarray]], title: str,
+                           target: Path) -> None:
+    """One panel per model: crash share over initial gap × closing speed (aggregated over the
+    other parameters), the cells the oracle finds unavoidable for every admissible control
+    shaded grey and hatched (opacity: share of unavoidable scenarios in the cell)."""
+    dx0 = np.asarray(params["dx0"])
+    closing = np.asarray(params["v_ego"]) - np.asarray(params["v_cut"])
+    xs, ys = np.unique(dx0), np.unique(closing)
+    xi, yi = np.searchsorted(xs, dx0), np.searchsorted(ys, closing)
+    count = np.zeros((ys.size, xs.size))
+    np.add.at(count, (yi, xi), 1.0)
+    fig, axes = plt.subplots(1, len(measures), figsize=(5.5 * len(measures) + 1, 4.6),
+                             squeeze=False, constrained_layout=True)
+    fig.suptitle(title)
+    image = None
+    for ax, (name, m) in zip(axes[0], measures.items()):
+        crash = np.zeros_like(count)
+        np.add.at(crash, (yi, xi), np.asarray(m["contact"], dtype=float))
+        unavoidable = np.zeros_like(count)
+        np.add.at(unavoidable, (yi, xi), (np.asarray(m["oracle_margin"]) < 0).astype(float))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            share = np.where(count > 0, crash / count, np.nan)
+            shade = np.where(count > 0, unavoidable / count, 0.0)
+        extent = _extent(xs, ys) if xs.size > 1 and ys.size > 1 else None
+        image = ax.imshow(share, origin="lower", aspect="auto", extent=extent, cmap="Reds",
+                          vmin=0, vmax=1, interpolation="nearest")
+        grey = np.zeros((ys.size, xs.size, 4))
+        grey[..., :3] = 0.35
+        grey[..., 3] = 0.75 * shade
+        ax.imshow(grey, origin="lower", aspect="auto", extent=extent, interpolation="nearest")
+        if extent is not None and (shade > 0).any():
+            ax.contourf(xs, ys, shade, levels=[0.5, 1.01], colors="none", hatches=["//"])
+        c = np.asarray(m["contact"], dtype=bool)
+        avoidable = np.asarray(m["oracle_margin"]) >= 0
+        ax.set_title(f"{name}: {int(c.sum())} crashes of {c.size}, {int(np.sum(c & avoidable))} "
+                     "avoidable", fontsize=10)
+        ax.set_xlabel("initial gap dx0 (m)")
+        ax.set_ylabel("closing speed v_ego - v_cut (km/h)")
+    if image is not None:
+        bar = fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.85)
+        bar.set_label("crash share in the cell (grey, hatched: oracle-unavoidable)")
+    _save(fig, target)
