@@ -10,6 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.patches import Rectangle
 
 from cases.base import Case
 from models.base import LANE_WIDTH
@@ -339,14 +340,15 @@ def plot_avoidability_maps(case: Case, params: dict[str, np.ndarray],
                            measures: dict[str, dict[str, np.ndarray]], title: str,
                            target: Path) -> None:
     """One panel per model: crash share over initial gap × closing speed (aggregated over the
-    other parameters), the cells the oracle finds unavoidable for every admissible control
-    shaded grey and hatched (opacity: share of unavoidable scenarios in the cell)."""
+    other parameters); cells holding scenarios the oracle finds unavoidable for every
+    admissible control are hatched and outlined (grey, darker where more of the cell is)."""
     dx0 = np.asarray(params["dx0"])
     closing = np.asarray(params["v_ego"]) - np.asarray(params["v_cut"])
     xs, ys = np.unique(dx0), np.unique(closing)
     xi, yi = np.searchsorted(xs, dx0), np.searchsorted(ys, closing)
     count = np.zeros((ys.size, xs.size))
     np.add.at(count, (yi, xi), 1.0)
+    x_edges, y_edges = _edges(xs), _edges(ys)
     fig, axes = plt.subplots(1, len(measures), figsize=(5.5 * len(measures) + 1, 4.6),
                              squeeze=False, constrained_layout=True)
     fig.suptitle(title)
@@ -359,22 +361,29 @@ def plot_avoidability_maps(case: Case, params: dict[str, np.ndarray],
         with np.errstate(invalid="ignore", divide="ignore"):
             share = np.where(count > 0, crash / count, np.nan)
             shade = np.where(count > 0, unavoidable / count, 0.0)
-        extent = _extent(xs, ys) if xs.size > 1 and ys.size > 1 else None
-        image = ax.imshow(share, origin="lower", aspect="auto", extent=extent, cmap="Reds",
-                          vmin=0, vmax=1, interpolation="nearest")
-        grey = np.zeros((ys.size, xs.size, 4))
-        grey[..., :3] = 0.35
-        grey[..., 3] = 0.75 * shade
-        ax.imshow(grey, origin="lower", aspect="auto", extent=extent, interpolation="nearest")
-        if extent is not None and (shade > 0).any():
-            ax.contourf(xs, ys, shade, levels=[0.5, 1.01], colors="none", hatches=["//"])
+        image = ax.pcolormesh(x_edges, y_edges, np.ma.masked_invalid(share), cmap="Reds",
+                              vmin=0, vmax=1)
+        for j, i in zip(*np.nonzero(shade > 0)):
+            ax.add_patch(Rectangle((x_edges[i], y_edges[j]), x_edges[i + 1] - x_edges[i],
+                                   y_edges[j + 1] - y_edges[j], hatch="////", lw=0.4,
+                                   facecolor=(0.3, 0.3, 0.3, 0.25 + 0.6 * shade[j, i]),
+                                   edgecolor="0.15"))
         c = np.asarray(m["contact"], dtype=bool)
         avoidable = np.asarray(m["oracle_margin"]) >= 0
         ax.set_title(f"{name}: {int(c.sum())} crashes of {c.size}, {int(np.sum(c & avoidable))} "
-                     "avoidable", fontsize=10)
+                     f"avoidable; {int(np.sum(~avoidable))} unavoidable scenarios (hatched)",
+                     fontsize=9)
         ax.set_xlabel("initial gap dx0 (m)")
         ax.set_ylabel("closing speed v_ego - v_cut (km/h)")
     if image is not None:
         bar = fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.85)
-        bar.set_label("crash share in the cell (grey, hatched: oracle-unavoidable)")
+        bar.set_label("share of crashing scenarios in the cell")
     _save(fig, target)
+
+
+def _edges(values: np.ndarray) -> np.ndarray:
+    """Cell edges around sorted distinct values (midpoints; uneven steps allowed)."""
+    if values.size == 1:
+        return np.array([values[0] - 0.5, values[0] + 0.5])
+    mid = (values[1:] + values[:-1]) / 2
+    return np.concatenate([[2 * values[0] - mid[0]], mid, [2 * values[-1] - mid[-1]]])
