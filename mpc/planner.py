@@ -21,8 +21,13 @@ Choice (``decide``):
    *collision* slack (the same rows with d_min = 0, no TTC, no lateral margin — as the
    oracle judges; a lane change only if it is predicted collision-free) and follows that
    option's least-slack plan (full braking behind, full acceleration ahead, the feasibility
-   QP's plan when mixed): when margins are violated, it
-   recovers them as fast as it can.
+   QP's plan when mixed): when margins are violated, it recovers them as fast as it can.
+4. Hedge: if every option collides under the cautious prediction below and no lane change
+   can be started (none in the case, or one under way), the lateral prediction is redone
+   with lower lateral-speed caps (``hedge_lateral_speeds``) and the first under which an
+   option avoids the collision is acted on as in 3.  While a
+   cut-in's lateral speed builds up its final value cannot be known; planning only for the
+   future in which the collision is certain gives away those in which it can be avoided.
 
 The planner applies the acceleration its plan reaches after one control step.
 
@@ -102,6 +107,8 @@ class Telemetry:
     skipped: int = 0
     """Decisions taken without a QP: nothing predicted in the ego's lane and the ego on its
     plan (the QP's optimum is then known: keep cruising)."""
+    hedged: int = 0
+    """Decisions taken on a lower lateral-speed cap (``MPCParams.hedge_lateral_speeds``)."""
     closed_form: int = 0
     """Decisions whose plan is the closed-form least-slack plan (margins violated)."""
     record: bool = False
@@ -153,7 +160,7 @@ class MPC(SafetyModel):
     def _times(self) -> F64:
         return np.asarray(self.params.times())
 
-    def other_lateral(self, y: F64, vy: F64, ay: F64) -> F64:
+    def other_lateral(self, y: F64, vy: F64, ay: F64, cap_speed: float | None = None) -> F64:
         """Predicted lateral positions (scenarios, N): the observed lateral acceleration ay
         while it speeds the vehicle up sideways, until ``other_lateral_speed`` (or the
         current lateral speed, if faster), then constant lateral speed, until the lane centre
@@ -163,7 +170,8 @@ class MPC(SafetyModel):
         direction = np.where(vy != 0, vy, ay)
         speeding_up = ay * direction > 0
         ay = np.where(speeding_up, ay, 0.0)
-        cap = np.maximum(np.abs(vy), self.params.other_lateral_speed)
+        cap = np.maximum(np.abs(vy), self.params.other_lateral_speed if cap_speed is None
+                         else cap_speed)
         duration = np.where(speeding_up, (cap - np.abs(vy)) / np.maximum(np.abs(ay), 1e-9), 0.0)
         tau = np.minimum(t, duration)
         path = y + vy * t + ay * tau * (t - tau / 2)
@@ -193,7 +201,7 @@ class MPC(SafetyModel):
         return np.where(e >= 0, under_way, y_now)
 
     def options(self, ego: EgoObs, targets: list[TargetObs], n: int, lane: int,
-                lateral_accel: F64) -> _Options:
+                lateral_accel: F64, lateral_cap: float | None = None) -> _Options:
         """Every option's gap-row bounds for every scenario (vectorised)."""
         p = self.params
         t = self._times()[None, :]
@@ -214,7 +222,7 @@ class MPC(SafetyModel):
             visible = np.broadcast_to(np.asarray(tg.visible, dtype=bool), (n,))
             g, cd, v_i = arr(tg.gap)[:, None], arr(tg.centre_distance), arr(tg.speed)[:, None]
             path = self.other_lateral(arr(tg.lateral), arr(tg.lateral_speed),
-                                      lateral_accel[:, i])
+                                      lateral_accel[:, i], lateral_cap)
             side = (ego.shape.width + tg.shape.width) / 2
             half = (ego.shape.length + tg.shape.length) / 2
             ahead = (cd > 0)[:, None]
@@ -318,6 +326,8 @@ class MPC(SafetyModel):
                                      & np.isfinite(opts.lower[CHANGE]).any(axis=(1, 2, 3)))
         request = np.zeros(n, dtype=bool)
         record = tel.record
+        ladder: dict[int, tuple[_Options, dict[int, tuple[F64, B, B]],
+                                dict[int, tuple[F64, B, B]]]] = {}
         for s in range(n):
             t0 = time.perf_counter()
             if (not opts.active[s] and abs(speed[s] - plan[s]) < 1e-9
@@ -332,6 +342,27 @@ class MPC(SafetyModel):
             available = [o for o in (KEEP, PASS, CHANGE) if opts.available[o][s]]
             decision, failed = self._feasible(qp, opts, slack, available, state, memory, s,
                                               int(chosen[s]))
+            # Only where no lane change can come: a lane change away from a cut-in is the
+            # answer that holds whatever its final lateral speed (and it is ranked above).
+            hopeless = CHANGE not in available and all(
+                float(bare_slack[o][0][s]) > p.slack_tolerance for o in available)
+            for rung, cap in enumerate(p.hedge_lateral_speeds):
+                if decision is not None or failed or not hopeless:
+                    break
+                if rung not in ladder:  # once per step and rung, vectorised, when needed
+                    o = self.options(ego, targets, n, lane, lateral_accel, cap)
+                    ladder[rung] = (o, {k: self.least_slack(o.lower[k], brake_rows, accel_rows,
+                                                            p.slack_tolerance)
+                                        for k in (KEEP, PASS, CHANGE)},
+                                    {k: self.least_slack(o.bare[k], brake_rows, accel_rows,
+                                                         p.slack_tolerance)
+                                     for k in (KEEP, PASS, CHANGE)})
+                o, o_slack, o_bare = ladder[rung]
+                saving = [k for k in available if float(o_bare[k][0][s]) <= p.slack_tolerance]
+                if saving:
+                    decision = self._least_slack_plan(qp, o, o_bare, saving, state, memory, s,
+                                                      int(chosen[s]), brake, accel_ext, o_slack)
+                    tel.hedged += decision is not None
             if decision is None and not failed:
                 decision = self._least_slack_plan(qp, opts, bare_slack, available, state,
                                                   memory, s, int(chosen[s]), brake,

@@ -261,6 +261,24 @@ def test_mpc_never_changes_lane_into_a_vehicle_from_behind() -> None:
     assert not out["lane_change_crash"].any()
 
 
+def test_mpc_hedge_keeps_passing_ahead_possible() -> None:
+    # A slow cut-in (10 km/h) 37 m ahead of the ego at 110 km/h, lateral speed settling at
+    # 0.8 m/s: only passing ahead avoids it (the oracle's margin is 11 m, 10.7 m for a
+    # controller one step late).  While its lateral speed builds up, the cautious prediction
+    # (up to 2 m/s) has every option collide: planning for that future alone brakes and
+    # loses the speed passing needs; the hedge acts on the futures that can still be saved.
+    pts = {"v_ego": np.array([110.0]), "v_cut": np.array([10.0]), "dx0": np.array([37.0]),
+           "v_lat": np.array([0.8])}
+    causal = oracle(_world("cut_in", pts, horizon=CASES["cut_in"].horizon),
+                    OracleParams(blind_time=0.1))
+    assert causal.margin[0] > 10.0
+    hedged = MPC()
+    assert not simulate("cut_in", hedged, pts).measures["contact"][0]
+    assert hedged.telemetry.hedged > 0
+    cautious = MPC(params=dataclasses.replace(MPCParams(), hedge_lateral_speeds=()))
+    assert simulate("cut_in", cautious, pts).measures["contact"][0]
+
+
 def test_mpc_lets_a_gentle_cut_in_in_without_harsh_braking() -> None:
     # A cut-in 40 m ahead, 10 km/h slower: the headway is restored gently.
     pts = {"v_ego": np.array([100.0]), "v_cut": np.array([90.0]), "dx0": np.array([40.0]),

@@ -360,15 +360,24 @@ def _safe(name: str) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
 
 
+AVOIDABLE_LEGEND = ("  avoid. = crashes in scenarios the avoidability oracle avoids "
+                    "(margin ≥ 0); ≥0.5 m = margin ≥ 0.5 m")
+
+
 def print_summary(result: api.SweepResult) -> None:
     print(f"{result.case} / grid {result.grid} / profile {result.profile}")
+    oracle = "avoidable_crashes" in next(iter(result.summary.values()))
     print(f"  {'model':<16} {'n':>8} {'crashes':>8} {'crash %':>8} {'TTC mean':>9} "
-          f"{'TTC std':>8} {'time (s)':>9}")
+          f"{'TTC std':>8} {'time (s)':>9}" + (f" {'avoid.':>7} {'≥0.5 m':>7}" if oracle else ""))
     for m, s in result.summary.items():
         mean = "-" if s["min_ttc_mean"] is None else f"{s['min_ttc_mean']:.3f}"
         std = "-" if s["min_ttc_std"] is None else f"{s['min_ttc_std']:.3f}"
         print(f"  {m:<16} {s['n']:>8,} {s['crashes']:>8,} {s['crash_pct']:>8.2f} {mean:>9} "
-              f"{std:>8} {result.seconds[m]:>9.2f}")
+              f"{std:>8} {result.seconds[m]:>9.2f}"
+              + (f" {s['avoidable_crashes']:>7,} {s['avoidable_crashes_margin_0_5']:>7,}"
+                 if oracle else ""))
+    if oracle:
+        print(AVOIDABLE_LEGEND)
 
 
 def print_comparison(result: api.SweepResult) -> None:
@@ -386,8 +395,7 @@ def print_comparison(result: api.SweepResult) -> None:
               + (f" {s['avoidable_crashes']:>7,} {s['avoidable_crashes_margin_0_5']:>7,}"
                  if oracle else ""))
     if oracle:
-        print("  avoid. = crashes in scenarios the avoidability oracle avoids (margin ≥ 0); "
-              "≥0.5 m = margin ≥ 0.5 m")
+        print(AVOIDABLE_LEGEND)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
