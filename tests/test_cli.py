@@ -200,6 +200,7 @@ def test_list_json(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = run(["list", "--json"], capsys)
     data = json.loads(out)
     assert code == 0 and "cut_in" in data["cases"] and "RBA" in data["models"]
+    assert data["planners"] == ["MPC"] and "MPC" not in data["models"]
     assert data["cases"]["cut_in"]["grids"]["jrc-high"] == 14040
 
 

@@ -17,7 +17,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from cases import CASES, InputError
-from models import MODELS, VARIANTS
+from models import MODELS, PLANNERS, VARIANTS
 from models.profile import PROFILES
 from verify import run as api
 from verify.inputs import grid_from_toml, parse_values, resolve_box, sample_box
@@ -490,6 +490,7 @@ def cmd_list(as_json: bool = False) -> int:
                 "models": list(c.supported_models or MODELS),
             } for c in CASES.values()},
             "models": list(MODELS),
+            "planners": list(PLANNERS),
             "variants": list(VARIANTS),
             "profiles": list(PROFILES),
         })))
@@ -505,7 +506,8 @@ def cmd_list(as_json: bool = False) -> int:
                                             for k, (lo, hi) in case.boxes[b].items()))
         if case.supported_models:
             print(f"  models: {', '.join(case.supported_models)}")
-    print(f"models: {', '.join(MODELS)}")
+    print(f"models: {', '.join(MODELS)}; planners: {', '.join(PLANNERS)}; variants: "
+          f"{', '.join(VARIANTS)}")
     print(f"profiles: {', '.join(PROFILES)}")
     return 0
 
