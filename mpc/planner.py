@@ -277,6 +277,15 @@ class MPC(SafetyModel):
         exact = ~(behind & ahead) | (slack <= tolerance)
         return slack, exact, brake
 
+    def _slacks(self, opts: _Options, brake_rows: F64, accel_rows: F64
+                ) -> tuple[dict[int, tuple[F64, B, B]], dict[int, tuple[F64, B, B]]]:
+        """Every option's least slack with its margins (``lower``) and without (``bare``)."""
+        tol = self.params.slack_tolerance
+        return ({o: self.least_slack(opts.lower[o], brake_rows, accel_rows, tol)
+                 for o in (KEEP, PASS, CHANGE)},
+                {o: self.least_slack(opts.bare[o], brake_rows, accel_rows, tol)
+                 for o in (KEEP, PASS, CHANGE)})
+
     def decide(self, ops: Ops, profile: Profile, ego: EgoObs, targets: list[TargetObs],
                memory: dict[str, Any] | None) -> tuple[Value, Bool, Bool | None,
                                                        dict[str, Any] | None]:
@@ -312,13 +321,7 @@ class MPC(SafetyModel):
         brake = extremal(p, speed, accel_now, -1.0, self.control_period)
         accel_ext = extremal(p, speed, accel_now, +1.0, self.control_period)
         brake_rows, accel_rows = row_values(p, brake), row_values(p, accel_ext)
-        slack = {}
-        bare_slack = {}
-        for opt in (KEEP, PASS, CHANGE):
-            slack[opt] = self.least_slack(opts.lower[opt], brake_rows, accel_rows,
-                                          p.slack_tolerance)
-            bare_slack[opt] = self.least_slack(opts.bare[opt], brake_rows, accel_rows,
-                                               p.slack_tolerance)
+        slack, bare_slack = self._slacks(opts, brake_rows, accel_rows)
         shared = (time.perf_counter() - started) / max(n, 1)
 
         accel = np.zeros(n)
@@ -346,23 +349,19 @@ class MPC(SafetyModel):
             # answer that holds whatever its final lateral speed (and it is ranked above).
             hopeless = CHANGE not in available and all(
                 float(bare_slack[o][0][s]) > p.slack_tolerance for o in available)
-            for rung, cap in enumerate(p.hedge_lateral_speeds):
-                if decision is not None or failed or not hopeless:
-                    break
+            for rung, cap in enumerate(p.hedge_lateral_speeds if hopeless and not failed
+                                       else ()):
                 if rung not in ladder:  # once per step and rung, vectorised, when needed
                     o = self.options(ego, targets, n, lane, lateral_accel, cap)
-                    ladder[rung] = (o, {k: self.least_slack(o.lower[k], brake_rows, accel_rows,
-                                                            p.slack_tolerance)
-                                        for k in (KEEP, PASS, CHANGE)},
-                                    {k: self.least_slack(o.bare[k], brake_rows, accel_rows,
-                                                         p.slack_tolerance)
-                                     for k in (KEEP, PASS, CHANGE)})
+                    ladder[rung] = (o, *self._slacks(o, brake_rows, accel_rows))
                 o, o_slack, o_bare = ladder[rung]
                 saving = [k for k in available if float(o_bare[k][0][s]) <= p.slack_tolerance]
                 if saving:
                     decision = self._least_slack_plan(qp, o, o_bare, saving, state, memory, s,
                                                       int(chosen[s]), brake, accel_ext, o_slack)
-                    tel.hedged += decision is not None
+                if decision is not None:
+                    tel.hedged += 1
+                    break
             if decision is None and not failed:
                 decision = self._least_slack_plan(qp, opts, bare_slack, available, state,
                                                   memory, s, int(chosen[s]), brake,
@@ -489,7 +488,7 @@ class MPC(SafetyModel):
         for least, o in scored:
             if o == previous and least <= best_least + p.switch_margin:
                 opt = o
-        least, _exact, use_brake = (a[s] for a in slack[opt])
+        use_brake = bool(slack[opt][2][s])
         behind, ahead = self._sides(opts.lower[opt][s])
         if not (behind and ahead):
             self.telemetry.closed_form += 1

@@ -48,9 +48,21 @@ def test_readme_command(command: str, tmp_path: Path, capsys: pytest.CaptureFixt
 
 @pytest.mark.parametrize("block", _blocks("python"))
 def test_readme_python(block: str, tmp_path: Path) -> None:
+    from verify.run import SimResult, package_version
+
     cwd = os.getcwd()
+    namespace: dict[str, object] = {}
     try:
         os.chdir(tmp_path)
-        exec(compile(block, "README.md", "exec"), {})
+        exec(compile(block, "README.md", "exec"), namespace)
     finally:
         os.chdir(cwd)
+    results = [v for v in namespace.values() if isinstance(v, SimResult)]
+    assert results, "the README's Python example makes no simulation result"
+    for res in results:
+        # What the README says of them: one row per scenario given, robustness negative
+        # exactly when there is contact, and the version in the provenance.
+        n = next(iter(res.params.values())).shape[0]
+        assert all(len(v) == n for v in res.measures.values())
+        assert list(res.measures["robustness"] < 0) == list(res.measures["contact"])
+        assert res.provenance["version"] == package_version()

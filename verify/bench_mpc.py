@@ -191,11 +191,9 @@ def compare(sample: int | None, seed: int, processes: int, models: list[str] | N
             m.update(oracle)
             measures[name][model] = m
             summary[name][model] = api.summarize(m, DEFAULT)
-        cc = measures[name].get("CC_human_driver")
-        if cc is not None:
-            for model, m in measures[name].items():
-                summary[name][model]["cc_avoided_crashes"] = int(
-                    np.sum(m["contact"] & ~cc["contact"]))
+        if "CC_human_driver" in measures[name]:
+            api.add_cc_avoided(summary[name], measures[name],
+                               measures[name]["CC_human_driver"]["contact"])
         if case.name == "cut_in_traffic":
             # Braking alone cannot avoid the collision, a lane change can (oracle).
             needs_change = (oracle["oracle_keep_margin"] < 0) & (oracle["oracle_margin"] >= 0)

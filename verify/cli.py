@@ -11,6 +11,7 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -364,37 +365,40 @@ AVOIDABLE_LEGEND = ("  avoid. = crashes in scenarios the avoidability oracle avo
                     "(margin ≥ 0); ≥0.5 m = margin ≥ 0.5 m")
 
 
+def _avoidable_cells(result: api.SweepResult) -> tuple[str, Callable[[dict[str, Any]], str]]:
+    """The avoidable-crash columns of a table (header, row), empty without the oracle."""
+    if "avoidable_crashes" not in next(iter(result.summary.values())):
+        return "", lambda s: ""
+    return (f" {'avoid.':>7} {'≥0.5 m':>7}",
+            lambda s: f" {s['avoidable_crashes']:>7,} {s['avoidable_crashes_margin_0_5']:>7,}")
+
+
 def print_summary(result: api.SweepResult) -> None:
     print(f"{result.case} / grid {result.grid} / profile {result.profile}")
-    oracle = "avoidable_crashes" in next(iter(result.summary.values()))
+    head, cells = _avoidable_cells(result)
     print(f"  {'model':<16} {'n':>8} {'crashes':>8} {'crash %':>8} {'TTC mean':>9} "
-          f"{'TTC std':>8} {'time (s)':>9}" + (f" {'avoid.':>7} {'≥0.5 m':>7}" if oracle else ""))
+          f"{'TTC std':>8} {'time (s)':>9}" + head)
     for m, s in result.summary.items():
         mean = "-" if s["min_ttc_mean"] is None else f"{s['min_ttc_mean']:.3f}"
         std = "-" if s["min_ttc_std"] is None else f"{s['min_ttc_std']:.3f}"
         print(f"  {m:<16} {s['n']:>8,} {s['crashes']:>8,} {s['crash_pct']:>8.2f} {mean:>9} "
-              f"{std:>8} {result.seconds[m]:>9.2f}"
-              + (f" {s['avoidable_crashes']:>7,} {s['avoidable_crashes_margin_0_5']:>7,}"
-                 if oracle else ""))
-    if oracle:
+              f"{std:>8} {result.seconds[m]:>9.2f}" + cells(s))
+    if head:
         print(AVOIDABLE_LEGEND)
 
 
 def print_comparison(result: api.SweepResult) -> None:
     print(f"{result.case} / grid {result.grid} / profile {result.profile}")
-    oracle = "avoidable_crashes" in next(iter(result.summary.values()))
+    head, cells = _avoidable_cells(result)
     print(f"  {'model':<16} {'n':>7} {'crash %':>8} {'TTC mean':>9} {'TTC std':>8} "
-          f"{'harsh %':>8} {'max jerk':>9} {'lane ch.':>8} {'LC crash':>8}"
-          + (f" {'avoid.':>7} {'≥0.5 m':>7}" if oracle else ""))
+          f"{'harsh %':>8} {'max jerk':>9} {'lane ch.':>8} {'LC crash':>8}" + head)
     for m, s in result.summary.items():
         mean = "-" if s["min_ttc_mean"] is None else f"{s['min_ttc_mean']:.3f}"
         std = "-" if s["min_ttc_std"] is None else f"{s['min_ttc_std']:.3f}"
         print(f"  {m:<16} {s['n']:>7,} {s['crash_pct']:>8.2f} {mean:>9} {std:>8} "
               f"{100 * s['harsh_braking_share']:>8.1f} {s['max_jerk']:>9.1f} "
-              f"{s['lane_changes']:>8,} {s['lane_change_crashes']:>8,}"
-              + (f" {s['avoidable_crashes']:>7,} {s['avoidable_crashes_margin_0_5']:>7,}"
-                 if oracle else ""))
-    if oracle:
+              f"{s['lane_changes']:>8,} {s['lane_change_crashes']:>8,}" + cells(s))
+    if head:
         print(AVOIDABLE_LEGEND)
 
 
@@ -468,9 +472,10 @@ def mpc_on_sample(result: api.SweepResult, profile: Any) -> api.SweepResult:
     mpc = api.simulate(result.case, "MPC", params, profile=profile,
                        progress=lambda done, total: _progress("MPC", done, total))
     seconds = {**result.seconds, "MPC": time.perf_counter() - t0}
-    oracle_keys = [k for k in next(iter(measures.values())) if k.startswith("oracle_")]
+    # The oracle's columns are per scenario, the same in every model's rows.
     first = next(iter(measures.values()))
-    measures["MPC"] = {**mpc.measures, **{k: first[k] for k in oracle_keys}}
+    measures["MPC"] = {**mpc.measures, **{k: v for k, v in first.items()
+                                          if k.startswith("oracle_")}}
     summary = {m: api.summarize(rows, profile) for m, rows in measures.items()}
     grid = f"{result.grid}-sample{idx.size}"
     return api.SweepResult(result.case, grid, result.profile, params, measures, summary,

@@ -322,9 +322,7 @@ def sweep(
         prov = {k: v for k, v in res.provenance.items() if k not in ("model", "model_params")}
         model_params[name] = res.provenance["model_params"]
     if with_oracle and cc_contact is not None:
-        for name in models:
-            contact = np.asarray(measures[name]["contact"], dtype=bool)
-            summary[name]["cc_avoided_crashes"] = int(np.sum(contact & ~cc_contact))
+        add_cc_avoided(summary, measures, cc_contact)
     prov["grid"] = grid_name
     prov["models"] = model_params
     if with_oracle:
@@ -333,6 +331,15 @@ def sweep(
         prov["oracle"] = dataclasses.asdict(OracleParams())
         prov["oracle_causal_blind_time"] = 1.0 / freq
     return SweepResult(c.name, grid_name, prof.name, display, measures, summary, seconds, prov)
+
+
+def add_cc_avoided(summary: dict[str, dict[str, Any]], measures: Mapping[str, Any],
+                   cc_contact: np.ndarray) -> None:
+    """Per model, ``cc_avoided_crashes``: its crashes in scenarios the CC human-driver model
+    avoids (R157's "preventable" collisions)."""
+    for name, m in measures.items():
+        contact = np.asarray(m["contact"], dtype=bool)
+        summary[name]["cc_avoided_crashes"] = int(np.sum(contact & ~np.asarray(cc_contact)))
 
 
 def oracle_columns(case: Case, model: str, display: Mapping[str, np.ndarray], profile: Profile,
