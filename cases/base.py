@@ -39,6 +39,8 @@ class Parameter:
     low: float
     high: float
     description: str
+    default: float | None = None
+    """Display-unit value taken when a scenario leaves the parameter out (None: required)."""
 
     def to_si(self, value: Any) -> Any:
         if self.unit == "km/h":
@@ -87,6 +89,8 @@ class ParameterSpace:
 
     def validate(self, values: Mapping[str, Any], where: str = "") -> dict[str, F64]:
         """Checks names, finiteness and bounds; returns display-unit arrays of equal length."""
+        values = {**{p.name: p.default for p in self.parameters
+                     if p.default is not None and p.name not in values}, **values}
         missing = [n for n in self.names if n not in values]
         if missing:
             raise InputError(f"missing parameter(s): {', '.join(missing)}")

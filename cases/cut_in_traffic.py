@@ -2,7 +2,9 @@
 traffic").
 
 cut_in's parameters (the cut-in comes from the left lane) plus ``dx_adj`` (m) and ``v_adj``
-(km/h): a vehicle at constant speed in the right lane, the lane the ego may escape to.
+(km/h): a vehicle at constant speed in the right lane, the lane the ego may escape to; and
+cut_in_brake's ``a_brake`` (m/s²) and ``t_brake`` (s), 0 by default (the cut-in keeps its
+speed), so that the case spans the whole logical scenario.
 ``dx_adj >= 0``: it is ahead, ``dx_adj`` from the ego's front bumper to its rear bumper;
 ``dx_adj < 0``: it is behind, ``|dx_adj|`` from its front bumper to the ego's rear bumper (a
 vehicle approaching from behind when it is faster).  The left lane, where the cut-in came from,
@@ -29,6 +31,11 @@ SPACE = ParameterSpace(
         Parameter("dx_adj", "m", -300.0, 300.0,
                   "escape-lane vehicle: gap ahead (>= 0) or behind (< 0) the ego"),
         Parameter("v_adj", "km/h", 0.0, 250.0, "escape-lane vehicle's speed"),
+        # cut_in_brake's braking, so that the escape-lane case spans the whole logical
+        # scenario (8 parameters; 0 by default: the cut-in keeps its speed).
+        Parameter("a_brake", "m/s²", 0.0, 10.0, "the cut-in vehicle's deceleration once in lane",
+                  default=0.0),
+        Parameter("t_brake", "s", 0.0, 10.0, "how long it brakes", default=0.0),
     )
 )
 
@@ -43,6 +50,8 @@ def _grid(name: str, adjacent: tuple[tuple[float, ...], tuple[float, ...]], text
             ("v_lat", (0.5, 1.0, 1.5)),
             ("dx_adj", adjacent[0]),
             ("v_adj", adjacent[1]),
+            ("a_brake", (0.0,)),
+            ("t_brake", (0.0,)),
         ),
         keep=slower_cut_in,
         description=text,
@@ -76,8 +85,9 @@ class CutInTraffic(Case):
             lateral_settled=lambda ops_, t: True,
             name="adjacent",
         )
+        cut_in = cut_in_vehicle(ops, theta, braking=(theta["a_brake"], theta["t_brake"]))
         return ExactWorld(ego_speed0=theta["v_ego"], plan_speed=theta["v_ego"],
-                          others=[cut_in_vehicle(ops, theta), adjacent], n_steps=n_steps,
+                          others=[cut_in, adjacent], n_steps=n_steps,
                           freq=freq, escape_lanes=(ESCAPE_LANE,))
 
 
@@ -90,5 +100,6 @@ CASE = CutInTraffic(
     map_axes=("dx0", "v_lat"),
     boxes={"default": {"v_ego": (40.0, 130.0), "v_cut": (10.0, 100.0), "dx0": (1.0, 60.0),
                        "v_lat": (0.2, 2.0), "dx_adj": (-100.0, 100.0),
-                       "v_adj": (40.0, 160.0)}},
+                       "v_adj": (40.0, 160.0), "a_brake": (0.0, 9.0),
+                       "t_brake": (0.0, 5.0)}},
 )

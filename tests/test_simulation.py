@@ -178,3 +178,28 @@ def test_chunked_runs_equal_one_batch() -> None:
     b = simulate("cut_in", "FSM", pts).measures
     for k in a:
         np.testing.assert_array_equal(a[k], b[k])
+
+
+def test_cut_in_traffic_braking_parameters_default_and_match_cut_in_brake() -> None:
+    """cut_in_traffic's a_brake and t_brake default to 0 (the case as it was), and with a far,
+    slow escape-lane vehicle a braking cut-in is cut_in_brake's."""
+    from verify.run import simulate
+
+    base = {"v_ego": [90.0, 120.0, 70.0], "v_cut": [40.0, 60.0, 20.0],
+            "dx0": [21.0, 35.0, 9.0], "v_lat": [1.0, 1.5, 0.6]}
+    far = {"dx_adj": [-300.0] * 3, "v_adj": [0.0] * 3}
+    left_out = simulate("cut_in_traffic", "FSM", {**base, **far})
+    zero = simulate("cut_in_traffic", "FSM", {**base, **far, "a_brake": [0.0] * 3,
+                                              "t_brake": [0.0] * 3})
+    plain = simulate("cut_in", "FSM", base)
+    for k in ("robustness", "contact", "min_ttc"):
+        assert np.array_equal(left_out.measures[k], zero.measures[k])
+        assert np.array_equal(left_out.measures[k], plain.measures[k])
+    braking = {"a_brake": [6.0, 8.0, 3.0], "t_brake": [2.0, 3.0, 1.0]}
+    traffic = simulate("cut_in_traffic", "FSM", {**base, **far, **braking})
+    brake = simulate("cut_in_brake", "FSM", {**base, **braking})
+    np.testing.assert_array_equal(traffic.measures["contact"], brake.measures["contact"])
+    np.testing.assert_allclose(traffic.measures["robustness"], brake.measures["robustness"],
+                               rtol=0, atol=1e-9)
+    # Not vacuous: the braking changes the outcome of some scenario.
+    assert not np.allclose(traffic.measures["robustness"], plain.measures["robustness"])
