@@ -154,6 +154,50 @@ class CasadiOps:
         return casadi.SX(value)
 
 
+class SmoothCasadiOps(CasadiOps):
+    """CasADi with each ``where`` on a comparison blended by a sigmoid: for gradients only.
+
+    ``where(a < b, x, y)`` becomes ``s·x + (1 − s)·y`` with ``s = σ((b − a)/scale)`` (and, or,
+    not of comparisons as product, probabilistic sum, complement), so that the gradient sees a
+    decision that is about to flip.  The blended model is not the model: the falsifier records
+    and reports the exact value only.  ``scale`` is in the units of the compared quantities
+    (metres, seconds, m/s alike; 0.1 is a tenth of each).
+    """
+
+    name = "casadi-smooth"
+
+    def __init__(self, scale: float) -> None:
+        self.scale = scale
+        # Soft value per condition node: latches are ORs of their previous value, so without
+        # sharing the blended graph would grow with the square of the steps.
+        self._memo: dict[int, tuple[Any, Value]] = {}
+
+    def _soft(self, cond: Bool) -> Value:
+        if not isinstance(cond, casadi.SX) or cond.numel() != 1 or cond.is_constant():
+            return cond
+        key = cond.element_hash()
+        if key in self._memo:
+            return self._memo[key][1]
+        if cond.is_op(casadi.OP_LT) or cond.is_op(casadi.OP_LE):
+            # σ((b − a)/scale) as tanh: saturates without overflow (exp would give inf·0).
+            out = 0.5 + 0.5 * casadi.tanh((cond.dep(1) - cond.dep(0)) / (2 * self.scale))
+        elif cond.is_op(casadi.OP_AND):
+            out = self._soft(cond.dep(0)) * self._soft(cond.dep(1))
+        elif cond.is_op(casadi.OP_OR):
+            p, q = self._soft(cond.dep(0)), self._soft(cond.dep(1))
+            out = p + q - p * q
+        elif cond.is_op(casadi.OP_NOT):
+            out = 1.0 - self._soft(cond.dep(0))
+        else:
+            out = cond
+        self._memo[key] = (cond, out)  # the node is kept alive, so its hash stays unique
+        return out
+
+    def where(self, cond: Bool, a: Value, b: Value) -> Value:  # type: ignore[override]
+        s = self._soft(cond)
+        return s * a + (1 - s) * b
+
+
 class IntervalOps:
     """Sound interval arithmetic with outward rounding (see :mod:`models.interval`)."""
 
@@ -223,7 +267,7 @@ NUMPY = NumpyOps()
 CASADI = CasadiOps()
 INTERVAL = IntervalOps()
 
-Ops = NumpyOps | CasadiOps | IntervalOps
+Ops = NumpyOps | CasadiOps | SmoothCasadiOps | IntervalOps
 
 BACKENDS: dict[str, Ops] = {"numpy": NUMPY, "casadi": CASADI, "interval": INTERVAL}
 
