@@ -20,8 +20,10 @@ def _blocks(lang: str) -> list[str]:
     return re.findall(rf"```{lang}\n(.*?)```", README, flags=re.S)
 
 
-COMMANDS = [line[2:].strip() for block in _blocks("console") for line in block.splitlines()
-            if line.startswith("$ ")]
+BLOCKS = [[line[2:].strip() for line in block.splitlines() if line.startswith("$ ")]
+          for block in _blocks("console")]
+BLOCKS = [b for b in BLOCKS if b]
+COMMANDS = [c for b in BLOCKS for c in b]
 
 
 def test_readme_has_examples_and_the_two_commands() -> None:
@@ -29,13 +31,20 @@ def test_readme_has_examples_and_the_two_commands() -> None:
     assert "make run" in README and "make test" in README
 
 
-@pytest.mark.parametrize("command", COMMANDS)
-def test_readme_command(command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str],
-                        monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("commands", BLOCKS, ids=[b[0][:40] for b in BLOCKS])
+def test_readme_block(commands: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """A block's commands run in order in one folder (a later one may read what an earlier
+    one wrote, as a reader following the README would)."""
     monkeypatch.chdir(tmp_path)
+    for command in commands:
+        _check(command, capsys)
+
+
+def _check(command: str, capsys: pytest.CaptureFixture[str]) -> None:
     argv = shlex.split(command)
     assert argv[0] == "cutin"
-    assert main(argv[1:]) == 0
+    assert main(argv[1:]) == 0, command
     out, _ = capsys.readouterr()
     if "--json" in argv:
         data = json.loads(out)
@@ -48,6 +57,7 @@ def test_readme_command(command: str, tmp_path: Path, capsys: pytest.CaptureFixt
 
 @pytest.mark.parametrize("block", _blocks("python"))
 def test_readme_python(block: str, tmp_path: Path) -> None:
+    from verify.falsify import FalsifyResult
     from verify.run import SimResult, package_version
 
     cwd = os.getcwd()
@@ -58,7 +68,13 @@ def test_readme_python(block: str, tmp_path: Path) -> None:
     finally:
         os.chdir(cwd)
     results = [v for v in namespace.values() if isinstance(v, SimResult)]
-    assert results, "the README's Python example makes no simulation result"
+    searches = [v for v in namespace.values() if isinstance(v, FalsifyResult)]
+    assert results or searches, "the README's Python example makes no result"
+    for found in searches:
+        # What the README says of a search: every evaluation is in the history, within the
+        # budget, and "falsified" means a value below the threshold was found.
+        assert len(found.history) == found.simulations <= found.budget
+        assert found.falsified == (min(found.history.values) < found.threshold)
     for res in results:
         # What the README says of them: one row per scenario given, robustness negative
         # exactly when there is contact, and the version in the provenance.

@@ -102,6 +102,12 @@ def build_parser() -> argparse.ArgumentParser:
     bm.add_argument("--out", help="folder for the summary JSON and the plots")
     bm.add_argument("--json", action="store_true", help="print one JSON object")
 
+    bf = bsub.add_parser("falsify", help="falsification rate and cost against random search")
+    from verify import bench_falsify, cli_falsify
+
+    bench_falsify.add_arguments(bf)
+    cli_falsify.add_parsers(sub, _Parser)
+
     ls = sub.add_parser("list", help="cases, grids, boxes, models and profiles")
     ls.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
@@ -129,7 +135,16 @@ def _dispatch(args: argparse.Namespace) -> int:
         return cmd_sweep(args, compare=True)
     if args.command == "run":
         return cmd_run(args)
+    if args.command in ("falsify", "replay", "export-xosc"):
+        from verify import cli_falsify
+
+        return {"falsify": cli_falsify.cmd_falsify, "replay": cli_falsify.cmd_replay,
+                "export-xosc": cli_falsify.cmd_export_xosc}[args.command](args)
     if args.command == "bench":
+        if args.bench == "falsify":
+            from verify import bench_falsify
+
+            return bench_falsify.cmd_bench_falsify(args)
         if args.bench == "mpc":
             from verify import bench_mpc
 
@@ -183,7 +198,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if foreign:
         raise InputError(f"--{foreign[0].replace('_', '-')} is not a parameter of {case.name} "
                          f"(its parameters: {', '.join(case.space.names)})")
-    missing = [n for n in case.space.names if n not in given]
+    missing = [n for n in case.space.names if n not in given and case.space[n].default is None]
     if missing:
         flags = ", ".join("--" + n.replace("_", "-") for n in missing)
         raise InputError(f"missing parameter(s) {flags} for case {case.name}")
@@ -488,7 +503,7 @@ def cmd_list(as_json: bool = False) -> int:
             "cases": {c.name: {
                 "description": c.description,
                 "parameters": {p.name: {"unit": p.unit, "low": p.low, "high": p.high,
-                                        "description": p.description}
+                                        "description": p.description, "default": p.default}
                                for p in c.space.parameters},
                 "grids": {g.name: g.size for g in c.grids.values()},
                 "boxes": c.boxes,
@@ -503,7 +518,8 @@ def cmd_list(as_json: bool = False) -> int:
     for case in CASES.values():
         print(f"case {case.name}: {case.description}")
         for p in case.space.parameters:
-            print(f"  {p.name:<9} {p.unit:<5} [{p.low:g}, {p.high:g}]  {p.description}")
+            default = "" if p.default is None else f" (default {p.default:g})"
+            print(f"  {p.name:<9} {p.unit:<5} [{p.low:g}, {p.high:g}]  {p.description}{default}")
         for g in case.grids.values():
             print(f"  grid {g.name}: {g.size:,} scenarios  {g.description}")
         for b in case.boxes:

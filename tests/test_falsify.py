@@ -1,0 +1,239 @@
+"""Falsification (issue "Falsification"): a narrow failure region is found, seeds reproduce,
+stop thresholds of 0 work, counterexamples replay bit for bit, the OpenSCENARIO export
+validates, and the objectives mean what they say."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cases import InputError
+from verify import counterexample as cx
+from verify.cli import main
+from verify.falsify import falsify, objective_values
+
+# A synthetic logical scenario with a known narrow failure region: a ball of radius 0.02 (in
+# box units) around a point in 5-D, 2.6e-8 of the volume — uniform sampling essentially never
+# hits it; the value is the distance to the ball, informative everywhere.
+CENTRE = np.array([0.71, 0.23, 0.52, 0.88, 0.37])
+RADIUS = 0.02
+BOX = {f"p{i}": (-1.0, 3.0) for i in range(5)}  # the ball lives in [−1, 3]^5
+
+
+def _ball(x: np.ndarray) -> np.ndarray:
+    u = (np.atleast_2d(x) + 1.0) / 4.0
+    return np.linalg.norm(u - CENTRE, axis=1) - RADIUS
+
+
+def test_a_narrow_failure_region_is_found_and_random_misses_it() -> None:
+    res = falsify("synthetic", "ball", BOX, budget=400, seed=3, method="auto",
+                  simulator=_ball)
+    assert res.falsified and res.best_value < 0
+    assert res.first_falsification is not None and res.first_falsification <= 400
+    # The best point is inside the ball, by an independent computation.
+    x = np.array([res.best_params[k] for k in BOX])
+    assert np.linalg.norm((x + 1) / 4 - CENTRE) < RADIUS
+    base = falsify("synthetic", "ball", BOX, budget=400, seed=3, method="random",
+                   simulator=_ball)
+    assert not base.falsified and base.best_value > 5 * RADIUS
+    # The simulator was called for every counted evaluation and nothing more.
+    assert len(res.history) == res.simulations <= 400
+
+
+def test_seeds_reproduce_and_differ() -> None:
+    a = falsify("cut_in", "RSS", None, budget=60, seed=5, method="auto", replay=False)
+    b = falsify("cut_in", "RSS", None, budget=60, seed=5, method="auto", replay=False)
+    c = falsify("cut_in", "RSS", None, budget=60, seed=6, method="auto", replay=False)
+    assert a.history.values == b.history.values
+    assert all(np.array_equal(p, q) for p, q in zip(a.history.params, b.history.params))
+    assert a.history.values != c.history.values
+
+
+@pytest.mark.parametrize("method", ["random", "sobol", "cmaes", "auto"])
+def test_a_smaller_budget_is_a_prefix_of_a_larger_one(method: str) -> None:
+    """What bench falsify relies on to read budget 300 off the runs at 1,500."""
+    small = falsify("cut_in", "FSM", None, budget=70, seed=2, method=method, replay=False)
+    large = falsify("cut_in", "FSM", None, budget=150, seed=2, method=method, replay=False)
+    assert small.history.values == large.history.values[:70]
+
+
+def test_stop_threshold_zero_stops_and_none_spends_the_budget() -> None:
+    stopped = falsify("synthetic", "ball", BOX, budget=400, seed=3, method="auto",
+                      simulator=_ball, stop_at=0.0)
+    full = falsify("synthetic", "ball", BOX, budget=400, seed=3, method="auto",
+                   simulator=_ball)
+    assert stopped.falsified
+    assert stopped.simulations < full.simulations == 400
+    # It stopped right after the first falsifying batch, and found the same first point.
+    assert stopped.first_falsification == full.first_falsification
+    assert stopped.simulations - stopped.first_falsification < 16
+
+
+def test_threshold_zero_is_not_the_default() -> None:
+    """``if threshold:`` would take 0.0 for "not given" (the ttc default is 1 s)."""
+    default = falsify("cut_in", "IDM", None, "ttc", budget=20, seed=1, method="sobol",
+                      replay=False)
+    zero = falsify("cut_in", "IDM", None, "ttc", budget=20, seed=1, method="sobol",
+                   threshold=0.0, replay=False)
+    assert default.threshold == 1.0 and zero.threshold == 0.0
+    assert default.history.values == zero.history.values
+
+
+def test_objectives_against_the_measures() -> None:
+    measures = {"robustness": np.array([2.0, -0.3, -0.5]),
+                "contact": np.array([False, True, True]),
+                "impact_speed": np.array([np.nan, 4.0, 9.0]),
+                "min_ttc": np.array([np.inf, 0.0, 0.0])}
+    margin = np.array([1.0, 3.0, 0.2])
+    assert list(objective_values("robustness", measures)) == [2.0, -0.3, -0.5]
+    # avoidable: negative only for the contact in a scenario avoidable by more than 0.5 m.
+    assert list(objective_values("avoidable", measures, margin, 0.5)) == [2.0, -0.3, 0.3]
+    assert list(objective_values("impact", measures)) == [2.0, -4.0, -9.0]
+    assert list(objective_values("ttc", measures)) == [10.0, 0.0, 0.0]
+
+
+def test_gradient_values_are_the_numeric_simulator_s() -> None:
+    """The gradient method's recorded values come from the CasADi closed loop; the numeric
+    simulator gives the same at the same points."""
+    res = falsify("cut_in", "RSS", None, budget=40, seed=1, method="gradient", replay=True)
+    assert "gradient" in res.history.stages
+    from verify.run import simulate
+
+    idx = [i for i, s in enumerate(res.history.stages) if s == "gradient"][:15]
+    pts = np.array([res.history.params[i] for i in idx])
+    num = simulate("cut_in", "RSS", {k: pts[:, j] for j, k in enumerate(res.box.names)})
+    np.testing.assert_allclose(num.measures["robustness"],
+                               [res.history.values[i] for i in idx], rtol=0, atol=1e-9)
+    assert res.replayed_value == pytest.approx(res.best_value, abs=1e-9)
+
+
+def test_gradient_is_refused_where_it_cannot_apply() -> None:
+    with pytest.raises(InputError, match="numpy backend only"):
+        falsify("cut_in", "MPC", None, budget=10, method="gradient")
+    with pytest.raises(InputError, match="avoidable objective"):
+        falsify("cut_in", "RSS", None, "avoidable", budget=10, method="gradient")
+    with pytest.raises(InputError, match="black-box"):
+        falsify("x", "y", BOX, budget=10, method="gradient", simulator=_ball)
+
+
+def test_smoothing_changes_the_gradient_not_the_recorded_values() -> None:
+    res = falsify("cut_in", "TTC_rule", None, budget=12, seed=1, method="gradient",
+                  smooth=0.2, replay=False)
+    from verify.run import simulate
+
+    pts = np.array(res.history.params)
+    num = simulate("cut_in", "TTC_rule", {k: pts[:, j] for j, k in enumerate(res.box.names)})
+    np.testing.assert_allclose(num.measures["robustness"], res.history.values, atol=1e-9)
+
+
+def test_avoidable_counterexample_is_a_preventable_collision() -> None:
+    res = falsify("cut_in", "RSS", None, "avoidable", budget=40, seed=1)
+    assert res.falsified
+    from verify.run import get_case, get_profile, oracle_columns
+
+    pts = {k: np.array([v]) for k, v in res.best_params.items()}
+    margin = oracle_columns(get_case("cut_in"), "RSS", pts, get_profile("default"), 10.0,
+                            None)["oracle_margin"][0]
+    assert res.replay.measures["contact"][0] and margin > 0.5
+
+
+def test_counterexample_replays_bit_identically_and_detects_tampering(tmp_path: Path
+                                                                      ) -> None:
+    res = falsify("cut_in_brake", "FSM", None, budget=30, seed=2)
+    assert res.falsified
+    path = tmp_path / "ce.json"
+    cx.write(path, cx.document(res))
+    doc = cx.load(path)
+    _, check = cx.replay(doc)
+    assert check["identical"] and check["contact"]
+    # Exact floats: the file's parameters are the run's, bit for bit.
+    assert cx.params_of(doc) == res.best_params
+    # One ulp on one parameter changes the outcome somewhere in its recorded numbers.
+    tampered = json.loads(path.read_text())
+    v = float.fromhex(tampered["params"]["dx0"]["hex"])
+    tampered["params"]["dx0"] = {"value": v, "hex": math.nextafter(v, 0).hex()}
+    bad = tmp_path / "tampered.json"
+    bad.write_text(json.dumps(tampered))
+    assert main(["replay", str(bad)]) == 1
+    assert main(["replay", str(path)]) == 0
+
+
+def test_replay_refuses_changed_model_parameters(tmp_path: Path) -> None:
+    res = falsify("cut_in", "RSS", None, budget=10, seed=1)
+    doc = cx.document(res)
+    doc["model_params"]["reaction_time"] = 0.1
+    with pytest.raises(InputError, match="parameters differ"):
+        cx.replay(doc)
+
+
+def test_xosc_export_validates_against_the_shipped_schema(tmp_path: Path) -> None:
+    res = falsify("cut_in_traffic", "RBA", None, budget=20, seed=1)
+    path = tmp_path / "ce.json"
+    cx.write(path, cx.document(res))
+    target = tmp_path / "ce.xosc"
+    assert main(["export-xosc", str(path), "--out", str(target)]) == 0
+    valid, _ = cx.validate_xosc(target)
+    assert valid
+    text = target.read_text()
+    assert text.count("<ScenarioObject ") == 3
+    # The validation is not vacuous: a file without its storyboard fails.
+    broken = tmp_path / "broken.xosc"
+    start, end = text.index("<Storyboard>"), text.index("</Storyboard>") + len("</Storyboard>")
+    broken.write_text(text[:start] + text[end:])
+    assert not cx.validate_xosc(broken)[0]
+
+
+def test_cli_falsify_writes_replayable_files(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    assert main(["falsify", "cut_in", "--model", "Reg157", "--budget", "40", "--seed", "3",
+                 "--box", "v_ego=60:130,v_lat=0.5:1.7", "--out", str(out), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["falsified"] and data["box"]["v_ego"] == [60.0, 130.0]
+    assert data["box"]["dx0"] == [1.0, 119.0]  # the rest: the case's named box
+    for name in ("counterexample.json", "history.csv", "summary.json", "progress.png",
+                 "best.png"):
+        assert (out / name).exists()
+    assert len((out / "history.csv").read_text().splitlines()) == 41
+    assert main(["replay", str(out / "counterexample.json"), "--plot",
+                 str(tmp_path / "r.png"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["identical"]
+
+
+@pytest.mark.parametrize("argv, culprit", [
+    (["falsify", "cut_in", "--model", "RSS", "--method", "newton"], "method"),
+    (["falsify", "cut_in", "--model", "RSS", "--budget", "0"], "budget"),
+    (["falsify", "cut_in", "--model", "RSS", "--objective", "fun"], "objective"),
+    (["falsify", "cut_in", "--model", "RSS", "--box", "v_ego=10:300"], "v_ego"),
+    (["falsify", "cut_in", "--model", "NOPE"], "NOPE"),
+    (["replay", "missing.json"], "missing.json"),
+])
+def test_cli_bad_input(argv: list[str], culprit: str, tmp_path: Path,
+                       capsys: pytest.CaptureFixture[str],
+                       monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main([*argv, "--out", "x"] if argv[0] == "falsify" else argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert culprit in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "x").exists() or not any((tmp_path / "x").iterdir())
+
+
+def test_bench_falsify_rows(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "falsify", "--models", "TTC_rule", "--cases", "cut_in",
+                 "--seeds", "2", "--budgets", "20,40", "--dense", "4096", "--processes", "1",
+                 "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    keys = {"model", "case", "objective", "method", "budget", "runs", "falsified",
+            "median_sims", "mean_sims", "best", "dense_min"}
+    assert len(rows) == 4 and all(keys <= set(r) for r in rows)
+    by = {(r["method"], r["budget"]): r for r in rows}
+    # The larger budget never does worse than its prefix, and the dense reference is a
+    # minimum over 4,096 points (a real simulation: it finds contact in this box).
+    for m in ("auto", "random"):
+        assert by[(m, 40)]["best"] <= by[(m, 20)]["best"]
+        assert by[(m, 40)]["falsified"] >= by[(m, 20)]["falsified"]
+    assert by[("auto", 40)]["dense_min"] < 0

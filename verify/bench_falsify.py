@@ -1,0 +1,280 @@
+"""``cutin bench falsify``: falsification rate and cost of ``auto`` against ``random``, per
+model and case, beside a dense reference of the true minimum over the box (the ARCH-COMP
+falsification report's rows).
+
+Per (model, case, objective, method): ``seeds`` runs at the largest budget; a smaller budget's
+figures are those of the runs' first ``budget`` simulations — every method's first n
+evaluations do not depend on the budget (tested), so a run at 1,500 contains the run at 300.
+The dense reference simulates ``dense`` scrambled-Sobol points of the box with the vectorised
+simulator and keeps the minimum.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from collections.abc import Iterable
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cases import InputError
+
+CASES = ("cut_in", "cut_in_brake", "cut_in_traffic")
+METHODS = ("auto", "random")
+DENSE = 2**20
+"""Points of the dense reference (≥ 10⁶)."""
+MPC_SEEDS, MPC_DENSE = 3, 2**11
+"""The MPC solves QPs at every step (about 1 ms a decision): its runs and its dense reference
+are scaled down (the rows say how many)."""
+
+
+def add_arguments(bf: argparse.ArgumentParser) -> None:
+    bf.add_argument("--models", default="all",
+                    help="'all' (every model and the MPC) or a comma-separated list")
+    bf.add_argument("--cases", default=",".join(CASES), help="comma-separated cases")
+    bf.add_argument("--objectives", default="robustness",
+                    help="comma-separated objectives (robustness, avoidable, impact, ttc)")
+    bf.add_argument("--seeds", type=int, default=20, help="runs per method (default 20)")
+    bf.add_argument("--budgets", default="300,1500", help="budgets (default 300,1500)")
+    bf.add_argument("--dense", type=int, default=DENSE,
+                    help=f"points of the dense reference (default {DENSE:,})")
+    bf.add_argument("--mpc-seeds", type=int, default=MPC_SEEDS,
+                    help=f"runs per method for the MPC (default {MPC_SEEDS})")
+    bf.add_argument("--mpc-dense", type=int, default=MPC_DENSE,
+                    help=f"dense points for the MPC (default {MPC_DENSE:,})")
+    bf.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
+    bf.add_argument("--out", help="folder for the rows, the counterexamples and a plot")
+    bf.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _run(task: tuple[str, str, str, str, int, int]) -> dict[str, Any]:
+    from verify.falsify import falsify
+
+    case, model, objective, method, budget, seed = task
+    t0 = time.perf_counter()
+    r = falsify(case, model, None, objective, budget, seed, method, replay=False)
+    return {"task": task, "values": np.asarray(r.history.values),
+            "best_params": r.best_params, "seconds": time.perf_counter() - t0,
+            "threshold": r.threshold}
+
+
+def _dense(task: tuple[str, str, str, int]) -> dict[str, Any]:
+    from verify import run as api
+    from verify.falsify import CaseSimulator, case_box
+    from verify.inputs import sample_box
+
+    case, model, objective, n = task
+    c = api.get_case(case)
+    box = case_box(c, None)
+    pts = sample_box({k: (float(a), float(b)) for k, a, b in zip(box.names, box.lo, box.hi)},
+                     n, seed=12345)
+    x = np.stack([pts[k] for k in box.names], axis=1)
+    sim = CaseSimulator(c, model, objective, box)
+    t0 = time.perf_counter()
+    values = np.concatenate([sim(x[i:i + 65536]) for i in range(0, n, 65536)])
+    i = int(np.argmin(values))
+    return {"task": task, "min": float(values[i]), "argmin": x[i].tolist(),
+            "fraction": float(np.mean(values < sim.objective.threshold)),
+            "seconds": time.perf_counter() - t0}
+
+
+def _rows(runs: list[dict[str, Any]], dense: dict[tuple[str, str, str], dict[str, Any]],
+          budgets: list[int]) -> list[dict[str, Any]]:
+    groups: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
+    for r in runs:
+        case, model, objective, method, _, _ = r["task"]
+        groups.setdefault((model, case, objective, method), []).append(r)
+    rows = []
+    for (model, case, objective, method), rs in groups.items():
+        ref = dense.get((case, model, objective), {})
+        for budget in budgets:
+            firsts, bests = [], []
+            for r in rs:
+                v = r["values"][:budget]
+                hit = np.flatnonzero(v < r["threshold"])
+                if hit.size:
+                    firsts.append(int(hit[0]) + 1)
+                bests.append(float(v.min()))
+            dmin = ref.get("min")
+            rows.append({
+                "model": model, "case": case, "objective": objective, "method": method,
+                "budget": budget, "runs": len(rs), "falsified": len(firsts),
+                "median_sims": float(np.median(firsts)) if firsts else None,
+                "mean_sims": float(np.mean(firsts)) if firsts else None,
+                "best": min(bests), "worst_best": max(bests),
+                "median_best": float(np.median(bests)),
+                "within_0_1": (sum(b <= dmin + 0.1 for b in bests) if dmin is not None
+                               else None),
+                "dense_min": dmin, "dense_points": ref.get("points"),
+                "dense_failure_fraction": ref.get("fraction"),
+            })
+    for row in rows:
+        if row["method"] == "random":
+            continue
+        base = next((b for b in rows if b["method"] == "random" and all(
+            b[k] == row[k] for k in ("model", "case", "objective", "budget"))), None)
+        if base is not None and base["median_sims"] and row["median_sims"]:
+            row["median_sims_ratio_vs_random"] = (float(row["median_sims"])
+                                                  / float(base["median_sims"]))
+    return rows
+
+
+def _models(spec: str) -> list[str]:
+    from models import MODELS, PLANNERS
+
+    if spec == "all":
+        return [*MODELS, *PLANNERS]
+    names = [s.strip() for s in spec.split(",") if s.strip()]
+    known = {**MODELS, **PLANNERS}
+    for n in names:
+        if n not in known:
+            raise InputError(f"--models: unknown model {n!r}; expected one of "
+                             f"{', '.join(known)}")
+    return names
+
+
+def _positive_ints(text: str, what: str) -> list[int]:
+    try:
+        vals = sorted({int(s) for s in text.split(",") if s.strip()})
+    except ValueError:
+        raise InputError(f"{what} {text!r}: expected whole numbers") from None
+    if not vals or vals[0] < 1:
+        raise InputError(f"{what} {text!r}: expected positive whole numbers")
+    return vals
+
+
+def _map(fn: Any, tasks: list[Any], processes: int, label: str) -> Iterable[Any]:
+    if processes == 1:
+        for i, t in enumerate(tasks):
+            yield fn(t)
+            print(f"  {label}: {i + 1}/{len(tasks)}", file=sys.stderr, flush=True)
+        return
+    with ProcessPoolExecutor(processes) as pool:
+        for i, r in enumerate(pool.map(fn, tasks)):
+            yield r
+            print(f"  {label}: {i + 1}/{len(tasks)}", file=sys.stderr, flush=True)
+
+
+def bench(models: list[str], cases: list[str], objectives: list[str], seeds: int,
+          budgets: list[int], dense: int, mpc_seeds: int, mpc_dense: int,
+          processes: int) -> dict[str, Any]:
+    from verify import run as api
+    from verify.falsify import get_objective
+
+    for c in cases:
+        api.get_case(c)
+    for o in objectives:
+        get_objective(o)
+    top = max(budgets)
+    run_tasks, dense_tasks = [], []
+    for case in cases:
+        for model in models:
+            for objective in objectives:
+                n_seeds = mpc_seeds if model == "MPC" else seeds
+                for method in METHODS:
+                    run_tasks += [(case, model, objective, method, top, s)
+                                  for s in range(n_seeds)]
+                dense_tasks.append((case, model, objective, mpc_dense if model == "MPC"
+                                    else dense))
+    t0 = time.perf_counter()
+    # The MPC's tasks are the long ones: start them first so the pool stays busy.
+    run_tasks.sort(key=lambda t: t[1] != "MPC")
+    dense_tasks.sort(key=lambda t: t[1] != "MPC")
+    runs = list(_map(_run, run_tasks, processes, "falsification runs"))
+    dense_out = {}
+    for d in _map(_dense, dense_tasks, processes, "dense references"):
+        case, model, objective, n = d["task"]
+        dense_out[(case, model, objective)] = {"min": d["min"], "points": n,
+                                               "argmin": d["argmin"],
+                                               "fraction": d["fraction"]}
+    rows = _rows(runs, dense_out, budgets)
+    return {"rows": rows, "seconds": time.perf_counter() - t0,
+            "runs": runs, "dense": dense_out}
+
+
+def cmd_bench_falsify(args: argparse.Namespace) -> int:
+    from verify.cli import _out_path
+    from verify.io import check_writable, json_ready
+
+    models = _models(args.models)
+    cases = [s.strip() for s in args.cases.split(",") if s.strip()]
+    objectives = [s.strip() for s in args.objectives.split(",") if s.strip()]
+    budgets = _positive_ints(args.budgets, "--budgets")
+    for name, v in (("--seeds", args.seeds), ("--dense", args.dense),
+                    ("--mpc-seeds", args.mpc_seeds), ("--mpc-dense", args.mpc_dense),
+                    ("--processes", args.processes)):
+        if v < 1:
+            raise InputError(f"{name}: {v} must be at least 1")
+    out = _out_path(args.out, "--out") if args.out else None
+    if out is not None:
+        check_writable(out, "--out")
+    result = bench(models, cases, objectives, args.seeds, budgets, args.dense,
+                   args.mpc_seeds, args.mpc_dense, min(args.processes, os.cpu_count() or 1))
+    rows = result["rows"]
+    summary = {"rows": rows, "seconds": result["seconds"], "seeds": args.seeds,
+               "mpc_seeds": args.mpc_seeds, "budgets": budgets}
+    if out is not None:
+        written = _write_out(out, result, budgets)
+        summary["files"] = written
+    if args.json:
+        print(json.dumps(json_ready(summary)))
+        return 0
+    _print_rows(rows)
+    print(f"  {result['seconds']:.0f} s")
+    return 0
+
+
+def _write_out(out: Path, result: dict[str, Any], budgets: list[int]) -> dict[str, str]:
+    """Rows (JSON), and per (model, case, objective) the best point over all runs, replayed
+    and written as a counterexample file; a plot of the simulations to first falsification."""
+    from verify import counterexample as cx
+    from verify.falsify import falsify
+    from verify.io import staged, write_json
+    from verify.plots import plot_falsify_bench
+
+    best: dict[tuple[str, str, str], dict[str, Any]] = {}
+    for r in result["runs"]:
+        case, model, objective, method, budget, seed = r["task"]
+        key = (case, model, objective)
+        if key not in best or r["values"].min() < best[key]["values"].min():
+            best[key] = r
+    files: dict[str, str] = {}
+    with staged() as stage:
+        write_json(stage.path(out / "bench_falsify.json"),
+                   {"rows": result["rows"], "seconds": result["seconds"],
+                    "dense": {"/".join(k): v for k, v in result["dense"].items()}})
+        files["rows"] = str(out / "bench_falsify.json")
+        for (case, model, objective), r in sorted(best.items()):
+            _, _, _, method, budget, seed = r["task"]
+            # Re-run the winning run (seeded: the same evaluations) to get its replay.
+            res = falsify(case, model, None, objective, budget, seed, method)
+            target = out / "counterexamples" / f"{case}_{model}_{objective}.json"
+            target.parent.mkdir(parents=True, exist_ok=True)
+            doc = cx.document(res)
+            cx.write(stage.path(target), doc)
+            files[f"{case}/{model}/{objective}"] = str(target)
+        plot_falsify_bench(result["rows"], max(budgets), stage.path(out / "bench_falsify.png"))
+        files["plot"] = str(out / "bench_falsify.png")
+    return files
+
+
+def _print_rows(rows: list[dict[str, Any]]) -> None:
+    def f(x: Any, fmt: str) -> str:
+        return "-" if x is None else format(x, fmt)
+
+    print(f"{'model':16} {'case':15} {'objective':10} {'method':7} {'budget':>6} "
+          f"{'falsified':>9} {'median':>7} {'mean':>7} {'ratio':>6} {'best':>8} "
+          f"{'dense min':>9} {'dense %':>7}")
+    for r in rows:
+        frac = r["dense_failure_fraction"]
+        print(f"{r['model']:16} {r['case']:15} {r['objective']:10} {r['method']:7} "
+              f"{r['budget']:>6} {r['falsified']:>4}/{r['runs']:<4} "
+              f"{f(r['median_sims'], '7.1f')} {f(r['mean_sims'], '7.1f')} "
+              f"{f(r.get('median_sims_ratio_vs_random'), '6.2f')} {f(r['best'], '8.3f')} "
+              f"{f(r['dense_min'], '9.3f')} {f(None if frac is None else 100 * frac, '7.3f')}")
