@@ -30,8 +30,14 @@ def _ball(x: np.ndarray) -> np.ndarray:
 
 
 def test_a_narrow_failure_region_is_found_and_random_misses_it() -> None:
+    calls: list[int] = []
+
+    def counted(x: np.ndarray) -> np.ndarray:
+        calls.append(len(x))
+        return _ball(x)
+
     res = falsify("synthetic", "ball", BOX, budget=400, seed=3, method="auto",
-                  simulator=_ball)
+                  simulator=counted)
     assert res.falsified and res.best_value < 0
     assert res.first_falsification is not None and res.first_falsification <= 400
     # The best point is inside the ball, by an independent computation.
@@ -40,8 +46,8 @@ def test_a_narrow_failure_region_is_found_and_random_misses_it() -> None:
     base = falsify("synthetic", "ball", BOX, budget=400, seed=3, method="random",
                    simulator=_ball)
     assert not base.falsified and base.best_value > 5 * RADIUS
-    # The simulator was called for every counted evaluation and nothing more.
-    assert len(res.history) == res.simulations <= 400
+    # Every point the simulator saw is one counted simulation, and nothing more.
+    assert sum(calls) == res.simulations == len(res.history) <= 400
 
 
 def test_seeds_reproduce_and_differ() -> None:
@@ -53,12 +59,42 @@ def test_seeds_reproduce_and_differ() -> None:
     assert a.history.values != c.history.values
 
 
-@pytest.mark.parametrize("method", ["random", "sobol", "cmaes", "auto"])
+@pytest.mark.parametrize("method", ["random", "sobol", "cmaes", "gradient", "auto"])
 def test_a_smaller_budget_is_a_prefix_of_a_larger_one(method: str) -> None:
-    """What bench falsify relies on to read budget 300 off the runs at 1,500."""
-    small = falsify("cut_in", "FSM", None, budget=70, seed=2, method=method, replay=False)
-    large = falsify("cut_in", "FSM", None, budget=150, seed=2, method=method, replay=False)
-    assert small.history.values == large.history.values[:70]
+    """What bench falsify relies on to read budget 300 off the runs at 1,500 (auto: past its
+    gradient stage into CMA-ES)."""
+    small = falsify("cut_in", "FSM", None, budget=100, seed=2, method=method, replay=False)
+    large = falsify("cut_in", "FSM", None, budget=160, seed=2, method=method, replay=False)
+    assert small.history.values == large.history.values[:100]
+    if method == "auto":
+        assert small.history.stages[-1] == "cmaes"
+
+
+def test_gradient_evaluations_are_counted_and_timed_as_simulations(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every CasADi evaluation (value and gradient) is one counted simulation, and its time
+    is simulation time."""
+    import verify.falsify as fz
+
+    real = fz.symbolic_robustness
+    calls = [0]
+
+    def counting(*args: object, **kwargs: object) -> object:
+        sym = real(*args, **kwargs)  # type: ignore[arg-type]
+
+        def value_and_grad(u: np.ndarray) -> object:
+            calls[0] += 1
+            return sym.value_and_grad(u)
+
+        return fz._Symbolic(value=sym.value, value_and_grad=value_and_grad)
+
+    monkeypatch.setattr(fz, "symbolic_robustness", counting)
+    res = falsify("cut_in", "RSS", None, budget=90, seed=4, method="gradient", replay=False)
+    stages = res.history.stages
+    assert calls[0] == stages.count("gradient") > 0
+    assert res.simulations == len(stages) == 90
+    assert set(stages) <= {"gradient", "replay"}
+    assert res.sim_seconds > 0 and res.optimiser_seconds > 0
 
 
 def test_stop_threshold_zero_stops_and_none_spends_the_budget() -> None:
@@ -162,6 +198,33 @@ def test_counterexample_replays_bit_identically_and_detects_tampering(tmp_path: 
     assert main(["replay", str(path)]) == 0
 
 
+@pytest.mark.parametrize("change, culprit", [
+    ({"objective": 3}, "objective"),
+    ({"objective": {"value": 1.0}}, "objective"),
+    ({"dt": "abc"}, "dt"),
+    ({"dt": 0}, "dt"),
+    ({"steps": "x"}, "steps"),
+    ({"model_params": [1]}, "model_params"),
+    ({"measures": {}}, "measures"),
+    ({"params": {"v_ego": "fast"}}, "params.v_ego"),
+    ({}, "objective.margin"),
+])
+def test_malformed_counterexample_files_get_one_line_errors(
+        change: dict[str, object], culprit: str, tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    res = falsify("cut_in", "RSS", None, budget=5, seed=1)
+    doc = {**cx.document(res), **change}
+    if "margin" in culprit:
+        doc["objective"]["margin"] = "x"  # type: ignore[index]
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(doc))
+    for argv in (["replay", str(path)], ["export-xosc", str(path)]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert culprit in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "bad.xosc").exists()
+
+
 def test_replay_refuses_changed_model_parameters(tmp_path: Path) -> None:
     res = falsify("cut_in", "RSS", None, budget=10, seed=1)
     doc = cx.document(res)
@@ -231,9 +294,23 @@ def test_bench_falsify_rows(capsys: pytest.CaptureFixture[str]) -> None:
             "median_sims", "mean_sims", "best", "dense_min"}
     assert len(rows) == 4 and all(keys <= set(r) for r in rows)
     by = {(r["method"], r["budget"]): r for r in rows}
-    # The larger budget never does worse than its prefix, and the dense reference is a
-    # minimum over 4,096 points (a real simulation: it finds contact in this box).
-    for m in ("auto", "random"):
-        assert by[(m, 40)]["best"] <= by[(m, 20)]["best"]
-        assert by[(m, 40)]["falsified"] >= by[(m, 20)]["falsified"]
-    assert by[("auto", 40)]["dense_min"] < 0
+    # The rows are the runs' figures, recomputed here from the runs themselves.
+    for method in ("auto", "random"):
+        runs = [falsify("cut_in", "TTC_rule", None, budget=40, seed=s, method=method,
+                        replay=False) for s in (0, 1)]
+        for budget in (20, 40):
+            firsts = [r.first_falsification for r in runs
+                      if r.first_falsification is not None and r.first_falsification <= budget]
+            row = by[(method, budget)]
+            assert row["falsified"] == len(firsts)
+            assert row["median_sims"] == (float(np.median(firsts)) if firsts else None)
+            assert row["best"] == min(min(r.history.values[:budget]) for r in runs)
+    # The dense minimum is that of the 4,096 Sobol points, simulated independently.
+    from verify.falsify import case_box
+    from verify.inputs import sample_box
+    from verify.run import get_case, simulate
+
+    box = case_box(get_case("cut_in"), None)
+    pts = sample_box(dict(zip(box.names, zip(box.lo, box.hi))), 4096, seed=12345)
+    dense = simulate("cut_in", "TTC_rule", pts).measures["robustness"]
+    assert by[("auto", 40)]["dense_min"] == float(dense.min()) < 0

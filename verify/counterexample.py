@@ -56,6 +56,7 @@ def document(result: Any) -> dict[str, Any]:
         "model_params": prov.get("model_params", {}),
         "profile": prov.get("profile", "default"),
         "dt": prov.get("dt", 0.1),
+        "freq": getattr(result, "freq", 1.0 / prov.get("dt", 0.1)),
         "steps": prov.get("steps"),
         "params": {k: _exact(v) for k, v in result.best_params.items()},
         "objective": {"name": result.objective, "threshold": result.threshold,
@@ -89,12 +90,46 @@ def load(path: str | Path) -> dict[str, Any]:
         raise InputError(f"{p}: not JSON ({err.msg} at line {err.lineno})") from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise InputError(f"{p}: not a counterexample file (expected format {FORMAT!r})")
+    _check_document(doc, str(p))
+    return doc
+
+
+def _check_document(doc: dict[str, Any], where: str) -> None:
+    """Types and ranges of every field replay reads; one-line errors name the field."""
+    from verify.falsify import OBJECTIVES
+
     for key in ("case", "model", "profile", "dt", "params", "objective", "measures"):
         if key not in doc:
-            raise InputError(f"{p}: missing {key!r}")
+            raise InputError(f"{where}: missing {key!r}")
+    for key in ("case", "model", "profile"):
+        if not isinstance(doc[key], str):
+            raise InputError(f"{where}: {key!r} must be a name")
+    dt = doc["dt"]
+    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not 0.001 <= dt <= 0.1:
+        raise InputError(f"{where}: 'dt' must be a time step in [0.001, 0.1] s")
+    steps = doc.get("steps")
+    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int)
+                              or steps < 1):
+        raise InputError(f"{where}: 'steps' must be a positive whole number")
+    if not isinstance(doc.get("model_params", {}), dict):
+        raise InputError(f"{where}: 'model_params' must be an object")
     if not isinstance(doc["params"], dict) or not doc["params"]:
-        raise InputError(f"{p}: 'params' must be an object of parameter values")
-    return doc
+        raise InputError(f"{where}: 'params' must be an object of parameter values")
+    for k, v in doc["params"].items():
+        _from_exact(v, f"{where}: params.{k}")
+    obj = doc["objective"]
+    if not isinstance(obj, dict) or obj.get("name") not in OBJECTIVES:
+        raise InputError(f"{where}: 'objective' must be an object whose name is one of "
+                         f"{', '.join(OBJECTIVES)}")
+    _from_exact(obj, f"{where}: objective")
+    margin = obj.get("margin", 0.5)
+    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or margin < 0:
+        raise InputError(f"{where}: objective.margin must be a number >= 0")
+    measures = doc["measures"]
+    if not isinstance(measures, dict) or set(RECORDED) - set(measures):
+        raise InputError(f"{where}: 'measures' must record {', '.join(RECORDED)}")
+    for k in RECORDED:
+        _from_exact(measures[k], f"{where}: measures.{k}")
 
 
 def params_of(doc: dict[str, Any]) -> dict[str, float]:
@@ -120,7 +155,8 @@ def replay(doc: dict[str, Any], trace: bool = False) -> tuple[Any, dict[str, Any
         raise InputError(f"model {model.name}: its parameters differ from the file's "
                          f"({', '.join(changed) or 'structure'}); cannot replay")
     dt = float(doc["dt"])
-    freq = 1.0 / dt
+    # The rate the run used (dt = 1/freq may not invert exactly for every rate).
+    freq = float(doc["freq"]) if isinstance(doc.get("freq"), (int, float)) else 1.0 / dt
     params = params_of(doc)
     steps = doc.get("steps")
     horizon = None if steps is None else int(steps) * dt
@@ -137,10 +173,9 @@ def replay(doc: dict[str, Any], trace: bool = False) -> tuple[Any, dict[str, Any
     if not _same(want, value):
         differences["objective"] = (want, value)
     for k in RECORDED:
-        if k in doc["measures"]:
-            w = _from_exact(doc["measures"][k], f"measures.{k}")
-            if not _same(w, float(row[k])):
-                differences[k] = (w, float(row[k]))
+        w = _from_exact(doc["measures"][k], f"measures.{k}")
+        if not _same(w, float(row[k])):
+            differences[k] = (w, float(row[k]))
     return res, {"identical": not differences, "differences": differences,
                  "objective": value, "contact": bool(row["contact"])}
 

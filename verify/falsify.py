@@ -9,8 +9,10 @@ point.
 
 Cost is counted in **simulations**: one per model evaluation at one parameter vector, whatever
 the arithmetic — a numeric run, a CasADi evaluation of the unrolled closed loop, or a CasADi
-gradient evaluation (which also yields the value) each count one; the numeric replay of a
-gradient run's best point counts one more.  The avoidability oracle of the ``avoidable``
+gradient evaluation (which also yields the value) each count one; the numeric simulation of
+a gradient stage's best point counts one more.  The final numeric replay of the reported point
+is not counted: it repeats an evaluation already counted (for a CasADi evaluation, the model's
+own code in the other arithmetic, equal to 1e-9).  The avoidability oracle of the ``avoidable``
 objective is not a run of the model and is not counted (its time is in the simulation time).
 
 Objectives (lower is worse for the model; falsified iff value < threshold):
@@ -19,8 +21,8 @@ Objectives (lower is worse for the model; falsified iff value < threshold):
 - ``avoidable``: max(robustness, m − oracle margin): negative exactly when the model collides
   in a scenario the oracle finds avoidable with a margin above m (default 0.5 m) — a collision
   the model causes although it was preventable.
-- ``impact``: −(closing speed at contact) (m/s) where the model collides, its robustness
-  where it does not; minimising it finds the hardest impact.
+- ``impact``: −(closing speed at contact) (m/s) where the model collides (its robustness if
+  that is lower), its robustness where it does not; minimising it finds the hardest impact.
 - ``ttc``: the smallest 1-D TTC (s, capped at 10 s; 0 at contact); threshold 1 s by default.
 
 Methods (all seeded and reproducible):
@@ -84,7 +86,8 @@ OBJECTIVES: dict[str, Objective] = {
                            "max(robustness, m - oracle margin): a collision although the oracle "
                            "avoids it with a margin above m", False),
     "impact": Objective("impact", "m/s", 0.0,
-                        "-(closing speed at contact) if contact, else robustness (m)", False),
+                        "min(-(closing speed), robustness) at contact, else robustness (m)",
+                        False),
     "ttc": Objective("ttc", "s", 1.0, "smallest 1-D TTC, capped at 10 s (0 at contact)", False),
 }
 
@@ -107,8 +110,10 @@ def objective_values(name: str, measures: Mapping[str, np.ndarray],
             raise ValueError("the avoidable objective needs the oracle's margin")
         return np.maximum(rob, margin - np.asarray(oracle_margin, dtype=np.float64))
     if name == "impact":
-        return np.where(contact, -np.nan_to_num(np.asarray(measures["impact_speed"]), nan=0.0),
-                        rob)
+        # At contact the lower of −(closing speed) and the robustness (< 0): a contact is
+        # always below 0, also one without closing speed.
+        impact = np.nan_to_num(np.asarray(measures["impact_speed"], dtype=np.float64), nan=0.0)
+        return np.where(contact, np.minimum(-impact, rob), rob)
     if name == "ttc":
         return np.minimum(np.asarray(measures["min_ttc"], dtype=np.float64), TTC_CAP)
     raise InputError(f"unknown objective {name!r}")
@@ -275,7 +280,7 @@ class Evaluator:
 
     def record(self, x: F64, y: F64, stage: str) -> None:
         for xi, yi in zip(np.atleast_2d(x), np.atleast_1d(y)):
-            value = float(yi) if np.isfinite(yi) else math.inf
+            value = math.inf if np.isnan(yi) else float(yi)  # NaN: no verdict; -inf stays
             self.history.params.append(np.array(xi, dtype=np.float64))
             self.history.values.append(value)
             self.history.stages.append(stage)
@@ -294,6 +299,10 @@ class Evaluator:
 
 BATCH = 64
 """Points per simulator call of the space-filling stages (the simulator is vectorised)."""
+GRADIENT_STARTS = 8
+"""gradient: IPOPT starts per round (Sobol points); rounds repeat until the budget is spent."""
+GRADIENT_SIMULATIONS = 40
+"""gradient: simulations per start."""
 AUTO_PRIOR = 4
 """auto: the oracle's most critical candidates simulated first (see :func:`physics_prior`)."""
 AUTO_SOBOL = 16
@@ -340,7 +349,8 @@ def physics_prior(sim: CaseSimulator, rng: np.random.Generator, n: int = 4096
     candidates are the scenarios the oracle avoids with a margin above m, tightest first (a
     model must be nearly optimal there); for the others every scenario, the smallest margin
     first (where the physical limit is closest to contact or beyond it).  A model that does
-    not change lanes is ranked by the margin without a lane change.  The fast path of the
+    not change lanes is ranked by the margin without a lane change (except for ``avoidable``,
+    whose margin counts a lane change).  The fast path of the
     oracle is used (for two vehicles a lower bound of the margin): a ranking, not a proof.
     """
     from scipy.stats import qmc
@@ -357,10 +367,13 @@ def physics_prior(sim: CaseSimulator, rng: np.random.Generator, n: int = 4096
     world = sim.case.build(NUMPY, sim.profile, sim.model, sim.case.space.to_si(pts), pts,
                            sim.freq, n_steps)
     best = oracle(world, use_lp=False)
-    margin = best.margin if sim.model.changes_lanes else best.keep_margin
     if sim.objective.name == "avoidable":
+        # The objective's own margin (a lane change counts, whether the model makes one or
+        # not: a collision a lane change avoids was preventable).
+        margin = best.margin
         key = np.where(margin > sim.margin, margin, np.inf)
     else:
+        margin = best.margin if sim.model.changes_lanes else best.keep_margin
         key = margin
     order = np.argsort(key, kind="stable")
     order = order[np.isfinite(key[order])]
@@ -461,7 +474,9 @@ def _gradient(ev: Evaluator, sym: _Symbolic, starts: F64, max_iter: int = 60,
             if spent():
                 return None
             used[0] += 1
+            t0 = time.perf_counter()
             soft, grad, exact = sym.value_and_grad(u)
+            ev.sim_seconds += time.perf_counter() - t0  # a model evaluation: simulation time
             ev.record(ev.box.to_params(u[None, :]), np.array([float(exact)]), "gradient")
             seen[key] = (float(soft), np.asarray(grad, dtype=np.float64).reshape(-1))
         return seen[key]
@@ -565,7 +580,9 @@ def _gradient(ev: Evaluator, sym: _Symbolic, starts: F64, max_iter: int = 60,
 
 
 def _replay_best(ev: Evaluator, stage_prefix: str = "gradient") -> None:
-    """The numeric replay of the best symbolic evaluation (counted as one simulation)."""
+    """A numeric simulation of the best symbolic evaluation, counted as one simulation, so
+    that the next stage starts from a numerically verified point (the unit-cube round trip
+    may move it by an ulp; the reported point is replayed exactly at the end)."""
     i = ev.best_index()
     if not ev.history.stages[i].startswith(stage_prefix) or ev.left <= 0:
         return
@@ -602,6 +619,8 @@ class FalsifyResult:
     replay: Any = None
     """The numeric simulator's :class:`verify.run.SimResult` of the best point, with trace."""
     replayed_value: float | None = None
+    freq: float = 10.0
+    """Hz, the control and sample rate of the runs."""
     provenance: dict[str, Any] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
@@ -716,8 +735,17 @@ def falsify(
             symb = symbolic_robustness(sim.case, sim.model, b, freq, n_steps, smooth)
             from scipy.stats import qmc
 
-            starts = qmc.Sobol(d=b.dim, scramble=True, seed=rng).random_base2(3)
-            _gradient(ev, symb, starts, per_start=max(10, budget // len(starts)))
+            # Sobol starts, a fixed number of simulations each, until the budget is spent (a
+            # fixed per-start limit keeps a smaller budget's run a prefix of a larger one's).
+            sampler = qmc.Sobol(d=b.dim, scramble=True, seed=rng)
+            while not ev.done:
+                before = len(ev.history)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", UserWarning)
+                    starts = sampler.random(GRADIENT_STARTS)
+                _gradient(ev, symb, starts, per_start=GRADIENT_SIMULATIONS)
+                if len(ev.history) == before:  # IPOPT evaluated nothing new: stop
+                    break
             _replay_best(ev)
         else:  # auto
             if prior and sim is not None and sim.profile.world == "exact":
@@ -750,7 +778,7 @@ def falsify(
         falsified=ev.history.values[i] < thr, first_falsification=ev.first,
         simulations=len(ev.history), history=ev.history, sim_seconds=ev.sim_seconds,
         optimiser_seconds=max(0.0, total - ev.sim_seconds),
-        prior_seconds=prior_seconds,
+        prior_seconds=prior_seconds, freq=freq,
     )
     if sim is not None:
         # The reported point is replayed by the numeric simulator (not counted: it repeats a
@@ -760,6 +788,10 @@ def falsify(
         result.replay = res
         result.replayed_value = value
         result.falsified = value < thr
+        if not result.falsified:
+            # The best point is the minimum: if its numeric replay is no falsification, a
+            # symbolic value below the threshold (they agree to 1e-9) was none either.
+            result.first_falsification = None
         result.provenance = {**res.provenance, "seed": seed, "method": method,
                              "budget": budget, "objective": obj.name, "margin": margin,
                              "smooth": smooth, "box": b.as_dict()}
