@@ -314,3 +314,18 @@ def test_bench_falsify_rows(capsys: pytest.CaptureFixture[str]) -> None:
     pts = sample_box(dict(zip(box.names, zip(box.lo, box.hi))), 4096, seed=12345)
     dense = simulate("cut_in", "TTC_rule", pts).measures["robustness"]
     assert by[("auto", 40)]["dense_min"] == float(dense.min()) < 0
+
+
+def test_avoidable_objective_uses_the_sweeps_oracle_margin() -> None:
+    from verify.falsify import CaseSimulator, case_box
+    from verify.inputs import sample_box
+    from verify.run import get_case, get_profile, oracle_columns
+
+    case = get_case("cut_in_brake")
+    box = case_box(case, None)
+    pts = sample_box(dict(zip(box.names, zip(box.lo, box.hi))), 128, seed=5)
+    x = np.stack([pts[k] for k in box.names], axis=1)
+    mine = CaseSimulator(case, "IDM", "avoidable", box).oracle_margin(x)
+    sweep = oracle_columns(case, "IDM", pts, get_profile("default"), 10.0, None)
+    assert np.array_equal(mine, sweep["oracle_margin"])
+    assert np.isfinite(mine).any() and (mine < 0.5).any() and (mine > 0.5).any()

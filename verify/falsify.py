@@ -209,13 +209,21 @@ class CaseSimulator:
         return api.simulate(self.case, self.model, self.points(x), profile=self.profile,
                             freq=self.freq, horizon=self.horizon, trace=trace)
 
-    def values_of(self, res: Any, x: F64) -> F64:
-        margin = None
-        if self.objective.name == "avoidable":
-            from verify.run import oracle_columns
+    def oracle_margin(self, x: F64) -> F64:
+        """m, the avoidability oracle's margin at the points (the sweeps' ``oracle_margin``:
+        the same world and oracle, without the causal variant the objective does not use)."""
+        from models.ops import NUMPY
+        from models.simulate import steps_for
+        from mpc.oracle import oracle
 
-            margin = oracle_columns(self.case, self.model.name, self.points(x), self.profile,
-                                    self.freq, self.horizon)["oracle_margin"]
+        pts = self.points(x)
+        n_steps = steps_for(self.horizon or self.case.horizon, self.freq)
+        world = self.case.build(NUMPY, self.profile, self.model, self.case.space.to_si(pts),
+                                pts, self.freq, n_steps)
+        return np.asarray(oracle(world).margin, dtype=np.float64)
+
+    def values_of(self, res: Any, x: F64) -> F64:
+        margin = self.oracle_margin(x) if self.objective.name == "avoidable" else None
         return objective_values(self.objective.name, res.measures, margin, self.margin)
 
     def __call__(self, x: F64) -> F64:
