@@ -291,7 +291,12 @@ class MPC(SafetyModel):
                                                        dict[str, Any] | None]:
         if not ops.exact:
             raise TypeError("the MPC runs with the numeric backend only")
-        qp = self.qp(len(targets))  # set up once (not part of a decision's time)
+        if memory is None:
+            # A new run: fresh solvers, so that a run's results do not depend on the runs
+            # before it (OSQP keeps its adaptive rho and its last iterate between solves;
+            # a counterexample must replay bit for bit in a fresh process).
+            self._qps.clear()
+        qp = self.qp(len(targets))  # set up once per run (not part of a decision's time)
         started = time.perf_counter()
         p = self.params
         tel = self.telemetry

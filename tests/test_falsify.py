@@ -329,3 +329,22 @@ def test_avoidable_objective_uses_the_sweeps_oracle_margin() -> None:
     sweep = oracle_columns(case, "IDM", pts, get_profile("default"), 10.0, None)
     assert np.array_equal(mine, sweep["oracle_margin"])
     assert np.isfinite(mine).any() and (mine < 0.5).any() and (mine > 0.5).any()
+
+
+def test_mpc_runs_do_not_depend_on_earlier_runs_and_its_counterexample_replays(
+        tmp_path: Path) -> None:
+    """OSQP keeps its adaptive rho and last iterate between solves: the planner starts every
+    run with fresh solvers, so a scenario replays the same whatever ran before it."""
+    from verify.run import get_model, simulate
+
+    mpc = get_model("MPC")
+    point = {"v_ego": [118.9], "v_cut": [64.7], "dx0": [59.0], "v_lat": [1.29],
+             "dx_adj": [23.0], "v_adj": [83.7], "a_brake": [7.25], "t_brake": [2.31]}
+    first = simulate("cut_in_traffic", mpc, point).measures["robustness"][0]
+    others = {k: np.linspace(0.9, 1.0, 4) * v[0] for k, v in point.items()}
+    simulate("cut_in_traffic", mpc, others)
+    assert simulate("cut_in_traffic", mpc, point).measures["robustness"][0] == first
+    res = falsify("cut_in", "MPC", None, budget=12, seed=1)
+    path = tmp_path / "mpc.json"
+    cx.write(path, cx.document(res))
+    assert cx.replay(cx.load(path))[1]["identical"]
