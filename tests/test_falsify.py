@@ -86,7 +86,7 @@ def test_gradient_evaluations_are_counted_and_timed_as_simulations(
             calls[0] += 1
             return sym.value_and_grad(u)
 
-        return fz._Symbolic(value=sym.value, value_and_grad=value_and_grad)
+        return fz._Symbolic(value_and_grad=value_and_grad)
 
     monkeypatch.setattr(fz, "symbolic_robustness", counting)
     res = falsify("cut_in", "RSS", None, budget=90, seed=4, method="gradient", replay=False)
@@ -285,11 +285,14 @@ def test_cli_bad_input(argv: list[str], culprit: str, tmp_path: Path,
     assert not (tmp_path / "x").exists() or not any((tmp_path / "x").iterdir())
 
 
-def test_bench_falsify_rows(capsys: pytest.CaptureFixture[str]) -> None:
+def test_bench_falsify_rows(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     assert main(["bench", "falsify", "--models", "TTC_rule", "--cases", "cut_in",
                  "--seeds", "2", "--budgets", "20,40", "--dense", "4096", "--processes", "1",
-                 "--json"]) == 0
+                 "--out", str(tmp_path), "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)["rows"]
+    # The best run's counterexample file replays.
+    written = cx.load(tmp_path / "counterexamples" / "cut_in_TTC_rule_robustness.json")
+    assert cx.replay(written)[1]["identical"]
     keys = {"model", "case", "objective", "method", "budget", "runs", "falsified",
             "median_sims", "mean_sims", "best", "dense_min"}
     assert len(rows) == 4 and all(keys <= set(r) for r in rows)

@@ -54,14 +54,16 @@ def add_arguments(bf: argparse.ArgumentParser) -> None:
 
 
 def _run(task: tuple[str, str, str, str, int, int]) -> dict[str, Any]:
+    from verify import counterexample as cx
     from verify.falsify import falsify
 
     case, model, objective, method, budget, seed = task
     t0 = time.perf_counter()
     r = falsify(case, model, None, objective, budget, seed, method, replay=False)
+    # The run's best point is already replayed (without a trace): its counterexample file.
     return {"task": task, "values": np.asarray(r.history.values),
             "best_params": r.best_params, "seconds": time.perf_counter() - t0,
-            "threshold": r.threshold}
+            "threshold": r.threshold, "counterexample": cx.document(r)}
 
 
 def _dense(task: tuple[str, str, str, int]) -> dict[str, Any]:
@@ -231,17 +233,15 @@ def cmd_bench_falsify(args: argparse.Namespace) -> int:
 
 
 def _write_out(out: Path, result: dict[str, Any], budgets: list[int]) -> dict[str, str]:
-    """Rows (JSON), and per (model, case, objective) the best point over all runs, replayed
-    and written as a counterexample file; a plot of the simulations to first falsification."""
+    """Rows (JSON), and per (model, case, objective) the best point over all runs (as its run
+    replayed it) as a counterexample file; a plot of the simulations to first falsification."""
     from verify import counterexample as cx
-    from verify.falsify import falsify
     from verify.io import staged, write_json
     from verify.plots import plot_falsify_bench
 
     best: dict[tuple[str, str, str], dict[str, Any]] = {}
     for r in result["runs"]:
-        case, model, objective, method, budget, seed = r["task"]
-        key = (case, model, objective)
+        key = tuple(r["task"][:3])  # (case, model, objective)
         if key not in best or r["values"].min() < best[key]["values"].min():
             best[key] = r
     files: dict[str, str] = {}
@@ -251,13 +251,9 @@ def _write_out(out: Path, result: dict[str, Any], budgets: list[int]) -> dict[st
                     "dense": {"/".join(k): v for k, v in result["dense"].items()}})
         files["rows"] = str(out / "bench_falsify.json")
         for (case, model, objective), r in sorted(best.items()):
-            _, _, _, method, budget, seed = r["task"]
-            # Re-run the winning run (seeded: the same evaluations) to get its replay.
-            res = falsify(case, model, None, objective, budget, seed, method)
             target = out / "counterexamples" / f"{case}_{model}_{objective}.json"
             target.parent.mkdir(parents=True, exist_ok=True)
-            doc = cx.document(res)
-            cx.write(stage.path(target), doc)
+            cx.write(stage.path(target), r["counterexample"])
             files[f"{case}/{model}/{objective}"] = str(target)
         plot_falsify_bench(result["rows"], max(budgets), stage.path(out / "bench_falsify.png"))
         files["plot"] = str(out / "bench_falsify.png")

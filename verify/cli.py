@@ -106,7 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
     from verify import bench_falsify, cli_falsify
 
     bench_falsify.add_arguments(bf)
-    cli_falsify.add_parsers(sub, _Parser)
+    cli_falsify.add_parsers(sub)
 
     ls = sub.add_parser("list", help="cases, grids, boxes, models and profiles")
     ls.add_argument("--json", action="store_true", help="print one JSON object")

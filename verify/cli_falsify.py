@@ -13,13 +13,13 @@ from typing import Any
 import numpy as np
 
 from cases import InputError
-from cases.base import parse_box
 from verify import counterexample as cx
 from verify.falsify import METHODS, OBJECTIVES, falsify
+from verify.inputs import resolve_box
 from verify.io import check_writable, json_ready, staged, write_json, write_table
 
 
-def add_parsers(sub: Any, parser_class: type) -> None:
+def add_parsers(sub: Any) -> None:
     fz = sub.add_parser("falsify", help="search a box for the model's worst case")
     fz.add_argument("case", help="a case (cutin list)")
     fz.add_argument("--model", required=True, help="the model under test (MPC included)")
@@ -56,14 +56,11 @@ def falsify_box(spec: str | None, case: Any) -> dict[str, tuple[float, float]] |
     """A named box, or the entries of ``NAME=LOW:HIGH,...`` (the others: the default box)."""
     if spec is None:
         return None
+    box = resolve_box(spec, case)  # a named box, or every parameter (the rest: its bounds)
     if spec in case.boxes:
-        return dict(case.boxes[spec])
-    if "=" not in spec:
-        raise InputError(f"--box {spec!r}: unknown box of case {case.name} (named boxes: "
-                         f"{', '.join(case.boxes) or 'none'}), or give NAME=LOW:HIGH,...")
-    parsed = parse_box(spec, case.space)
+        return box
     given = {item.partition("=")[0].strip() for item in spec.split(",") if item.strip()}
-    return {k: v for k, v in parsed.items() if k in given}
+    return {k: v for k, v in box.items() if k in given}
 
 
 class Progress:

@@ -225,14 +225,13 @@ def export_xosc(doc: dict[str, Any], target: Path) -> dict[str, Any]:
         x = tr[f"{prefix}_x"][0, :end]
         y = tr[f"{prefix}_y"][0, :end]
         v = tr["ego_v" if prefix == "ego" else f"{prefix}_v"][0, :end]
-        heading = [0.0] * len(times)
         init.add_init_action(name, xosc.TeleportAction(xosc.WorldPosition(
             float(x[0]), float(y[0]), 0.0, 0.0, 0.0, 0.0)))
         init.add_init_action(name, xosc.AbsoluteSpeedAction(
             float(v[0]), xosc.TransitionDynamics(xosc.DynamicsShapes.step,
                                                  xosc.DynamicsDimension.time, 0.0)))
-        positions = [xosc.WorldPosition(float(xi), float(yi), 0.0, h, 0.0, 0.0)
-                     for xi, yi, h in zip(x, y, heading)]
+        positions = [xosc.WorldPosition(float(xi), float(yi), 0.0, 0.0, 0.0, 0.0)
+                     for xi, yi in zip(x, y)]  # straight road: heading 0
         trajectory = xosc.Trajectory(f"{prefix}_trajectory", False)
         trajectory.add_shape(xosc.Polyline(times, positions))
         follow = xosc.FollowTrajectoryAction(

@@ -209,18 +209,26 @@ class CaseSimulator:
         return api.simulate(self.case, self.model, self.points(x), profile=self.profile,
                             freq=self.freq, horizon=self.horizon, trace=trace)
 
+    @property
+    def n_steps(self) -> int:
+        from models.simulate import steps_for
+
+        return steps_for(self.horizon or self.case.horizon, self.freq)
+
+    def world(self, x: F64) -> Any:
+        """The numeric world of the points (what the oracle reads)."""
+        from models.ops import NUMPY
+
+        pts = self.points(x)
+        return self.case.build(NUMPY, self.profile, self.model, self.case.space.to_si(pts),
+                               pts, self.freq, self.n_steps)
+
     def oracle_margin(self, x: F64) -> F64:
         """m, the avoidability oracle's margin at the points (the sweeps' ``oracle_margin``:
         the same world and oracle, without the causal variant the objective does not use)."""
-        from models.ops import NUMPY
-        from models.simulate import steps_for
         from mpc.oracle import oracle
 
-        pts = self.points(x)
-        n_steps = steps_for(self.horizon or self.case.horizon, self.freq)
-        world = self.case.build(NUMPY, self.profile, self.model, self.case.space.to_si(pts),
-                                pts, self.freq, n_steps)
-        return np.asarray(oracle(world).margin, dtype=np.float64)
+        return np.asarray(oracle(self.world(x)).margin, dtype=np.float64)
 
     def values_of(self, res: Any, x: F64) -> F64:
         margin = self.oracle_margin(x) if self.objective.name == "avoidable" else None
@@ -325,12 +333,17 @@ AUTO_SIGMA = 0.15
 """auto: CMA-ES's initial step around the best point (unit cube)."""
 
 
-def _random(ev: Evaluator, rng: np.random.Generator, n: int | None = None) -> None:
-    todo = ev.left if n is None else min(n, ev.left)
-    while todo > 0 and not ev.done:
-        k = min(BATCH, todo)
-        ev(rng.uniform(0.0, 1.0, (k, ev.box.dim)), "random")
-        todo -= k
+def _random(ev: Evaluator, rng: np.random.Generator) -> None:
+    while not ev.done:
+        ev(rng.uniform(0.0, 1.0, (min(BATCH, ev.left), ev.box.dim)), "random")
+
+
+def _next_sobol(sampler: Any, k: int) -> F64:
+    """The next k points of a scrambled Sobol sequence (any k: a prefix of the sequence is
+    what a budget allows, so scipy's power-of-two warning does not apply)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return np.asarray(sampler.random(k), dtype=np.float64)
 
 
 def _sobol(ev: Evaluator, rng: np.random.Generator, n: int | None = None) -> None:
@@ -340,20 +353,16 @@ def _sobol(ev: Evaluator, rng: np.random.Generator, n: int | None = None) -> Non
     sampler = qmc.Sobol(d=ev.box.dim, scramble=True, seed=rng)
     while todo > 0 and not ev.done:
         k = min(BATCH, todo)
-        with warnings.catch_warnings():  # a prefix of the sequence is what a budget allows
-            warnings.simplefilter("ignore", UserWarning)
-            points = sampler.random(k)
-        ev(points, "sobol")
+        ev(_next_sobol(sampler, k), "sobol")
         todo -= k
 
 
-def physics_prior(sim: CaseSimulator, rng: np.random.Generator, n: int = 4096
-                  ) -> tuple[F64, F64]:
+def physics_prior(sim: CaseSimulator, rng: np.random.Generator, n: int = 4096) -> F64:
     """Candidate points ranked by the avoidability oracle, most critical first — no model
     simulation: the oracle is the case's physics (the best any admissible control could do),
     the same for every model.
 
-    Returns (unit-cube points, their oracle margin).  For the ``avoidable`` objective the
+    Returns unit-cube points, most critical first.  For the ``avoidable`` objective the
     candidates are the scenarios the oracle avoids with a margin above m, tightest first (a
     model must be nearly optimal there); for the others every scenario, the smallest margin
     first (where the physical limit is closest to contact or beyond it).  A model that does
@@ -363,29 +372,19 @@ def physics_prior(sim: CaseSimulator, rng: np.random.Generator, n: int = 4096
     """
     from scipy.stats import qmc
 
-    from models.ops import NUMPY
-    from models.simulate import steps_for
     from mpc.oracle import oracle
 
     u = qmc.Sobol(d=sim.box.dim, scramble=True, seed=rng).random_base2(
         int(math.log2(n)))
-    x = sim.box.to_params(u)
-    pts = sim.points(x)
-    n_steps = steps_for(sim.horizon or sim.case.horizon, sim.freq)
-    world = sim.case.build(NUMPY, sim.profile, sim.model, sim.case.space.to_si(pts), pts,
-                           sim.freq, n_steps)
-    best = oracle(world, use_lp=False)
+    best = oracle(sim.world(sim.box.to_params(u)), use_lp=False)
     if sim.objective.name == "avoidable":
         # The objective's own margin (a lane change counts, whether the model makes one or
         # not: a collision a lane change avoids was preventable).
-        margin = best.margin
-        key = np.where(margin > sim.margin, margin, np.inf)
+        key = np.where(best.margin > sim.margin, best.margin, np.inf)
     else:
-        margin = best.margin if sim.model.changes_lanes else best.keep_margin
-        key = margin
+        key = best.margin if sim.model.changes_lanes else best.keep_margin
     order = np.argsort(key, kind="stable")
-    order = order[np.isfinite(key[order])]
-    return u[order], margin[order]
+    return u[order[np.isfinite(key[order])]]
 
 
 def _cmaes(ev: Evaluator, rng: np.random.Generator, x0: F64 | None = None,
@@ -414,8 +413,6 @@ def _cmaes(ev: Evaluator, rng: np.random.Generator, x0: F64 | None = None,
 class _Symbolic:
     """The closed loop of (case, model) as CasADi functions of the unit-cube point."""
 
-    value: Any
-    """u -> the exact robustness."""
     value_and_grad: Any
     """u -> (the value the optimiser sees, its gradient, the exact robustness)."""
 
@@ -451,7 +448,6 @@ def symbolic_robustness(case: Case, model: Any, box: Box, freq: float, n_steps: 
     exact = robustness(CASADI)
     soft = exact if smooth is None else robustness(SmoothCasadiOps(smooth))
     sym = _Symbolic(
-        value=casadi.Function("robustness", [u], [exact]),
         value_and_grad=casadi.Function("value_and_grad", [u],
                                        [soft, casadi.gradient(soft, u), exact]),
     )
@@ -587,12 +583,12 @@ def _gradient(ev: Evaluator, sym: _Symbolic, starts: F64, max_iter: int = 60,
         solver(x0=u0, lbx=np.zeros(d), ubx=np.ones(d))
 
 
-def _replay_best(ev: Evaluator, stage_prefix: str = "gradient") -> None:
+def _replay_best(ev: Evaluator) -> None:
     """A numeric simulation of the best symbolic evaluation, counted as one simulation, so
     that the next stage starts from a numerically verified point (the unit-cube round trip
     may move it by an ulp; the reported point is replayed exactly at the end)."""
     i = ev.best_index()
-    if not ev.history.stages[i].startswith(stage_prefix) or ev.left <= 0:
+    if ev.history.stages[i] != "gradient" or ev.left <= 0:
         return
     ev(ev.box.to_unit(ev.history.params[i])[None, :], "replay")
 
@@ -734,11 +730,7 @@ def falsify(
     elif method == "cmaes":
         _cmaes(ev, rng)
     else:
-        n_steps = 0
-        if symbolic_ok and sim is not None:
-            from models.simulate import steps_for
-
-            n_steps = steps_for(horizon or sim.case.horizon, freq)
+        n_steps = sim.n_steps if sim is not None else 0
         if method == "gradient" and sim is not None:  # (symbolic_ok: never a black box)
             symb = symbolic_robustness(sim.case, sim.model, b, freq, n_steps, smooth)
             from scipy.stats import qmc
@@ -748,17 +740,15 @@ def falsify(
             sampler = qmc.Sobol(d=b.dim, scramble=True, seed=rng)
             while not ev.done:
                 before = len(ev.history)
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", UserWarning)
-                    starts = sampler.random(GRADIENT_STARTS)
-                _gradient(ev, symb, starts, per_start=GRADIENT_SIMULATIONS)
+                _gradient(ev, symb, _next_sobol(sampler, GRADIENT_STARTS),
+                          per_start=GRADIENT_SIMULATIONS)
                 if len(ev.history) == before:  # IPOPT evaluated nothing new: stop
                     break
             _replay_best(ev)
         else:  # auto
             if prior and sim is not None and sim.profile.world == "exact":
                 t0 = time.perf_counter()
-                candidates, _ = physics_prior(sim, rng)
+                candidates = physics_prior(sim, rng)
                 prior_seconds = time.perf_counter() - t0
                 for u0 in candidates[:AUTO_PRIOR]:
                     if ev.done:
