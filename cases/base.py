@@ -197,8 +197,8 @@ class Case:
             world.stops_runs = model.stops_runs(profile)
             return world
         world = self.build_default(ops, model, theta, freq, n_steps)
-        if ops.exact:
-            # Batch compaction rebuilds the same world for the scenarios still running.
+        if ops.name in ("numpy", "interval"):
+            # Batch compaction rebuilds the same world for the scenarios (boxes) still running.
             world.rebuild = lambda keep: self.build(
                 ops, profile, model, {k: v[keep] for k, v in theta.items()}, None, freq, n_steps
             )

@@ -127,6 +127,7 @@ def cut_in_vehicle(ops: Ops, theta: dict[str, Any], braking: tuple[Value, Value]
             lateral=lateral,
             lateral_speed=lateral_speed,
             lateral_settled=settled,
+            lateral_monotone=True,
             name="cut_in",
         )
     a_brake, t_brake = braking
@@ -153,6 +154,7 @@ def cut_in_vehicle(ops: Ops, theta: dict[str, Any], braking: tuple[Value, Value]
         lateral=lateral,
         lateral_speed=lateral_speed,
         lateral_settled=settled,
+        lateral_monotone=True,
         constant_speed=False,
         name="cut_in",
     )
@@ -277,7 +279,10 @@ CASE = CutIn(
     map_axes=("dx0", "v_lat"),
     # The hull of the two reference grids: the logical scenario of the JRC comparison.
     boxes={"jrc": {"v_ego": (20.0, 130.0), "v_cut": (10.0, 100.0), "dx0": (1.0, 119.0),
-                   "v_lat": (0.0, 1.7)}},
+                   "v_lat": (0.0, 1.7)},
+           # The certification benchmark's box (issue "Certification"): v_lat > 0, a cut-in.
+           "certify": {"v_ego": (60.0, 130.0), "v_cut": (10.0, 130.0), "dx0": (1.0, 120.0),
+                       "v_lat": (0.1, 1.7)}},
     horizon=36.0,
 )
 

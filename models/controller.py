@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from models.base import Assessment, EgoObs, SafetyModel, TargetObs
+from models.interval import BoolInterval
 from models.ops import Bool, Ops, Value, any_of, maximum_of
 from models.profile import Profile
 
@@ -142,7 +143,11 @@ class Controller:
         ego: EgoObs,
         targets: list[TargetObs],
         state: ControllerState,
+        allow: tuple[Any, Any] | None = None,
     ) -> tuple[Command, ControllerState]:
+        """One control step.  ``allow`` (interval backend, certification forks): boolean arrays
+        (may be unsafe, may be safe) restricting this step's verdict to one branch, so that an
+        undecided first verdict is followed as two exact branches instead of their hull."""
         none = ops.logical_and(state.latched, False)  # all-false, batch-shaped
         if self.model.direct:
             return self._direct_step(ops, ego, targets, state, none)
@@ -150,6 +155,8 @@ class Controller:
         verdict = combine(ops, assessments, targets)
         # (or with the all-false array: a model may answer with a plain True)
         unsafe = ops.logical_or(verdict.unsafe, none)
+        if allow is not None:
+            unsafe = BoolInterval(unsafe.can_true & allow[0], unsafe.can_false & allow[1])
         latched = ops.logical_or(state.latched, unsafe)
         hold_decel = self.model.reaction.hold_decel
         if self.profile.delay_counts_unsafe_steps:
@@ -157,6 +164,10 @@ class Controller:
             clock = state.clock + ops.where(unsafe, 1.0, 0.0)
         else:
             clock = ops.where(state.latched, state.clock, ops.where(unsafe, float(k), NEVER))
+            # A latched scenario's first unsafe index is at most k, an unlatched one's NEVER:
+            # the identity for numbers, and it keeps an interval's bound from staying at NEVER
+            # (the hull with the "not yet" branch) once every point of a box has latched.
+            clock = ops.where(latched, ops.minimum(clock, float(k)), NEVER)
             # Inside the delay window [t0, t0 + ρ): the first unsafe index is > k - hold_steps.
             holding = ops.logical_and(latched, clock > k - self.hold_steps)
         braking = ops.logical_and(unsafe, ops.logical_not(holding))

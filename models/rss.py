@@ -18,10 +18,13 @@ The ``jrc`` profile uses d_lon raw (not clamped at 0) and |v_l|, as the referenc
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
+from models import interval as iv
 from models.base import GRAVITY, Assessment, EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.ops import INTERVAL as _INTERVAL_OPS
 from models.ops import NUMPY, Ops, Value
 from models.profile import DEFAULT, Profile
 
@@ -122,3 +125,89 @@ class RSS(SafetyModel):
                 + 1 / 2 * b * (rho * rho)
             )
         return longitudinal_safe_distance(speed, speed, p, ops=ops or NUMPY)
+
+
+TERMINAL_MARGIN = 0.01
+"""m, ε of :func:`terminal_invariant`: the robustness it proves (any 0 < ε ≤ a_acc ρ²/2)."""
+
+
+def terminal_invariant(params: RSSParams, gap: Any, closing_speed: Any, decel_low: Any,
+                       dt: float, hold_left: Any = 0.0) -> Any:
+    """Boxes certainly safe for ever from now on (interval backend; boolean array).
+
+    Preconditions, checked by the caller (:mod:`verify.certify`) for every point of the box:
+    one other vehicle, ahead, at a constant speed v_f ≥ 0; RSS's lateral condition holds at
+    every later sample; the ego has latched, holds its speed for at most ``hold_left`` more
+    steps (the rest of its reaction delay, deceleration state 0), and from then on each step
+    either brakes (unsafe verdict: deceleration min(b + j·dt, b_max) from the state b) or
+    holds its speed (safe verdict); the deceleration state is at least ``decel_low`` (it never
+    decreases after the delay).
+
+    During the delay the closing speed is constant and the gap shrinks by at most
+    w⁺·dt·hold_left, so gap > w⁺·dt·hold_left + (the bound below) puts the state in P when the
+    delay ends, with no contact before.
+
+    Claim.  Let w be the closing speed v_e − v_f, w⁺ = max(w, 0), b the deceleration state,
+    n(b) ≥ the number of braking steps before the deceleration reaches b_max (here
+    ⌊(b_max − b)/(j·dt)⌋ + 1), and
+
+        ψ_b(w) = n(b)·dt·w + w²/(2 b_max),      P = {gap ≥ w⁺·dt + ψ_b(w⁺) + ε}.
+
+    P is forward-invariant, and gap ≥ ε > 0 means no contact at any later sample.  It needs
+    b_min ≤ β ≤ b_max (β = max_brake_front), 0 < ε ≤ a_acc ρ²/2, and for every w ≥ 0
+    q(w) = c₂w² + c₁w + c₀ ≥ 0 with c₂ = 1/(2β) − 1/(2b_max), c₁ = ρ − (2 + n(b))·dt,
+    c₀ = a_acc ρ²/2 − ε; all checked below.
+
+    Proof, one step from a state in P:
+    - safe verdict (hold, w and b unchanged): gap ≥ d_lon ≥ v_e ρ + a_acc ρ²/2
+      + (v_e² − v_f²)/(2β) (as b_min ≤ β), and for w ≥ 0, v_e ≥ w and v_e² − v_f² ≥ w²; so
+      gap − w·dt ≥ w·dt + ψ_b(w) + ε + q(w) ≥ w·dt + ψ_b(w) + ε.  For w < 0 the gap grows.
+    - unsafe verdict, braking at a ≥ b' = min(b + j·dt, b_max), w' = w − a·dt ≥ 0 and
+      gap' = gap − w·dt + a·dt²/2: if n(b) ≥ 1 then n(b') ≤ n(b) − 1 and the new bound
+      w'·dt + ψ_b'(w') ≤ n(b)·dt·w' + w'²/(2b_max) ≤ ψ_b(w) ≤ gap'; if n(b) = 0 then
+      a = b_max and w'·dt + w'²/(2b_max) = w²/(2b_max) − b_max·dt²/2 ≤ gap'.
+    - the closing speed reaches 0 within the step (or the ego stops): gap' ≥ gap − w²/(2a),
+      and w²/(2a) ≤ w·dt/2 when n(b) ≥ 1 (w < a·dt), = ψ_b(w) when n(b) = 0; so gap' ≥ ε.
+    """
+    p = params
+    beta, b_max = p.max_brake_front, p.max_decel
+    eps = TERMINAL_MARGIN
+    b_low = np.asarray(iv.as_interval(decel_low).lo, dtype=np.float64)
+    if not (p.min_brake_rear <= beta <= b_max and 0 < eps <= p.max_accel * p.response_time ** 2
+            / 2 and np.isfinite(p.brake_jerk) and p.brake_jerk > 0):
+        return np.zeros(np.shape(b_low), dtype=bool)
+    ramp = np.floor(np.maximum(b_max - b_low, 0.0) / (p.brake_jerk * dt)) + 1.0
+    # q(w) ≥ 0 on w ≥ 0, with a relative margin for the rounding of these coefficients.
+    c2 = 1 / (2 * beta) - 1 / (2 * b_max)
+    c1 = p.response_time - (2.0 + ramp) * dt
+    c0 = p.max_accel * p.response_time ** 2 / 2 - eps
+    holds = (c1 >= 1e-9) | (c1 * c1 <= 4 * c0 * c2 * (1 - 1e-6))
+    w = iv.maximum(closing_speed, 0.0)
+    phi = w * iv.Interval(dt * (1.0 + ramp + hold_left)) + w.square() / (2 * b_max) + eps
+    return holds & (iv.as_interval(gap).lo > phi.hi)
+
+
+
+
+def cruise_invariant(params: RSSParams, ego_speed: Any, leader_speed: Any, dt: float,
+                     hold_steps: int) -> Any:
+    """Boxes of not-yet-reacting egos certainly safe for ever (interval backend; booleans).
+
+    Preconditions, checked by the caller for every point: the ego has had no unsafe verdict
+    yet and cruises at constant speed v_e until its first one; one other vehicle ahead at a
+    constant speed v_f ≥ 0; RSS's lateral condition holds at every later sample.
+
+    Then every safe verdict means gap ≥ d_lon(v_e, v_f) > 0 (no contact while cruising), and
+    at the first unsafe step the previous step was safe, so the gap is at least
+    d_lon(v_e, v_f) − w⁺·dt.  If that exceeds the bound of :func:`terminal_invariant` with the
+    whole reaction delay left (``hold_steps``) and deceleration state 0, the state is in that
+    invariant set from the latch on: no contact at any later sample.
+    """
+    v_e, v_f = iv.as_interval(ego_speed), iv.as_interval(leader_speed)
+    # d_lon is non-decreasing in the rear speed and non-increasing in the front speed.
+    d_lon = longitudinal_safe_distance(iv.Interval(v_e.lo), iv.Interval(v_f.hi), params,
+                                       ops=_INTERVAL_OPS)
+    w = iv.maximum(v_e - v_f, 0.0)
+    at_latch = iv.as_interval(d_lon) - w * dt
+    return terminal_invariant(params, at_latch, v_e - v_f, np.zeros(v_e.shape), dt,
+                              float(hold_steps))

@@ -55,6 +55,9 @@ class ScriptedVehicle:
     """The scripted longitudinal speed is non-increasing (used to retire scenarios)."""
     constant_speed: bool = True
     """The scripted longitudinal speed is constant."""
+    lateral_monotone: bool = False
+    """Its lateral gap to an ego that keeps its lane never increases (a cut-in: it moves toward
+    the ego lane's centre and stays there); used by certification's terminal invariants."""
     name: str = "other"
 
 
