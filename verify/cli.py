@@ -107,6 +107,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench_falsify.add_arguments(bf)
     cli_falsify.add_parsers(sub)
+    bc = bsub.add_parser("certify", help="decided volume over time per rule-based model")
+    from verify import bench_certify, cli_certify
+
+    bench_certify.add_arguments(bc)
+    cli_certify.add_parsers(sub)
 
     ls = sub.add_parser("list", help="cases, grids, boxes, models and profiles")
     ls.add_argument("--json", action="store_true", help="print one JSON object")
@@ -140,7 +145,16 @@ def _dispatch(args: argparse.Namespace) -> int:
 
         return {"falsify": cli_falsify.cmd_falsify, "replay": cli_falsify.cmd_replay,
                 "export-xosc": cli_falsify.cmd_export_xosc}[args.command](args)
+    if args.command in ("certify", "check-certificate"):
+        from verify import cli_certify
+
+        return {"certify": cli_certify.cmd_certify,
+                "check-certificate": cli_certify.cmd_check}[args.command](args)
     if args.command == "bench":
+        if args.bench == "certify":
+            from verify import bench_certify
+
+            return bench_certify.cmd_bench_certify(args)
         if args.bench == "falsify":
             from verify import bench_falsify
 
@@ -442,6 +456,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         summaries[sample.grid] = sample.summary
         if not args.json:
             print_comparison(sample)
+    certificate = run_certification(out_dir, args.json) if profile.name == "default" else None
     from verify.plots import plot_avoidability_maps, plot_comparison_bars, plot_mpc_run
 
     bars = out_dir / f"cut_in_crash_rates_{profile.name}.png"
@@ -462,6 +477,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             plot_mpc_run(stage.path(png))
             files.setdefault("mpc", {})["closed_loop"] = str(png)
         elapsed = time.perf_counter() - started
+        if certificate is not None:
+            files["certification"] = certificate
         payload = {"case": "cut_in", "profile": profile.name, "grids": summaries,
                    "files": files, "crash_rate_plot": str(bars), "seconds": elapsed}
         write_json(stage.path(out_dir / f"cut_in_comparison_{profile.name}.json"), payload)
@@ -470,6 +487,30 @@ def cmd_run(args: argparse.Namespace) -> int:
     else:
         print(f"wrote results and crash maps under {out_dir}/ in {elapsed:.1f} s")
     return 0
+
+
+RUN_CERTIFY_BOX = {"v_ego": (90.0, 130.0), "v_cut": (10.0, 70.0), "dx0": (1.0, 60.0),
+                   "v_lat": (0.1, 1.7)}
+"""The short certification of ``cutin run``: a fast ego, a slow cut-in, short gaps."""
+RUN_CERTIFY_SECONDS = 10.0
+
+
+def run_certification(out_dir: Path, quiet: bool) -> dict[str, str]:
+    """``cutin run``'s short certification of RSS (its certificate, map and progress plot)."""
+    from verify import certify as ct
+    from verify.cli_certify import write_outputs
+
+    case = api.get_case("cut_in")
+    cert = ct.certify(case, "RSS", RUN_CERTIFY_BOX, time_limit=RUN_CERTIFY_SECONDS, workers=2)
+    summary = cert.summary()
+    files = write_outputs(cert, out_dir / "certify_rss", summary)
+    if not quiet:
+        vol = summary["volume"]
+        print("\ncertification, RSS on cut_in, " + ", ".join(
+            f"{k}={a:g}:{b:g}" for k, (a, b) in RUN_CERTIFY_BOX.items())
+            + f" ({cert.seconds:.0f} s): proven safe {vol['safe']:.1%}, proven unsafe "
+            f"{vol['unsafe']:.1%}, undecided {vol['undecided']:.1%}; map {files['map']}")
+    return files
 
 
 MPC_RUN_SAMPLE = 400

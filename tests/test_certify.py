@@ -1,0 +1,271 @@
+"""Certification (issue "Certification"): sound outward rounding, SAFE/UNSAFE boxes checked
+against the numeric simulator at 10⁶ points, certificates re-proven and tampering rejected."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cases import CASES
+from models import interval as iv
+from verify import certify as ct
+from verify.cli import main
+from verify.prove import REASONS, UNDECIDED, UNSAFE, prove
+
+CASE = CASES["cut_in"]
+
+
+# --- outward rounding -------------------------------------------------------------------------
+
+EDGE = np.array([0.0, -0.0, 5e-324, -5e-324, 2.0**-1022, 2.0**-1023, 1.0, -1.0, 3.0, 1e300,
+                 -1e300, 1.7976931348623157e308, -1.7976931348623157e308, np.inf, -np.inf])
+
+
+@pytest.mark.filterwarnings("ignore:overflow")
+def test_widening_moves_at_least_one_ulp_over_the_whole_range() -> None:
+    rng = np.random.default_rng(0)
+    x = np.concatenate([EDGE, rng.standard_normal(10_000) * 10.0 ** rng.integers(
+        -320, 308, 10_000)])
+    x = x[np.isfinite(x) | np.isinf(x)]
+    assert np.all(iv._down(x) <= np.nextafter(x, -np.inf))
+    assert np.all(iv._up(x) >= np.nextafter(x, np.inf))
+    assert iv._down(np.array([-np.inf]))[0] == -np.inf and iv._up(np.array([np.inf]))[0] == np.inf
+    # Sums: normal results move at least one ulp; 0 (exact) does not move, subnormals (exact)
+    # by at most one ulp.
+    normal = np.abs(x) >= 2.0**-1022
+    assert np.all(iv._sum_down(x)[normal] <= np.nextafter(x, -np.inf)[normal])
+    assert np.all(iv._sum_up(x)[normal] >= np.nextafter(x, np.inf)[normal])
+    assert np.all(np.abs(iv._sum_down(x)[~normal] - x[~normal]) <= 5e-324)
+    assert iv._sum_down(np.zeros(1))[0] == 0.0 and iv._sum_up(np.zeros(1))[0] == 0.0
+
+
+finite = st.floats(min_value=-1e12, max_value=1e12, allow_nan=False, allow_subnormal=True)
+
+
+def _encloses(result: iv.Interval, exact: Fraction) -> bool:
+    lo, hi = float(result.lo), float(result.hi)
+    return ((lo == -math.inf or Fraction(lo) <= exact)
+            and (hi == math.inf or exact <= Fraction(hi)))
+
+
+@settings(max_examples=400, deadline=None)
+@given(finite, finite, finite, finite)
+def test_operations_enclose_the_exact_rational_result(a: float, b: float, c: float,
+                                                      d: float) -> None:
+    x = iv.Interval(min(a, b), max(a, b))
+    y = iv.Interval(min(c, d), max(c, d))
+    for pa in (x.lo, x.hi):
+        for pb in (y.lo, y.hi):
+            fa, fb = Fraction(float(pa)), Fraction(float(pb))
+            assert _encloses(x + y, fa + fb)
+            assert _encloses(x - y, fa - fb)
+            assert _encloses(x * y, fa * fb)
+            assert _encloses(x * float(pb), fa * fb)
+            if y.lo > 0 or y.hi < 0:
+                assert _encloses(x / y, fa / fb)
+            if fb != 0:
+                assert _encloses(x / float(pb), fa / fb)
+
+
+def test_an_exact_zero_stays_exact() -> None:
+    zero = iv.Interval(np.zeros(3))
+    out = zero * 0.1 + zero - zero * iv.Interval(np.array([-2.0, 1.0, 3.0]), 4.0)
+    assert np.all(out.lo == 0.0) and np.all(out.hi == 0.0)
+    tiny = iv.Interval(np.array([1e-300]))
+    assert (tiny * 1e-100).lo[0] < 0.0 < (tiny * 1e-100).hi[0]  # underflow is widened
+
+
+# --- one short certification run, checked numerically at 10⁶ points ----------------------------
+
+
+@pytest.fixture(scope="module")
+def rss_certificate() -> ct.Certificate:
+    # Fast ego, slow cut-in, short gaps: the region with both verdicts and their boundary.
+    return ct.certify(CASE, "RSS", {"v_ego": (90.0, 130.0), "v_cut": (10.0, 70.0),
+                                    "dx0": (1.0, 60.0)}, time_limit=8.0, workers=1)
+
+
+def test_rss_certificate_is_sound_at_a_million_points(rss_certificate: ct.Certificate) -> None:
+    cert = rss_certificate
+    # A real partition with all three verdicts, SAFE proven by every argument.
+    assert abs(sum(cert.volume(v) for v in ("safe", "unsafe", "undecided")) - 1) < 1e-12
+    assert cert.count("safe") > 100 and cert.count("unsafe") > 10
+    reasons = {REASONS[r] for r in cert.reasons["safe"]}
+    assert {"clear", "invariant"} <= reasons, reasons
+    spot = ct.spot_check(cert, 1_000_000, seed=7)
+    assert spot["points"] == 1_000_000
+    assert spot["safe"]["violations"] == 0, spot["safe"]
+    assert spot["unsafe"]["violations"] == 0, spot["unsafe"]
+
+
+def test_boxes_of_each_proof_argument_hold_numerically(rss_certificate: ct.Certificate) -> None:
+    """Every argument (horizon, receding, terminal and cruise invariants, contact, crossing)
+    checked apart: 2,000 points in the boxes each one decided, faces and corners included."""
+    cert = rss_certificate
+    rng = np.random.default_rng(11)
+    model = ct.make_model("RSS")
+    for verdict, want in (("safe", False), ("unsafe", True)):
+        for code in np.unique(cert.reasons[verdict]):
+            rows = cert.boxes[verdict][cert.reasons[verdict] == code]
+            pts = ct.sample_in(rows, 2000, rng, faces=0.5)
+            contact = ct.simulate_points(CASE, model, pts, cert.settings)
+            assert np.all(contact == want), (verdict, REASONS[code])
+
+
+def test_other_models_certify_soundly() -> None:
+    for name in ("FSM", "TTC_rule", "RBA"):
+        cert = ct.certify(CASE, name, time_limit=2.5, workers=1)
+        assert cert.volume("safe") + cert.volume("unsafe") > 0.05, name
+        assert "receding" in {REASONS[r] for r in cert.reasons["safe"]}
+        spot = ct.spot_check(cert, 60_000, seed=2)
+        assert spot["sound"], (name, spot)
+
+
+def test_bisection_covers_the_parent_exactly() -> None:
+    rng = np.random.default_rng(0)
+    lo = rng.uniform(0, 1, (50, 4))
+    hi = lo + rng.uniform(0, 1, (50, 4))
+    a, b, c, d, axis = ct._split(lo, hi, np.ones(4), np.array([1.0, 0.5, 2.0, 1.0]))
+    rows = np.arange(50)
+    assert np.all(b[rows, axis] == c[rows, axis])  # the shared face
+    assert np.all(a == lo) and np.all(d == hi)
+    vol = np.prod(b - a, axis=1) + np.prod(d - c, axis=1)
+    np.testing.assert_allclose(vol, np.prod(hi - lo, axis=1), rtol=1e-12)
+
+
+def test_the_kernel_agrees_with_the_simulator_on_point_boxes() -> None:
+    """Degenerate boxes are single scenarios: the verdict is the simulator's contact flag."""
+    rng = np.random.default_rng(5)
+    box = ct.certify_box(CASE, None)
+    pts = box.lo + rng.uniform(0, 1, (400, 4)) * (box.hi - box.lo)
+    verdict, _ = prove(CASE, ct.make_model("RSS"), pts, pts, box.lo, box.hi)
+    contact = ct.simulate_points(CASE, ct.make_model("RSS"), pts, ct.settings_for(CASE))
+    decided = verdict != UNDECIDED
+    assert decided.mean() > 0.97
+    assert np.all((verdict[decided] == UNSAFE) == contact[decided])
+    assert 0 < contact.sum() < 400
+
+
+# --- certificates and the checker -------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def small_doc() -> dict:
+    cert = ct.certify(CASE, "RSS", {"v_ego": (100.0, 130.0), "v_cut": (10.0, 40.0),
+                                    "dx0": (1.0, 60.0)}, time_limit=3.0, workers=1)
+    doc = json.loads(json.dumps(ct.document(cert)))  # through JSON: floats round-trip
+    assert doc["boxes"]["safe"] and doc["boxes"]["unsafe"]
+    return doc
+
+
+def test_checker_accepts_the_certificate(small_doc: dict) -> None:
+    report = ct.check(small_doc)
+    assert report.ok, report.problems
+    assert report.checked["safe"] == len(small_doc["boxes"]["safe"])
+    assert report.checked["unsafe"] == len(small_doc["boxes"]["unsafe"])
+
+
+def test_checker_rejects_a_swapped_verdict(small_doc: dict) -> None:
+    doc = copy.deepcopy(small_doc)
+    doc["boxes"]["safe"].append(doc["boxes"]["unsafe"].pop(0))
+    report = ct.check(doc)
+    assert not report.ok
+    assert any("safe box(es) not re-proven" in p for p in report.problems), report.problems
+
+
+def test_checker_rejects_a_tampered_bound(small_doc: dict) -> None:
+    doc = copy.deepcopy(small_doc)
+    # Widen one SAFE box to take in an UNSAFE box: it now holds points that collide, so no
+    # sound checker can prove it.
+    box, bad = doc["boxes"]["safe"][0], doc["boxes"]["unsafe"][0]
+    box[0] = [min(a, b) for a, b in zip(box[0], bad[0])]
+    box[1] = [max(a, b) for a, b in zip(box[1], bad[1])]
+    report = ct.check(doc)
+    assert not report.ok
+    assert any("not re-proven" in p for p in report.problems), report.problems
+    assert report.failed["safe"] == [0]
+
+
+def test_checker_rejects_a_changed_model_parameter_and_version(small_doc: dict) -> None:
+    doc = copy.deepcopy(small_doc)
+    doc["model_params"]["response_time"] = 0.5
+    report = ct.check(doc)
+    assert not report.ok
+    assert any("model parameter response_time" in p for p in report.problems)
+    doc = copy.deepcopy(small_doc)
+    doc["version"] = "0.0.0"
+    assert any("version" in p for p in ct.check(doc).problems)
+
+
+def test_certify_and_check_at_the_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                      ) -> None:
+    out = tmp_path / "run"
+    code = main(["certify", "cut_in", "--model", "TTC_rule", "--box",
+                 "v_ego=100:130,v_cut=10:40,dx0=1:60", "--time-limit", "2",
+                 "--workers", "1", "--out", str(out), "--json"])
+    assert code == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert set(summary) >= {"case", "model", "volume", "boxes", "seconds", "certificate"}
+    assert math.isclose(sum(summary["volume"].values()), 1.0, rel_tol=1e-12)
+    assert {p.name for p in out.iterdir()} == {"certificate.json", "summary.json", "map.png",
+                                               "progress.png"}
+    assert main(["check-certificate", summary["certificate"]]) == 0
+    doc = json.loads(Path(summary["certificate"]).read_text())
+    doc["boxes"]["unsafe"], doc["boxes"]["safe"] = doc["boxes"]["safe"], doc["boxes"]["unsafe"]
+    tampered = tmp_path / "tampered.json"
+    tampered.write_text(json.dumps(doc))
+    capsys.readouterr()
+    assert main(["check-certificate", str(tampered)]) == 1
+    assert "REJECTED" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, culprit", [
+    (["certify", "cut_in", "--model", "RSS", "--time-limit", "-1"], "--time-limit"),
+    (["certify", "cut_in", "--model", "IDM"], "IDM"),
+    (["certify", "cut_in", "--model", "nope"], "nope"),
+    (["certify", "cut_in", "--model", "RSS", "--box", "v_ego=10:500"], "v_ego"),
+    (["check-certificate", "/nonexistent/cert.json"], "no such file"),
+])
+def test_bad_input_is_one_line(argv: list[str], culprit: str, tmp_path: Path,
+                               capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(argv + (["--out", str(tmp_path / "x")] if argv[0] == "certify" else [])) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and culprit in err[0], err
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_malformed_certificate_is_bad_input(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"format": ct.FORMAT, "case": "cut_in"}))
+    assert main(["check-certificate", str(bad)]) == 2
+    assert "certificate" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["RSS", "FSM", "CC_human_driver", "Reg157", "TTC_rule", "RBA"])
+def test_the_reaction_never_accelerates(name: str) -> None:
+    """The receding argument's premise: an ego that starts on its plan never accelerates
+    (tracking at zero speed error, then braking or holding: every demand is ≥ 0)."""
+    from models.controller import Controller
+    from models.ops import NUMPY
+    from models.profile import DEFAULT
+    from models.simulate import run_world
+
+    rng = np.random.default_rng(3)
+    box = ct.certify_box(CASE, None)
+    pts = box.lo + rng.uniform(0, 1, (1500, 4)) * (box.hi - box.lo)
+    display = {k: pts[:, i] for i, k in enumerate(CASE.space.names)}
+    model = ct.make_model(name)
+    world = CASE.build(NUMPY, DEFAULT, model, CASE.space.to_si(display), None, 10.0, 360)
+    _, trace = run_world(world, Controller(model, DEFAULT, 10.0), DEFAULT, record=True)
+    assert trace is not None
+    assert trace["ego_a"].max() <= 0.0
+    assert trace["ego_a"].min() < -1.0  # it does brake

@@ -1,0 +1,411 @@
+"""The proof kernel of certification: one interval simulation decides a batch of boxes.
+
+For each parameter box (display units, one row of ``lo``/``hi``) the model's own code runs
+under the interval backend (:mod:`models.interval`, outward rounding) and the box is
+
+- ``SAFE`` when no sample up to the horizon can have contact: at every sample the enclosure of
+  ``max(lon_sep, lat_gap)`` is certainly ≥ 0, until the horizon or until an exit that is itself
+  a proof that no later sample has contact (below);
+- ``UNSAFE`` when every point of the box has contact at some sample: the contact condition is
+  certainly true at a sample, or the crossing certificate below holds;
+- ``UNDECIDED`` otherwise.
+
+Exits for SAFE (each proves "no contact at any later sample" for every point):
+
+- ``receding`` (every model with the common reaction logic): every other vehicle is certainly
+  ahead (gap > 0), keeps a constant speed, and the ego is certainly no faster and can never
+  accelerate again: it has latched (the reaction's accelerations are −brake, −hold or 0, with
+  a demand ≥ 0, tested for every model), or its speed error to the plan is ≥ 0 (tracking then
+  never accelerates, see :mod:`models.controller`).  The gap can then never shrink.
+- ``invariant``: a model's own forward-invariant set (:func:`models.rss.terminal_invariant`
+  for RSS, with its proof).  The other models have none yet: FSM's braking target can drop at
+  once, the TTC rules and R157 models hold on a TTC verdict that does not bound the gap from
+  below at high closing speed, and IDM is a feedback law.
+
+The crossing certificate for UNSAFE: once the other vehicle is certainly overlapping laterally
+and certainly not past the ego (gap > −(L_ego + L_other)), and it stays certainly overlapping,
+a later sample where it is certainly behind the ego's front (gap < 0) proves contact for every
+point.  A point with gap < 0 at the first sample is in contact there; for one with gap ≥ 0:
+between two samples the gap changes by at most dt·max(v_ego, v_other) (both speeds are ≥ 0 and
+monotone within a step), and while that is below L_ego + L_other (checked at every sample) the
+first later sample with a negative gap has −(L_ego + L_other) < gap < 0: the bodies overlap.
+
+Forking: a box whose first unsafe verdict is undecided at a step is followed as two branches
+(the verdict forced true, forced false), each exact in its discrete state, instead of their hull.
+Each point of the box follows exactly one branch, so the box is SAFE (UNSAFE) iff every
+branch is; an empty branch is dropped.  Forks are made on boxes whose widest side is at most
+``fork_width`` of the root box's range (costly on large boxes, useless there).
+
+Decided boxes leave the batch as soon as they are decided.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from cases.base import Case
+from models import interval as iv
+from models.base import SafetyModel
+from models.controller import Controller
+from models.ops import INTERVAL
+from models.profile import DEFAULT
+from models.rss import RSS, cruise_invariant, lateral_safe_distance, terminal_invariant
+
+UNDECIDED, SAFE, UNSAFE = 0, 1, 2
+VERDICTS = {SAFE: "safe", UNSAFE: "unsafe", UNDECIDED: "undecided"}
+
+REASONS = ("none", "clear", "receding", "invariant", "contact", "crossing")
+"""Why a box got its verdict (index = reason code): SAFE by ``clear`` (no contact up to the
+horizon), ``receding`` or ``invariant``; UNSAFE by ``contact`` or ``crossing``."""
+_R = {name: i for i, name in enumerate(REASONS)}
+
+GIVE_UP, GIVE_UP_HIT = 30, 60
+"""A possibly-hit row stops (UNDECIDED) after GIVE_UP samples without possible contact, or
+GIVE_UP_HIT samples after the first possible one: an UNSAFE proof rarely comes later."""
+
+RETIRE_SHARE = 0.25
+"""Rows leave the batch once this share of it is finished (or every 16 steps)."""
+
+
+@dataclass(frozen=True)
+class ProofSettings:
+    """How a box is simulated; part of every certificate (the checker uses the same)."""
+
+    freq: float = 10.0
+    """Hz, the control and sample rate (the simulator's default, dt = 0.1 s)."""
+    n_steps: int = 360
+    """Samples after t = 0: the case's horizon (36 s for the cut-in cases) at ``freq``."""
+    fork: bool = True
+    """Follow the first unsafe verdict's two branches (latched now / not yet) apart."""
+    fork_width: float = 1.0
+    """... on boxes at most this wide (fraction of the root box's ranges, every side): on
+    larger boxes the reaction start spreads over many steps and the branches cost more than
+    they decide."""
+    latch_block: int = 1000
+    """Latched branches whose first unsafe steps fall in one block of this many steps are
+    merged into one (their hull); 1 keeps every latch step apart (exact reaction timing)."""
+
+
+def si_box(case: Case, lo: np.ndarray, hi: np.ndarray) -> dict[str, iv.Interval]:
+    """Display-unit boxes → SI intervals that contain every converted point (a km/h division
+    or g multiplication is rounded: those bounds are widened by one ulp)."""
+    theta = {}
+    for i, name in enumerate(case.space.names):
+        p = case.space[name]
+        a, b = p.to_si(lo[:, i]), p.to_si(hi[:, i])
+        if p.unit in ("km/h", "g"):
+            a, b = np.nextafter(a, -np.inf), np.nextafter(b, np.inf)
+        theta[name] = iv.Interval(a, b)
+    return theta
+
+
+def prove(case: Case, model: SafetyModel, lo: np.ndarray, hi: np.ndarray,
+          root_lo: np.ndarray, root_hi: np.ndarray,
+          settings: ProofSettings = ProofSettings()) -> tuple[np.ndarray, np.ndarray]:
+    """Verdict (SAFE/UNSAFE/UNDECIDED) and reason code of every box ``lo[i] ≤ θ ≤ hi[i]``."""
+    n_boxes = lo.shape[0]
+    verdict = np.full(n_boxes, UNDECIDED, dtype=np.int8)
+    reason = np.zeros(n_boxes, dtype=np.int8)
+    if n_boxes == 0:
+        return verdict, reason
+    span = np.where(root_hi > root_lo, root_hi - root_lo, 1.0)
+    run = _Run(case, model, lo, hi, settings)
+    run.simulate(((hi - lo) / span).max(axis=1) <= settings.fork_width)
+    # Box verdicts from their branches: all SAFE → SAFE, all UNSAFE → UNSAFE.
+    has = run.has
+    safe = has[:, SAFE] & ~has[:, UNSAFE] & ~has[:, UNDECIDED]
+    unsafe = has[:, UNSAFE] & ~has[:, SAFE] & ~has[:, UNDECIDED]
+    verdict[safe] = SAFE
+    verdict[unsafe] = UNSAFE
+    reason[safe | unsafe] = run.reason[safe | unsafe]
+    return verdict, reason
+
+
+class _Run:
+    """One interval simulation of a batch of boxes, rows = branches of boxes."""
+
+    def __init__(self, case: Case, model: SafetyModel, lo: np.ndarray, hi: np.ndarray,
+                 settings: ProofSettings) -> None:
+        self.case, self.model, self.settings = case, model, settings
+        self.freq = settings.freq
+        self.dt = 1.0 / settings.freq
+        theta = si_box(case, lo, hi)
+        self.world = case.build(INTERVAL, DEFAULT, model, theta, None, settings.freq,
+                                settings.n_steps)
+        if not hasattr(self.world, "others"):
+            raise ValueError(f"case {case.name}: certification needs the default-profile world")
+        self.controller = Controller(model, DEFAULT, settings.freq)
+        n = lo.shape[0]
+        self.n_boxes = n
+        self.has = np.zeros((n, 3), dtype=bool)  # per box: a branch ended UNDECIDED/SAFE/UNSAFE
+        self.reason = np.zeros(n, dtype=np.int8)
+        self.direct = model.direct
+        self.rss = (model.params if isinstance(model, RSS) and model.reaction.hold_decel == 0
+                    else None)
+
+    def _end(self, rows: np.ndarray, outcome: int, why: str) -> None:
+        boxes = self.origin[rows]
+        self.has[boxes, outcome] = True
+        if outcome != UNDECIDED:
+            self.reason[boxes] = _R[why]
+        self.done[rows] = True
+
+    def simulate(self, forkable: np.ndarray) -> None:
+        ops = INTERVAL
+        world = self.world
+        like = world.plan_speed
+        state = world.initial(ops)
+        cstate = self.controller.initial_state(ops, like)
+        n_others = len(world.others)
+        self.origin = np.arange(self.n_boxes)
+        self.done = np.zeros(self.n_boxes, dtype=bool)
+        maybe_hit = np.zeros(self.n_boxes, dtype=bool)
+        quiet = np.zeros(self.n_boxes, dtype=np.int64)  # samples since contact was possible
+        since = np.zeros(self.n_boxes, dtype=np.int64)  # samples since it first was
+        armed = np.zeros((n_others, self.n_boxes), dtype=bool)
+        halves = [(world.ego_shape.length + o.shape.length) / 2 for o in world.others]
+        constant = all(o.constant_speed for o in world.others)
+        hold_steps = self.controller.hold_steps
+        n_steps = self.settings.n_steps
+        since_retire = 0
+        for k in range(n_steps + 1):
+            t = k * self.dt
+            ego, targets = world.observe(ops, state, k)
+            # -- contact at sample k, and the crossing certificate -------------------------------
+            hit = np.zeros(self.origin.shape[0], dtype=bool)
+            crossed = np.zeros_like(hit)
+            possible = np.zeros_like(hit)
+            speed_hi = iv.as_interval(ego.speed).hi
+            for i, tgt in enumerate(targets):
+                c = iv.as_bool_interval(iv.maximum(tgt.lon_sep, tgt.lat_gap) < 0.0)
+                hit |= c.certainly_true
+                possible |= c.can_true
+                gap = iv.as_interval(tgt.gap)
+                overlap = iv.as_interval(tgt.lat_gap).hi < 0.0
+                slow = self.dt * np.maximum(speed_hi, iv.as_interval(tgt.speed).hi) \
+                    < 2 * halves[i]
+                crossed |= armed[i] & overlap & slow & (gap.hi < 0.0)
+                # Armed: overlapping laterally, and not yet past (gap > −(L_ego + L_other)):
+                # a point with gap < 0 is in contact now, one with gap ≥ 0 must cross later.
+                armed[i] = (armed[i] | (gap.lo > -2 * halves[i])) & overlap & slow
+            live = ~self.done
+            self._end(np.flatnonzero(live & hit), UNSAFE, "contact")
+            self._end(np.flatnonzero(live & ~hit & crossed), UNSAFE, "crossing")
+            maybe_hit |= possible
+            # Possibly hit, and no contact possible for GIVE_UP steps since: only an UNSAFE
+            # proof could still come, and it would need a later certain contact; stop trying
+            # (an UNDECIDED verdict is always sound).
+            quiet = np.where(possible, 0, quiet + 1)
+            since = np.where(maybe_hit, since + 1, 0)
+            self._end(np.flatnonzero(~self.done & maybe_hit & ((quiet >= GIVE_UP)
+                                                              | (since > GIVE_UP_HIT))),
+                      UNDECIDED, "none")
+            live = ~self.done
+            if k == n_steps:
+                self._end(np.flatnonzero(live & ~maybe_hit), SAFE, "clear")
+                self._end(np.flatnonzero(live & maybe_hit), UNDECIDED, "none")
+                break
+            # -- exits that prove no later contact ------------------------------------------
+            if not self.direct and constant:
+                receding, invariant = self._forever(ops, world, state, cstate, ego, targets,
+                                                    t, k, hold_steps)
+                forever = receding | invariant
+                self._end(np.flatnonzero(live & receding & ~maybe_hit), SAFE, "receding")
+                self._end(np.flatnonzero(live & invariant & ~receding & ~maybe_hit), SAFE,
+                          "invariant")
+                # Possibly hit already, never again: neither verdict can be proven any more.
+                self._end(np.flatnonzero(live & forever & maybe_hit), UNDECIDED, "none")
+            # A box with branches of different outcomes is undecided: stop its other rows.
+            mixed = self.has[:, UNDECIDED] | (self.has[:, SAFE] & self.has[:, UNSAFE])
+            self.done |= mixed[self.origin]
+            since_retire += 1
+            if self.done.all():
+                return
+            if self.done.mean() >= RETIRE_SHARE or (since_retire >= 16 and self.done.any()):
+                keep = np.flatnonzero(~self.done)
+                world, state, cstate = self._take(world, state, cstate, keep)
+                maybe_hit, armed, quiet, since = (maybe_hit[keep], armed[:, keep], quiet[keep],
+                                                   since[keep])
+                ego, targets = world.observe(ops, state, k)
+                since_retire = 0
+            # -- control, with the first verdict split into its two branches -----------------
+            command, new_cstate = self.controller.step(ops, k, ego, targets, cstate)
+            split = np.zeros(self.origin.shape[0], dtype=bool)
+            if self.settings.fork and not self.direct:
+                fresh = iv.as_bool_interval(cstate.latched).certainly_false
+                split = (fresh & iv.as_bool_interval(new_cstate.unsafe).undecided
+                         & ~self.done & forkable[self.origin])
+            if not split.any():
+                cstate = new_cstate
+                state = world.advance(ops, state, k, command)
+                continue
+            # The points that turn unsafe now (latched from here on) and those that do not
+            # (still tracking): each branch exact in its discrete state.
+            rows = np.flatnonzero(split)
+            m = rows.shape[0]
+            twice = np.concatenate([rows, rows])
+            sub_world = world.take(twice)
+            sub_state = world.take_state(state, twice)
+            sub_c = Controller.take_state(cstate, twice)
+            sub_ego, sub_targets = sub_world.observe(ops, sub_state, k)
+            may_true = np.arange(2 * m) < m
+            sub_command, sub_c = self.controller.step(ops, k, sub_ego, sub_targets, sub_c,
+                                                      allow=(may_true, ~may_true))
+            sub_state = sub_world.advance(ops, sub_state, k, sub_command)
+            state = world.advance(ops, state, k, command)
+            # Rows `rows` continue as the "not yet" branch; the "now" branch joins the box's
+            # latched row (hull), or becomes it.
+            later = np.arange(m, 2 * m)
+            state = _assign(state, rows, sub_state, later)
+            cstate = _assign(new_cstate, rows, sub_c, later)
+            now = np.arange(m)
+            state = _concat(state, _take(sub_state, now))
+            cstate = _concat(cstate, _take(sub_c, now))
+            index = np.concatenate([np.arange(self.origin.shape[0]), rows])
+            self.origin, self.done = self.origin[index], self.done[index]
+            maybe_hit, armed, quiet, since = (maybe_hit[index], armed[:, index], quiet[index],
+                                               since[index])
+            world = world.take(index)
+            # Merge the latched rows of each box into one (hull of their enclosures).
+            latched_rows = iv.as_bool_interval(cstate.latched).certainly_true & ~self.done
+            order = np.flatnonzero(latched_rows)
+            # Rows of a box whose first unsafe steps fall in the same block of latch_block
+            # steps merge: fewer rows, wider ones.
+            block = np.floor(iv.as_interval(cstate.clock).lo[order] / self.settings.latch_block)
+            key = self.origin[order] * (n_steps + 2.0) + block
+            order = order[np.argsort(key, kind="stable")]
+            key = np.sort(key, kind="stable")
+            first = np.ones(order.shape[0], dtype=bool)
+            first[1:] = key[1:] != key[:-1]
+            if first.all():
+                continue
+            starts = np.flatnonzero(first)
+            keep = np.concatenate([np.flatnonzero(~latched_rows), order[starts]])
+            state = _merge(state, order, starts, keep)
+            cstate = _merge(cstate, order, starts, keep)
+            hit_m = np.logical_or.reduceat(maybe_hit[order], starts)
+            armed_m = np.logical_and.reduceat(armed[:, order], starts, axis=1)
+            n_other = keep.shape[0] - starts.shape[0]
+            maybe_hit = np.concatenate([maybe_hit[keep[:n_other]], hit_m])
+            quiet = np.concatenate([quiet[keep[:n_other]],
+                                    np.minimum.reduceat(quiet[order], starts)])
+            since = np.concatenate([since[keep[:n_other]],
+                                    np.maximum.reduceat(since[order], starts)])
+            armed = np.concatenate([armed[:, keep[:n_other]], armed_m], axis=1)
+            self.origin, self.done = self.origin[keep], self.done[keep]
+            world = world.take(keep)
+
+    def _forever(self, ops: Any, world: Any, state: Any, cstate: Any, ego: Any,
+                 targets: list[Any], t: float, k: int, hold_steps: int
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """Rows where no later sample can have contact: by the receding argument, and by the
+        model's terminal invariant."""
+        speed = iv.as_interval(ego.speed)
+        latched = iv.as_bool_interval(cstate.latched).certainly_true
+        never_faster = latched | (iv.as_interval(state.speed_error).lo >= 0.0)
+        receding = never_faster.copy()
+        for tgt in targets:
+            receding &= (iv.as_interval(tgt.gap).lo > 0.0) & (
+                speed.hi <= iv.as_interval(tgt.speed).lo)
+        none = np.zeros_like(receding)
+        if self.rss is None or len(targets) != 1:
+            return receding, none
+        tgt = targets[0]
+        other = world.others[0]
+        # RSS's lateral condition lat_gap < d_lat holds at every later sample: the lateral gap
+        # never grows again (ego in its lane) and is already below d_lat at zero lateral speed,
+        # the smallest d_lat (it grows with the lateral speed toward the ego).
+        d_lat_min = lateral_safe_distance(iv.Interval(0.0), self.rss, ops=ops).lo
+        settled = (np.asarray(other.lateral_monotone and not world.escape_lanes)
+                   & (iv.as_interval(tgt.lat_gap).hi < d_lat_min))
+        # Steps of reaction delay left at most (the delay holds the speed, deceleration 0).
+        hold_left = np.maximum(iv.as_interval(cstate.clock).hi + hold_steps - k, 0.0)
+        pre = settled & latched & (iv.as_interval(tgt.speed).lo >= 0.0)
+        closing = speed - tgt.speed
+        inv = pre & terminal_invariant(self.rss, tgt.gap, closing,
+                                       iv.as_interval(cstate.decel).lo, self.dt,
+                                       np.where(latched, hold_left, 0.0))
+        cruising = (iv.as_bool_interval(cstate.latched).certainly_false
+                    & (iv.as_interval(state.speed_error).lo == 0.0)
+                    & (iv.as_interval(state.speed_error).hi == 0.0))
+        if cruising.any():
+            inv |= settled & cruising & (iv.as_interval(tgt.speed).lo >= 0.0) & cruise_invariant(
+                self.rss, speed, tgt.speed, self.dt, hold_steps)
+        return receding, inv
+
+    def _take(self, world: Any, state: Any, cstate: Any, index: np.ndarray
+              ) -> tuple[Any, Any, Any]:
+        self.origin = self.origin[index]
+        self.done = self.done[index]
+        return (world.take(index), world.take_state(state, index),
+                Controller.take_state(cstate, index))
+
+
+# --- row operations on the interval states (dataclasses of Interval / BoolInterval fields) --------
+
+
+def _fields(state: Any) -> list[str]:
+    return [f.name for f in dataclasses.fields(state) if f.name != "memory"]
+
+
+def _map(state: Any, fn: Any) -> Any:
+    out: dict[str, Any] = {}
+    for name in _fields(state):
+        v = getattr(state, name)
+        if isinstance(v, iv.Interval):
+            out[name] = iv.Interval(*fn(v.lo, v.hi, False))
+        elif isinstance(v, iv.BoolInterval):
+            out[name] = iv.BoolInterval(*fn(v.can_true, v.can_false, True))
+        else:
+            raise TypeError(f"state field {name}: {type(v).__name__} is not an interval")
+    return dataclasses.replace(state, **out)
+
+
+def _take(state: Any, index: np.ndarray) -> Any:
+    return _map(state, lambda a, b, _: (a[index], b[index]))
+
+
+def _assign(state: Any, rows: np.ndarray, source: Any, source_rows: np.ndarray) -> Any:
+    """``state`` with its rows ``rows`` replaced by ``source``'s rows ``source_rows``."""
+    out: dict[str, Any] = {}
+    for name in _fields(state):
+        v, w = getattr(state, name), getattr(source, name)
+        pair = ((v.lo, v.hi, w.lo, w.hi) if isinstance(v, iv.Interval)
+                else (v.can_true, v.can_false, w.can_true, w.can_false))
+        a, b = np.array(np.broadcast_to(pair[0], pair[0].shape)), pair[1].copy()
+        a[rows], b[rows] = pair[2][source_rows], pair[3][source_rows]
+        out[name] = iv.Interval(a, b) if isinstance(v, iv.Interval) else iv.BoolInterval(a, b)
+    return dataclasses.replace(state, **out)
+
+
+def _concat(state: Any, more: Any) -> Any:
+    out: dict[str, Any] = {}
+    for name in _fields(state):
+        v, w = getattr(state, name), getattr(more, name)
+        if isinstance(v, iv.Interval):
+            out[name] = iv.Interval(np.concatenate([v.lo, w.lo]), np.concatenate([v.hi, w.hi]))
+        else:
+            out[name] = iv.BoolInterval(np.concatenate([v.can_true, w.can_true]),
+                                        np.concatenate([v.can_false, w.can_false]))
+    return dataclasses.replace(state, **out)
+
+
+def _merge(state: Any, order: np.ndarray, starts: np.ndarray, keep: np.ndarray) -> Any:
+    """Rows ``keep[:-len(starts)]`` as they are, then one hull per group of ``order``."""
+    n_other = keep.shape[0] - starts.shape[0]
+
+    def fn(a: np.ndarray, b: np.ndarray, boolean: bool) -> tuple[np.ndarray, np.ndarray]:
+        if boolean:  # can_true, can_false: either is possible if it is in any branch
+            ga = np.logical_or.reduceat(a[order], starts)
+            gb = np.logical_or.reduceat(b[order], starts)
+        else:
+            ga = np.minimum.reduceat(a[order], starts)
+            gb = np.maximum.reduceat(b[order], starts)
+        return (np.concatenate([a[keep[:n_other]], ga]),
+                np.concatenate([b[keep[:n_other]], gb]))
+
+    return _map(state, fn)
