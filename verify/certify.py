@@ -43,6 +43,7 @@ ROUND_SECONDS = 4.0
 """Target duration of one round (the batch size adapts to the measured boxes per second)."""
 
 MIN_BATCH, MAX_BATCH = 256, 16384
+MIN_CHUNK = 2000
 
 
 @dataclass
@@ -229,8 +230,11 @@ def certify(
             pending_lo, pending_hi, pending_axis = pending_lo[n:], pending_hi[n:], \
                 pending_axis[n:]
             started = time.perf_counter()
-            chunks = [(a, b) for a, b in zip(np.array_split(lo, workers),
-                                            np.array_split(hi, workers)) if a.shape[0]]
+            # Large batches in a few chunks per worker, so the pool balances chunks that end
+            # early; small ones in one per worker (a chunk costs ~0.3 s of fixed overhead).
+            parts = workers * 3 if lo.shape[0] >= 3 * MIN_CHUNK * workers else workers
+            chunks = [(a, b) for a, b in zip(np.array_split(lo, parts),
+                                            np.array_split(hi, parts)) if a.shape[0]]
             results = pool.map(_work, chunks) if pool is not None else [_work(c) for c in
                                                                            chunks]
             verdict = np.concatenate([r[0] for r in results])
@@ -315,6 +319,24 @@ def document(cert: Certificate) -> dict[str, Any]:
                       for row, r in zip(cert.boxes[v], cert.reasons[v])]
                   for v in ("safe", "unsafe", "undecided")},
     }
+
+
+def write_certificate(target: Any, cert: Certificate) -> None:
+    """The certificate as compact JSON (one box per line; Python's float repr round-trips)."""
+    import json
+
+    from verify.io import atomic_path, json_ready
+
+    doc = json_ready(document(cert))
+    boxes = doc.pop("boxes")
+    head = json.dumps(doc, indent=1)[:-2]  # without the closing brace
+    lines = [head + ',\n "boxes": {']
+    for i, verdict in enumerate(("safe", "unsafe", "undecided")):
+        rows = ",\n".join(json.dumps(r, separators=(",", ":")) for r in boxes[verdict])
+        lines.append(f'  "{verdict}": [\n{rows}\n  ]' + ("," if i < 2 else ""))
+    lines.append(" }\n}\n")
+    with atomic_path(target) as tmp:
+        tmp.write_text("\n".join(lines))
 
 
 @dataclass

@@ -100,7 +100,7 @@ def write_outputs(cert: ct.Certificate, out: Path, summary: dict[str, Any]) -> d
     slices = certificate_slices(cert)
     crashes = slice_crashes(cert, slices)
     with staged() as stage:
-        write_json(stage.path(out / "certificate.json"), ct.document(cert))
+        ct.write_certificate(stage.path(out / "certificate.json"), cert)
         write_json(stage.path(out / "summary.json"), summary)
         plot_certificate_map(cert, stage.path(out / "map.png"), crashes, slices)
         plot_certify_progress([cert], stage.path(out / "progress.png"))
