@@ -154,6 +154,29 @@ def test_the_kernel_agrees_with_the_simulator_on_point_boxes() -> None:
     assert 0 < contact.sum() < 400
 
 
+def test_a_verdict_does_not_depend_on_the_batch() -> None:
+    """The checker re-proves boxes in other batches than the search made them in: a box's
+    verdict must depend on the box alone (branching, merging and retirement are per box)."""
+    rng = np.random.default_rng(21)
+    box = ct.certify_box(CASE, None)
+    width = (box.hi - box.lo) / 32
+    lo = box.lo + rng.uniform(0, 1, (240, 4)) * (box.hi - box.lo - width)
+    hi = lo + width
+    # Two boxes of a search whose verdicts once depended on each other: the second has two
+    # latched branches, and the first's branching merged them.
+    pair = np.array([[[60.0, 10.0, 67.9375, 0.3], [61.09375, 13.75, 69.796875, 0.35]],
+                     [[121.25, 85.0, 23.3125, 0.3], [122.34375, 88.75, 25.171875, 0.325]]])
+    lo, hi = np.concatenate([pair[:, 0], lo[2:]]), np.concatenate([pair[:, 1], hi[2:]])
+    model = ct.make_model("RSS")
+    together, _ = prove(CASE, model, lo, hi, box.lo, box.hi)
+    order = rng.permutation(240)
+    shuffled = np.empty_like(together)
+    for part in np.array_split(order, 7):
+        shuffled[part], _ = prove(CASE, model, lo[part], hi[part], box.lo, box.hi)
+    assert np.array_equal(together, shuffled)
+    assert 0 < (together == UNDECIDED).sum() < 240
+
+
 # --- certificates and the checker -------------------------------------------------------------
 
 

@@ -270,8 +270,13 @@ class _Run:
             maybe_hit, armed, quiet, since = (maybe_hit[index], armed[:, index], quiet[index],
                                                since[index])
             world = world.take(index)
-            # Merge the latched rows of each box into one (hull of their enclosures).
-            latched_rows = iv.as_bool_interval(cstate.latched).certainly_true & ~self.done
+            # Merge the latched rows of each box that branched now into one (hull of their
+            # enclosures); only those boxes, so that a box's verdict does not depend on the
+            # other boxes of its batch.
+            branched = np.zeros(self.n_boxes, dtype=bool)
+            branched[self.origin[rows]] = True
+            latched_rows = (iv.as_bool_interval(cstate.latched).certainly_true & ~self.done
+                            & branched[self.origin])
             order = np.flatnonzero(latched_rows)
             # Rows of a box whose first unsafe steps fall in the same block of latch_block
             # steps merge: fewer rows, wider ones.
