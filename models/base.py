@@ -186,6 +186,23 @@ class SafetyModel:
         """m, the model's own safe following distance at equal speeds (car-following, cut-out)."""
         raise NotImplementedError(f"{self.name} defines no following distance")
 
+    # -- certification (interval backend; see models/invariants.py) ---------------------------
+    def lateral_holds(self, lat_gap_high: Any) -> Any:
+        """Rows whose check's lateral condition holds at every lateral gap ≤ ``lat_gap_high``
+        (m); None: the model has no invariant."""
+        return None
+
+    def reacted_invariant(self, gap: Any, closing_speed: Any, decel_low: Any, dt: float,
+                          hold_left: Any) -> Any:
+        """Rows certainly in a forward-invariant set without contact (latched ego, one vehicle
+        ahead at constant speed, the lateral condition holding for good)."""
+        return None
+
+    def cruise_invariant(self, ego_speed: Any, leader_speed: Any, dt: float,
+                         hold_steps: int) -> Any:
+        """Rows of a not-yet-latched, cruising ego that enter that set when they latch."""
+        return None
+
     def brake(self, ops: Ops, decel: Value, demand: Value, freq: float) -> Value:
         """Next deceleration after the delay: jerk-limited build-up, capped, at most the demand.
 

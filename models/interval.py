@@ -85,6 +85,19 @@ def _product_widening(p: FloatArray, exact_zero: Any) -> FloatArray:
     return w
 
 
+def _hull4(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray
+           ) -> tuple[FloatArray, FloatArray]:
+    """Smallest and largest of four products or quotients; a nan (0·inf, 0/0 of a degenerate
+    factor) counts as 0, which the true set then contains."""
+    lo = np.minimum(np.minimum(a, b), np.minimum(c, d))
+    hi = np.maximum(np.maximum(a, b), np.maximum(c, d))
+    if np.isnan(lo).any() or np.isnan(hi).any():
+        p = np.stack([a, b, c, d])
+        p = np.where(np.isnan(p), 0.0, p)
+        lo, hi = p.min(axis=0), p.max(axis=0)
+    return lo, hi
+
+
 def _make(lo: FloatArray, hi: FloatArray) -> Interval:
     """An Interval of fresh, same-shaped bound arrays (no copy, no broadcast)."""
     out = object.__new__(Interval)
@@ -164,15 +177,7 @@ class Interval:
                              np.maximum(pb + _product_widening(pb, b == 0.0), -_MAX))
         o = as_interval(other)
         with np.errstate(invalid="ignore"):
-            a, b = self.lo * o.lo, self.lo * o.hi
-            c_, d = self.hi * o.lo, self.hi * o.hi
-            lo = np.minimum(np.minimum(a, b), np.minimum(c_, d))
-            hi = np.maximum(np.maximum(a, b), np.maximum(c_, d))
-            if np.isnan(lo).any() or np.isnan(hi).any():
-                # 0 * inf is nan; the true product set then contains 0 (degenerate factor 0).
-                p = np.stack([a, b, c_, d])
-                p = np.where(np.isnan(p), 0.0, p)
-                lo, hi = p.min(axis=0), p.max(axis=0)
+            lo, hi = _hull4(self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi)
         # A factor that is exactly the point 0 makes every product exactly 0.
         zero = ((self.lo == 0.0) & (self.hi == 0.0)) | ((o.lo == 0.0) & (o.hi == 0.0))
         return _make(np.minimum(lo - _product_widening(lo, zero), _MAX),
@@ -194,14 +199,8 @@ class Interval:
         safe_lo = np.where(spans_zero, 1.0, o.lo)
         safe_hi = np.where(spans_zero, 1.0, o.hi)
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-            a, b = self.lo / safe_lo, self.lo / safe_hi
-            c, d = self.hi / safe_lo, self.hi / safe_hi
-            q_lo = np.minimum(np.minimum(a, b), np.minimum(c, d))
-            q_hi = np.maximum(np.maximum(a, b), np.maximum(c, d))
-            if np.isnan(q_lo).any() or np.isnan(q_hi).any():
-                q = np.stack([a, b, c, d])
-                q = np.where(np.isnan(q), 0.0, q)
-                q_lo, q_hi = q.min(axis=0), q.max(axis=0)
+            q_lo, q_hi = _hull4(self.lo / safe_lo, self.lo / safe_hi, self.hi / safe_lo,
+                                self.hi / safe_hi)
         lo = np.where(spans_zero, _NEG_INF, _down(q_lo))
         hi = np.where(spans_zero, _POS_INF, _up(q_hi))
         return Interval(lo, hi)

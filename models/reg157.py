@@ -13,8 +13,12 @@ gap overlaps (TTC 0) or the ego closes with ``gap <= Δv · (Δv/12 + 0.45)``.  
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
 
 from models.base import Assessment, EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.invariants import in_invariant_set
 from models.ops import Ops
 from models.profile import Profile
 
@@ -63,3 +67,18 @@ class Reg157(SafetyModel):
             ops.logical_not(target.ego_ahead),
         )
         return Assessment(unsafe=unsafe, demand=p.max_decel)
+
+    # -- certification: models/invariants.py's set P, with ε = 0 --------------------------------
+    def lateral_holds(self, lat_gap_high: Any) -> Any:
+        return np.asarray(lat_gap_high) <= self.params.lateral_safe_dist
+
+    def reacted_invariant(self, gap: Any, closing_speed: Any, decel_low: Any, dt: float,
+                          hold_left: Any) -> Any:
+        """Lemma: a safe verdict means gap > 0 and, for w > 0, gap > w·(w/(2 b_max) + ρ + m)
+        (b_max its own braking); so gap − w·dt > φ_b(w) whenever ρ + m ≥ (2 + n(b))·dt.  No
+        cruise invariant: at the latch the whole delay is left, and ρ + m < (3 + n(0) + h)·dt."""
+        p = self.params
+        inside, ramp = in_invariant_set(self.reaction, gap, closing_speed, decel_low, dt,
+                                        hold_left, 0.0)
+        return inside & (p.reaction_time + p.ttc_margin >= (2.0 + ramp) * dt * (1 + 1e-9))
+

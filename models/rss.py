@@ -24,6 +24,7 @@ import numpy as np
 
 from models import interval as iv
 from models.base import GRAVITY, Assessment, EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.invariants import in_invariant_set
 from models.ops import INTERVAL as _INTERVAL_OPS
 from models.ops import NUMPY, Ops, Value
 from models.profile import DEFAULT, Profile
@@ -110,6 +111,19 @@ class RSS(SafetyModel):
         )
         return Assessment(unsafe=unsafe, demand=self.params.max_decel)
 
+    def lateral_holds(self, lat_gap_high: Any) -> Any:
+        # lat_gap < d_lat, and d_lat is smallest at zero lateral speed toward the ego.
+        d_lat_min = lateral_safe_distance(iv.Interval(0.0), self.params, ops=_INTERVAL_OPS).lo
+        return np.asarray(lat_gap_high) < d_lat_min
+
+    def reacted_invariant(self, gap: Any, closing_speed: Any, decel_low: Any, dt: float,
+                          hold_left: Any) -> Any:
+        return terminal_invariant(self.params, gap, closing_speed, decel_low, dt, hold_left)
+
+    def cruise_invariant(self, ego_speed: Any, leader_speed: Any, dt: float,
+                         hold_steps: int) -> Any:
+        return cruise_invariant(self.params, ego_speed, leader_speed, dt, hold_steps)
+
     def following_distance(self, speed: Value, profile: Profile = DEFAULT,
                            ops: Ops | None = None) -> Value:
         """m: default d_lon(v, v); jrc the reference's RSS_distance (leader braking during ρ)."""
@@ -135,58 +149,32 @@ def terminal_invariant(params: RSSParams, gap: Any, closing_speed: Any, decel_lo
                        dt: float, hold_left: Any = 0.0) -> Any:
     """Boxes certainly safe for ever from now on (interval backend; boolean array).
 
-    Preconditions, checked by the caller (:mod:`verify.certify`) for every point of the box:
-    one other vehicle, ahead, at a constant speed v_f ≥ 0; RSS's lateral condition holds at
-    every later sample; the ego has latched, holds its speed for at most ``hold_left`` more
-    steps (the rest of its reaction delay, deceleration state 0), and from then on each step
-    either brakes (unsafe verdict: deceleration min(b + j·dt, b_max) from the state b) or
-    holds its speed (safe verdict); the deceleration state is at least ``decel_low`` (it never
-    decreases after the delay).
+    The set P = {gap > φ_b(w) + ε} of :mod:`models.invariants` (the cases of the reaction
+    delay and of an unsafe verdict are proven there), with RSS's lemma for a safe verdict:
 
-    During the delay the closing speed is constant and the gap shrinks by at most
-    w⁺·dt·hold_left, so gap > w⁺·dt·hold_left + (the bound below) puts the state in P when the
-    delay ends, with no contact before.
+    Lemma.  If b_min ≤ β ≤ b_max (β = max_brake_front), 0 < ε ≤ a_acc ρ²/2 and
+    q(w) = c₂w² + c₁w + c₀ ≥ 0 for every w ≥ 0, with c₂ = 1/(2β) − 1/(2b_max),
+    c₁ = ρ − (2 + n(b))·dt, c₀ = a_acc ρ²/2 − ε, then a safe verdict (lateral condition true,
+    other vehicle ahead) implies gap − w·dt ≥ φ_b(w) + ε for w ≥ 0.
 
-    Claim.  Let w be the closing speed v_e − v_f, w⁺ = max(w, 0), b the deceleration state,
-    n(b) ≥ the number of braking steps before the deceleration reaches b_max (here
-    ⌊(b_max − b)/(j·dt)⌋ + 1), and
-
-        ψ_b(w) = n(b)·dt·w + w²/(2 b_max),      P = {gap ≥ w⁺·dt + ψ_b(w⁺) + ε}.
-
-    P is forward-invariant, and gap ≥ ε > 0 means no contact at any later sample.  It needs
-    b_min ≤ β ≤ b_max (β = max_brake_front), 0 < ε ≤ a_acc ρ²/2, and for every w ≥ 0
-    q(w) = c₂w² + c₁w + c₀ ≥ 0 with c₂ = 1/(2β) − 1/(2b_max), c₁ = ρ − (2 + n(b))·dt,
-    c₀ = a_acc ρ²/2 − ε; all checked below.
-
-    Proof, one step from a state in P:
-    - safe verdict (hold, w and b unchanged): gap ≥ d_lon ≥ v_e ρ + a_acc ρ²/2
-      + (v_e² − v_f²)/(2β) (as b_min ≤ β), and for w ≥ 0, v_e ≥ w and v_e² − v_f² ≥ w²; so
-      gap − w·dt ≥ w·dt + ψ_b(w) + ε + q(w) ≥ w·dt + ψ_b(w) + ε.  For w < 0 the gap grows.
-    - unsafe verdict, braking at a ≥ b' = min(b + j·dt, b_max), w' = w − a·dt ≥ 0 and
-      gap' = gap − w·dt + a·dt²/2: if n(b) ≥ 1 then n(b') ≤ n(b) − 1 and the new bound
-      w'·dt + ψ_b'(w') ≤ n(b)·dt·w' + w'²/(2b_max) ≤ ψ_b(w) ≤ gap'; if n(b) = 0 then
-      a = b_max and w'·dt + w'²/(2b_max) = w²/(2b_max) − b_max·dt²/2 ≤ gap'.
-    - the closing speed reaches 0 within the step (or the ego stops): gap' ≥ gap − w²/(2a),
-      and w²/(2a) ≤ w·dt/2 when n(b) ≥ 1 (w < a·dt), = ψ_b(w) when n(b) = 0; so gap' ≥ ε.
+    Proof: safe means gap ≥ d_lon ≥ v_e ρ + a_acc ρ²/2 + (v_e² − v_f²)/(2β) (as b_min ≤ β);
+    for w ≥ 0, v_e ≥ w and v_e² − v_f² ≥ w², so gap − w·dt ≥ w·dt·(1 + n(b)) + w²/(2b_max)
+    + ε + q(w).  For w < 0 the gap grows and gap ≥ d_lon ≥ a_acc ρ²/2 ≥ ε.
     """
     p = params
     beta, b_max = p.max_brake_front, p.max_decel
     eps = TERMINAL_MARGIN
-    b_low = np.asarray(iv.as_interval(decel_low).lo, dtype=np.float64)
+    reaction = ReactionParams(p.response_time, 0.0, p.brake_jerk, p.max_decel)
+    inside, ramp = in_invariant_set(reaction, gap, closing_speed, decel_low, dt, hold_left, eps)
     if not (p.min_brake_rear <= beta <= b_max and 0 < eps <= p.max_accel * p.response_time ** 2
             / 2 and np.isfinite(p.brake_jerk) and p.brake_jerk > 0):
-        return np.zeros(np.shape(b_low), dtype=bool)
-    ramp = np.floor(np.maximum(b_max - b_low, 0.0) / (p.brake_jerk * dt)) + 1.0
+        return np.zeros(np.shape(inside), dtype=bool)
     # q(w) ≥ 0 on w ≥ 0, with a relative margin for the rounding of these coefficients.
     c2 = 1 / (2 * beta) - 1 / (2 * b_max)
     c1 = p.response_time - (2.0 + ramp) * dt
     c0 = p.max_accel * p.response_time ** 2 / 2 - eps
     holds = (c1 >= 1e-9) | (c1 * c1 <= 4 * c0 * c2 * (1 - 1e-6))
-    w = iv.maximum(closing_speed, 0.0)
-    phi = w * iv.Interval(dt * (1.0 + ramp + hold_left)) + w.square() / (2 * b_max) + eps
-    return holds & (iv.as_interval(gap).lo > phi.hi)
-
-
+    return holds & inside
 
 
 def cruise_invariant(params: RSSParams, ego_speed: Any, leader_speed: Any, dt: float,
@@ -195,7 +183,8 @@ def cruise_invariant(params: RSSParams, ego_speed: Any, leader_speed: Any, dt: f
 
     Preconditions, checked by the caller for every point: the ego has had no unsafe verdict
     yet and cruises at constant speed v_e until its first one; one other vehicle ahead at a
-    constant speed v_f ≥ 0; RSS's lateral condition holds at every later sample.
+    constant speed v_f ≥ 0; RSS's lateral condition has held since the previous sample and
+    holds at every later one (so the step before the first unsafe verdict was safe with it).
 
     Then every safe verdict means gap ≥ d_lon(v_e, v_f) > 0 (no contact while cruising), and
     at the first unsafe step the previous step was safe, so the gap is at least

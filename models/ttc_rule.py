@@ -9,8 +9,13 @@ multiplied out (``gap < TTC_thr · Δv``), so it runs under all three arithmetic
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
+import numpy as np
+
+from models import interval as iv
 from models.base import GRAVITY, Assessment, EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.invariants import in_invariant_set, ramp_steps
 from models.ops import Ops
 from models.profile import Profile
 
@@ -51,3 +56,33 @@ class TTCRule(SafetyModel):
         unsafe = ops.logical_and(ops.logical_and(near, below),
                                  ops.logical_not(target.ego_ahead))
         return Assessment(unsafe=unsafe, demand=p.max_decel)
+
+    # -- certification: models/invariants.py's set P, with ε = 0 --------------------------------
+    def lateral_holds(self, lat_gap_high: Any) -> Any:
+        return np.asarray(lat_gap_high) <= self.params.lateral_margin
+
+    def reacted_invariant(self, gap: Any, closing_speed: Any, decel_low: Any, dt: float,
+                          hold_left: Any) -> Any:
+        """Lemma: a safe verdict means gap > 0 and, for w > 0, gap ≥ T·w; so gap − w·dt >
+        φ_b(w) when T > (2 + n(b))·dt + w/(2 b_max), i.e. w < 2 b_max (T − (2 + n(b))·dt).
+        The closing speed never grows after the reaction (hold or brake, leader constant), so
+        the bound on w⁺ now holds at every later step."""
+        inside, ramp = in_invariant_set(self.reaction, gap, closing_speed, decel_low, dt,
+                                        hold_left, 0.0)
+        return inside & self._closing_bounded(closing_speed, ramp, dt, 0.0)
+
+    def cruise_invariant(self, ego_speed: Any, leader_speed: Any, dt: float,
+                         hold_steps: int) -> Any:
+        """A cruising ego safe at the step before its first unsafe verdict had gap ≥ T·w (or
+        gap > 0 and w ≤ 0), so at the latch gap ≥ (T − dt)·w > φ₀(w) with the whole delay
+        left when w < 2 b_max (T − (2 + n(0) + h)·dt); while it cruises, safe means gap > 0."""
+        closing = iv.as_interval(ego_speed) - leader_speed
+        ramp = ramp_steps(self.reaction, np.zeros(closing.shape), dt)
+        return self._closing_bounded(closing, ramp, dt, float(hold_steps))
+
+    def _closing_bounded(self, closing_speed: Any, ramp: np.ndarray, dt: float,
+                         hold: float) -> Any:
+        r = self.reaction
+        limit = 2 * r.max_decel * (self.params.ttc_threshold - (2.0 + ramp + hold) * dt)
+        return iv.maximum(closing_speed, 0.0).hi < limit * (1 - 1e-9)
+

@@ -121,12 +121,19 @@ def test_boxes_of_each_proof_argument_hold_numerically(rss_certificate: ct.Certi
 
 
 def test_other_models_certify_soundly() -> None:
-    for name in ("FSM", "TTC_rule", "RBA"):
+    rng = np.random.default_rng(4)
+    for name in ("FSM", "TTC_rule", "Reg157", "RBA"):
         cert = ct.certify(CASE, name, time_limit=2.5, workers=1)
         assert cert.volume("safe") + cert.volume("unsafe") > 0.05, name
-        assert "receding" in {REASONS[r] for r in cert.reasons["safe"]}
+        reasons = {REASONS[r] for r in cert.reasons["safe"]}
+        assert "receding" in reasons
         spot = ct.spot_check(cert, 60_000, seed=2)
         assert spot["sound"], (name, spot)
+        if name == "TTC_rule":  # its invariants, checked apart at 20,000 points
+            assert "invariant" in reasons
+            rows = cert.boxes["safe"][cert.reasons["safe"] == REASONS.index("invariant")]
+            pts = ct.sample_in(rows, 20_000, rng, faces=0.5)
+            assert not ct.simulate_points(CASE, ct.make_model(name), pts, cert.settings).any()
 
 
 def test_bisection_covers_the_parent_exactly() -> None:

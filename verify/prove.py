@@ -17,10 +17,12 @@ Exits for SAFE (each proves "no contact at any later sample" for every point):
   accelerate again: it has latched (the reaction's accelerations are −brake, −hold or 0, with
   a demand ≥ 0, tested for every model), or its speed error to the plan is ≥ 0 (tracking then
   never accelerates, see :mod:`models.controller`).  The gap can then never shrink.
-- ``invariant``: a model's own forward-invariant set (:func:`models.rss.terminal_invariant`
-  for RSS, with its proof).  The other models have none yet: FSM's braking target can drop at
-  once, the TTC rules and R157 models hold on a TTC verdict that does not bound the gap from
-  below at high closing speed, and IDM is a feedback law.
+- ``invariant``: the forward-invariant set of the common reaction (:mod:`models.invariants`)
+  with the model's own lemma that a safe verdict keeps it (RSS, TTC_rule, Reg157, next to
+  their equations), for a reacted ego, or for a cruising one that enters it when it reacts
+  (RSS, TTC_rule).  The other models have none: FSM's braking target can drop at once, the CC
+  human driver's and RBA's checks do not bound the gap from below where braking is needed, and
+  IDM is a feedback law.
 
 The crossing certificate for UNSAFE: once the other vehicle is certainly overlapping laterally
 and certainly not past the ego (gap > −(L_ego + L_other)), and it stays certainly overlapping,
@@ -53,7 +55,6 @@ from models.base import SafetyModel
 from models.controller import Controller
 from models.ops import INTERVAL
 from models.profile import DEFAULT
-from models.rss import RSS, cruise_invariant, lateral_safe_distance, terminal_invariant
 
 UNDECIDED, SAFE, UNSAFE = 0, 1, 2
 VERDICTS = {SAFE: "safe", UNSAFE: "unsafe", UNDECIDED: "undecided"}
@@ -144,8 +145,9 @@ class _Run:
         self.has = np.zeros((n, 3), dtype=bool)  # per box: a branch ended UNDECIDED/SAFE/UNSAFE
         self.reason = np.zeros(n, dtype=np.int8)
         self.direct = model.direct
-        self.rss = (model.params if isinstance(model, RSS) and model.reaction.hold_decel == 0
-                    else None)
+        # The invariants of models/invariants.py: common reaction, holding at deceleration 0.
+        self.invariants = (not model.direct and model.reaction.hold_decel == 0
+                           and model.lateral_holds(np.zeros(1)) is not None)
 
     def _end(self, rows: np.ndarray, outcome: int, why: str) -> None:
         boxes = self.origin[rows]
@@ -317,29 +319,34 @@ class _Run:
             receding &= (iv.as_interval(tgt.gap).lo > 0.0) & (
                 speed.hi <= iv.as_interval(tgt.speed).lo)
         none = np.zeros_like(receding)
-        if self.rss is None or len(targets) != 1:
+        if not self.invariants or len(targets) != 1:
             return receding, none
         tgt = targets[0]
         other = world.others[0]
-        # RSS's lateral condition lat_gap < d_lat holds at every later sample: the lateral gap
-        # never grows again (ego in its lane) and is already below d_lat at zero lateral speed,
-        # the smallest d_lat (it grows with the lateral speed toward the ego).
-        d_lat_min = lateral_safe_distance(iv.Interval(0.0), self.rss, ops=ops).lo
+        # The model's lateral condition holds at every later sample: the lateral gap never
+        # grows again (ego in its lane) and already satisfies it.
         settled = (np.asarray(other.lateral_monotone and not world.escape_lanes)
-                   & (iv.as_interval(tgt.lat_gap).hi < d_lat_min))
+                   & self.model.lateral_holds(iv.as_interval(tgt.lat_gap).hi))
+        ahead = settled & (iv.as_interval(tgt.speed).lo >= 0.0)
         # Steps of reaction delay left at most (the delay holds the speed, deceleration 0).
         hold_left = np.maximum(iv.as_interval(cstate.clock).hi + hold_steps - k, 0.0)
-        pre = settled & latched & (iv.as_interval(tgt.speed).lo >= 0.0)
         closing = speed - tgt.speed
-        inv = pre & terminal_invariant(self.rss, tgt.gap, closing,
-                                       iv.as_interval(cstate.decel).lo, self.dt,
-                                       np.where(latched, hold_left, 0.0))
+        inv = ahead & latched & self.model.reacted_invariant(
+            tgt.gap, closing, iv.as_interval(cstate.decel).lo, self.dt,
+            np.where(latched, hold_left, 0.0))
         cruising = (iv.as_bool_interval(cstate.latched).certainly_false
                     & (iv.as_interval(state.speed_error).lo == 0.0)
                     & (iv.as_interval(state.speed_error).hi == 0.0))
-        if cruising.any():
-            inv |= settled & cruising & (iv.as_interval(tgt.speed).lo >= 0.0) & cruise_invariant(
-                self.rss, speed, tgt.speed, self.dt, hold_steps)
+        if cruising.any() and k > 0:
+            # The cruise argument uses the verdict of the step before the first unsafe one,
+            # which may be this one: the lateral condition must already have held at k − 1.
+            side = (world.ego_shape.width + other.shape.width) / 2
+            before = iv.absolute(other.lateral(ops, t - self.dt)) - side
+            was_settled = np.asarray(other.lateral_monotone and not world.escape_lanes) \
+                & self.model.lateral_holds(iv.as_interval(before).hi)
+            enters = self.model.cruise_invariant(speed, tgt.speed, self.dt, hold_steps)
+            if enters is not None:
+                inv |= ahead & was_settled & cruising & enters
         return receding, inv
 
     def _take(self, world: Any, state: Any, cstate: Any, index: np.ndarray

@@ -1,0 +1,57 @@
+"""Forward-invariant sets of the common reaction logic, for certification (interval backend).
+
+After its first unsafe verdict and the reaction delay, a model with the common reaction
+(:mod:`models.controller`, hold deceleration 0, demand = its maximum deceleration b_max) does one
+of two things per step: an unsafe verdict brakes at min(b + j·dt, b_max) from the deceleration
+state b (which never decreases), a safe verdict holds the speed.  With one other vehicle ahead at
+a constant speed v_f ≥ 0, closing speed w = v_e − v_f, w⁺ = max(w, 0), and n(b) ≥ the braking
+steps before the deceleration reaches b_max (⌊(b_max − b)/(j·dt)⌋ + 1; 1 for j = inf):
+
+    φ_b(w) = w⁺·dt·(1 + n(b) + h) + (w⁺)²/(2 b_max)
+
+(h: reaction-delay steps still left, during which the speed is held).  The set
+P = {gap > φ_b(w) + ε} is forward-invariant if the model's safe verdict — its lateral
+condition holding for good — implies gap − w·dt > φ_b(w) + ε for w > 0 and gap > ε for w ≤ 0
+(the model's lemma, next to its equations), and gap > ε > 0 … ≥ 0 means no contact at any later
+sample.  The other cases need no model:
+- during the delay (h > 0) the speed is held and the gap shrinks by w⁺·dt a step;
+- unsafe, braking at a ≥ b' = min(b + j·dt, b_max), w' = w − a·dt ≥ 0: gap' = gap − w·dt
+  + a·dt²/2, and if n(b) ≥ 1 then n(b') ≤ n(b) − 1 and w'·dt + φ_b'(w') ≤ n(b)·dt·w' +
+  w'²/(2b_max) ≤ gap' − ε; if n(b) = 0 then a = b_max and w'·dt + w'²/(2b_max) =
+  w²/(2b_max) − b_max·dt²/2 < gap' − ε;
+- the closing speed reaches 0 within the step (or the ego stops): gap' ≥ gap − w²/(2a) > ε, as
+  w²/(2a) ≤ w·dt/2 when n(b) ≥ 1 (w < a·dt) and = w²/(2b_max) when n(b) = 0.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from models import interval as iv
+from models.base import ReactionParams
+
+
+def ramp_steps(reaction: ReactionParams, decel_low: Any, dt: float) -> np.ndarray:
+    """n(b): an upper bound on the braking steps before full braking, per row."""
+    b_low = np.asarray(iv.as_interval(decel_low).lo, dtype=np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        steps = np.maximum(reaction.max_decel - b_low, 0.0) / (reaction.brake_jerk * dt)
+    return np.floor(np.nan_to_num(steps, nan=0.0)) + 1.0
+
+
+def braking_bound(reaction: ReactionParams, closing_speed: Any, ramp: np.ndarray, dt: float,
+                  hold_left: Any = 0.0) -> iv.Interval:
+    """φ_b(w) of the module docstring, as an interval (its upper bound is the one used)."""
+    w = iv.maximum(closing_speed, 0.0)
+    return (w * iv.Interval(dt * (1.0 + ramp + hold_left))
+            + w.square() / (2 * reaction.max_decel))
+
+
+def in_invariant_set(reaction: ReactionParams, gap: Any, closing_speed: Any, decel_low: Any,
+                     dt: float, hold_left: Any, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rows certainly in P (gap > φ_b(w) + margin), and n(b) per row (for the model's lemma)."""
+    ramp = ramp_steps(reaction, decel_low, dt)
+    phi = braking_bound(reaction, closing_speed, ramp, dt, hold_left) + margin
+    return iv.as_interval(gap).lo > phi.hi, ramp
