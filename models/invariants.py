@@ -15,12 +15,14 @@ condition holding for good — implies gap − w·dt > φ_b(w) + ε for w > 0 an
 (the model's lemma, next to its equations), and gap > ε > 0 … ≥ 0 means no contact at any later
 sample.  The other cases need no model:
 - during the delay (h > 0) the speed is held and the gap shrinks by w⁺·dt a step;
-- unsafe, braking at a ≥ b' = min(b + j·dt, b_max), w' = w − a·dt ≥ 0: gap' = gap − w·dt
-  + a·dt²/2, and if n(b) ≥ 1 then n(b') ≤ n(b) − 1 and w'·dt + φ_b'(w') ≤ n(b)·dt·w' +
-  w'²/(2b_max) ≤ gap' − ε; if n(b) = 0 then a = b_max and w'·dt + w'²/(2b_max) =
-  w²/(2b_max) − b_max·dt²/2 < gap' − ε;
+- unsafe (h = 0), braking at a ≥ b' = min(b + j·dt, b_max), w' = w − a·dt ≥ 0:
+  gap' = gap − w·dt + a·dt²/2 > n(b)·dt·w + w²/(2b_max) + ε + a·dt²/2.  If b' < b_max, then
+  n(b') ≤ n(b) − 1 and φ_b'(w') = (1 + n(b'))·dt·w' + w'²/(2b_max) ≤ n(b)·dt·w + w²/(2b_max).
+  If b' = b_max (a = b_max, n(b') = 1 ≤ n(b)), then φ_b'(w') = 2·dt·(w − b_max·dt)
+  + (w − b_max·dt)²/(2b_max) = w²/(2b_max) + w·dt − 1.5·b_max·dt² ≤ n(b)·dt·w + w²/(2b_max).
+  Either way gap' > φ_b'(w') + ε;
 - the closing speed reaches 0 within the step (or the ego stops): gap' ≥ gap − w²/(2a) > ε, as
-  w²/(2a) ≤ w·dt/2 when n(b) ≥ 1 (w < a·dt) and = w²/(2b_max) when n(b) = 0.
+  w²/(2a) < w·dt/2 < φ_b(w) (w < a·dt).
 """
 
 from __future__ import annotations
@@ -38,15 +40,16 @@ def ramp_steps(reaction: ReactionParams, decel_low: Any, dt: float) -> np.ndarra
     b_low = np.asarray(iv.as_interval(decel_low).lo, dtype=np.float64)
     with np.errstate(invalid="ignore", divide="ignore"):
         steps = np.maximum(reaction.max_decel - b_low, 0.0) / (reaction.brake_jerk * dt)
-    return np.floor(np.nan_to_num(steps, nan=0.0)) + 1.0
+    # Nudged up before the floor: a quotient rounded down onto an integer must not undercount.
+    return np.floor(np.nan_to_num(steps, nan=0.0) * (1 + 1e-9)) + 1.0
 
 
 def braking_bound(reaction: ReactionParams, closing_speed: Any, ramp: np.ndarray, dt: float,
                   hold_left: Any = 0.0) -> iv.Interval:
     """φ_b(w) of the module docstring, as an interval (its upper bound is the one used)."""
     w = iv.maximum(closing_speed, 0.0)
-    return (w * iv.Interval(dt * (1.0 + ramp + hold_left))
-            + w.square() / (2 * reaction.max_decel))
+    steps = iv.Interval(1.0 + ramp + np.asarray(hold_left, dtype=np.float64))  # integers
+    return w * (steps * dt) + w.square() / (2 * reaction.max_decel)
 
 
 def in_invariant_set(reaction: ReactionParams, gap: Any, closing_speed: Any, decel_low: Any,

@@ -159,7 +159,7 @@ def terminal_invariant(params: RSSParams, gap: Any, closing_speed: Any, decel_lo
 
     Proof: safe means gap ≥ d_lon ≥ v_e ρ + a_acc ρ²/2 + (v_e² − v_f²)/(2β) (as b_min ≤ β);
     for w ≥ 0, v_e ≥ w and v_e² − v_f² ≥ w², so gap − w·dt ≥ w·dt·(1 + n(b)) + w²/(2b_max)
-    + ε + q(w).  For w < 0 the gap grows and gap ≥ d_lon ≥ a_acc ρ²/2 ≥ ε.
+    + ε + q(w).  For w < 0 the gap grows, and it was > ε already (the state is in P).
     """
     p = params
     beta, b_max = p.max_brake_front, p.max_decel

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cases import CASES
+from cases import CASES, InputError
 from models import interval as iv
 from verify import certify as ct
 from verify.cli import main
@@ -233,6 +233,32 @@ def test_checker_rejects_a_changed_model_parameter_and_version(small_doc: dict) 
     doc = copy.deepcopy(small_doc)
     doc["version"] = "0.0.0"
     assert any("version" in p for p in ct.check(doc).problems)
+
+
+@pytest.mark.parametrize("field, value, culprit", [
+    ("latch_block", 0, "latch_block"),  # would merge branches across boxes
+    ("latch_block", 0.5, "latch_block"),
+    ("freq", 1e-3, "freq"),
+])
+def test_checker_refuses_settings_that_prove_nothing(small_doc: dict, field: str, value: float,
+                                                     culprit: str) -> None:
+    doc = copy.deepcopy(small_doc)
+    doc["settings"][field] = value
+    with pytest.raises(InputError, match=culprit):
+        ct.check(doc)
+
+
+def test_checker_refuses_boxes_outside_the_case(small_doc: dict) -> None:
+    """Outside the parameter space (negative speeds) the monotone closed forms prove nothing:
+    a reviewer's box there came out SAFE although half its points collide."""
+    doc = copy.deepcopy(small_doc)
+    doc["root"]["lo"][0] = -40.0
+    with pytest.raises(InputError, match="outside the case's bounds"):
+        ct.check(doc)
+    doc = copy.deepcopy(small_doc)
+    doc["steps"] = 100
+    with pytest.raises(InputError, match="steps"):
+        ct.check(doc)
 
 
 def test_certify_and_check_at_the_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]

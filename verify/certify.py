@@ -392,11 +392,21 @@ def parse(doc: Any) -> tuple[Case, SafetyModel, Box, ProofSettings, dict[str, np
         lo = np.array(root["lo"], dtype=np.float64)
         hi = np.array(root["hi"], dtype=np.float64)
         raw = _expect(doc, "settings", dict)
-        settings = ProofSettings(**raw)
+        settings = ProofSettings(**raw)  # validates every setting
     except (KeyError, TypeError, ValueError) as err:
         raise InputError(f"certificate: root/settings: {err}") from None
     if lo.shape != (len(names),) or hi.shape != lo.shape or not np.all(lo <= hi):
         raise InputError("certificate: root box malformed")
+    for i, p in enumerate(case.space.parameters):
+        # Outside the case's space the monotone closed forms (speeds ≥ 0, …) prove nothing.
+        if not (p.low <= lo[i] and hi[i] <= p.high):
+            raise InputError(f"certificate: root box {p.name}={lo[i]!r}:{hi[i]!r} is outside "
+                             f"the case's bounds [{p.low:g}, {p.high:g}] {p.unit}")
+    for key, want in (("freq", settings.freq), ("steps", settings.n_steps),
+                      ("dt", 1.0 / settings.freq)):
+        if doc.get(key) != want:
+            raise InputError(f"certificate: {key} {doc.get(key)!r} disagrees with the proof "
+                             f"settings ({want!r})")
     boxes_doc = _expect(doc, "boxes", dict)
     boxes: dict[str, np.ndarray] = {}
     for verdict in ("safe", "unsafe", "undecided"):

@@ -90,6 +90,16 @@ class ProofSettings:
     """Latched branches whose first unsafe steps fall in one block of this many steps are
     merged into one (their hull); 1 keeps every latch step apart (exact reaction timing)."""
 
+    def __post_init__(self) -> None:
+        if not (isinstance(self.freq, (int, float)) and 10.0 <= self.freq <= 1000.0):
+            raise ValueError(f"freq {self.freq!r}: expected 10 to 1000 Hz (dt 0.001 to 0.1 s)")
+        if not (isinstance(self.n_steps, int) and self.n_steps >= 1):
+            raise ValueError(f"n_steps {self.n_steps!r}: expected a positive integer")
+        if not (isinstance(self.latch_block, int) and self.latch_block >= 1):
+            raise ValueError(f"latch_block {self.latch_block!r}: expected an integer ≥ 1")
+        if not (isinstance(self.fork, bool) and isinstance(self.fork_width, (int, float))):
+            raise ValueError("fork must be a boolean and fork_width a number")
+
 
 def si_box(case: Case, lo: np.ndarray, hi: np.ndarray) -> dict[str, iv.Interval]:
     """Display-unit boxes → SI intervals that contain every converted point (a km/h division
@@ -183,9 +193,12 @@ class _Run:
             possible = np.zeros_like(hit)
             speed_hi = iv.as_interval(ego.speed).hi
             for i, tgt in enumerate(targets):
-                c = iv.as_bool_interval(iv.maximum(tgt.lon_sep, tgt.lat_gap) < 0.0)
-                hit |= c.certainly_true
-                possible |= c.can_true
+                sep = iv.maximum(tgt.lon_sep, tgt.lat_gap)
+                c = iv.as_bool_interval(sep < 0.0)
+                # A NaN bound compares false both ways: count it as possible contact.
+                unknown = np.isnan(sep.lo) | np.isnan(sep.hi)
+                hit |= c.certainly_true & ~unknown
+                possible |= c.can_true | unknown
                 gap = iv.as_interval(tgt.gap)
                 overlap = iv.as_interval(tgt.lat_gap).hi < 0.0
                 slow = self.dt * np.maximum(speed_hi, iv.as_interval(tgt.speed).hi) \
@@ -283,11 +296,11 @@ class _Run:
             # Rows of a box whose first unsafe steps fall in the same block of latch_block
             # steps merge: fewer rows, wider ones.
             block = np.floor(iv.as_interval(cstate.clock).lo[order] / self.settings.latch_block)
-            key = self.origin[order] * (n_steps + 2.0) + block
-            order = order[np.argsort(key, kind="stable")]
-            key = np.sort(key, kind="stable")
+            boxes_of = self.origin[order]
+            by = np.lexsort((block, boxes_of))  # by box, then by block: never across boxes
+            order, boxes_of, block = order[by], boxes_of[by], block[by]
             first = np.ones(order.shape[0], dtype=bool)
-            first[1:] = key[1:] != key[:-1]
+            first[1:] = (boxes_of[1:] != boxes_of[:-1]) | (block[1:] != block[:-1])
             if first.all():
                 continue
             starts = np.flatnonzero(first)
@@ -344,9 +357,18 @@ class _Run:
             before = iv.absolute(other.lateral(ops, t - self.dt)) - side
             was_settled = np.asarray(other.lateral_monotone and not world.escape_lanes) \
                 & self.model.lateral_holds(iv.as_interval(before).hi)
+            # ... and the ego was not ahead then (a safe verdict with the ego ahead bounds no
+            # gap): cruising, the gap at k − 1 is gap_k + w·dt > −half (the other's centre
+            # ahead).  Later, the ego cannot get ahead unlatched: with w⁺·dt < half the gap
+            # passes through (−half, 0], where the verdict is unsafe, before it could.
+            closing_now = iv.as_interval(closing)
+            half = (world.ego_shape.length + other.shape.length) / 2
+            was_ahead = ((iv.as_interval(tgt.gap).lo + np.minimum(closing_now.lo, 0.0)
+                          * self.dt > -half)
+                         & (np.maximum(closing_now.hi, 0.0) * self.dt < half))
             enters = self.model.cruise_invariant(speed, tgt.speed, self.dt, hold_steps)
             if enters is not None:
-                inv |= ahead & was_settled & cruising & enters
+                inv |= ahead & was_settled & was_ahead & cruising & enters
         return receding, inv
 
     def _take(self, world: Any, state: Any, cstate: Any, index: np.ndarray
