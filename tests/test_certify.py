@@ -285,7 +285,7 @@ def test_certify_and_check_at_the_cli(tmp_path: Path, capsys: pytest.CaptureFixt
 
 @pytest.mark.parametrize("argv, culprit", [
     (["certify", "cut_in", "--model", "RSS", "--time-limit", "-1"], "--time-limit"),
-    (["certify", "cut_in", "--model", "IDM"], "IDM"),
+    (["certify", "cut_in", "--model", "MPC"], "MPC"),
     (["certify", "cut_in", "--model", "nope"], "nope"),
     (["certify", "cut_in", "--model", "RSS", "--box", "v_ego=10:500"], "v_ego"),
     (["check-certificate", "/nonexistent/cert.json"], "no such file"),

@@ -70,7 +70,7 @@ def cmd_bench_certify(args: argparse.Namespace) -> int:
         if m not in MODELS:
             raise InputError(f"--models: unknown model {m!r}")
         if MODELS[m]().direct and m != "IDM":
-            raise InputError(f"--models: {m} has no common reaction logic to certify")
+            raise InputError(f"--models: {m}'s planner cannot run under interval arithmetic")
     checkpoints = _checkpoints(args.seconds)
     box = box_arg(args.box, case)
     out = _out_path(args.out, "--out") if args.out else None

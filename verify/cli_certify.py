@@ -21,7 +21,7 @@ from verify.io import check_writable, json_ready, staged, write_json
 def add_parsers(sub: Any) -> None:
     ce = sub.add_parser("certify", help="prove regions of a box collision-free or colliding")
     ce.add_argument("case", help="a case (cutin list)")
-    ce.add_argument("--model", required=True, help="a model with the common reaction logic")
+    ce.add_argument("--model", required=True, help="a rule-based model (IDM too; not the MPC)")
     ce.add_argument("--box", help="a named box of the case or NAME=LOW:HIGH,... (the others: "
                                   "the case's 'certify' box, else its first)")
     ce.add_argument("--time-limit", type=float, default=120.0,
@@ -115,9 +115,9 @@ def cmd_certify(args: argparse.Namespace) -> int:
     case = api.get_case(args.case)
     _freq(args.dt)
     model = ct.make_model(args.model)
-    if model.direct:
-        raise InputError(f"--model {args.model}: certification covers the models with the "
-                         "common reaction logic (not IDM or the MPC)")
+    if model.direct and args.model != "IDM":
+        raise InputError(f"--model {args.model}: its planner cannot run under interval "
+                         "arithmetic; certification covers the rule-based models")
     ct.check_settings(args.time_limit, args.min_width, args.workers)
     box = box_arg(args.box, case)
     ct.certify_box(case, box)  # a bad range fails here, before any folder is made
