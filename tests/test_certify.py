@@ -153,7 +153,7 @@ def test_the_kernel_agrees_with_the_simulator_on_point_boxes() -> None:
     rng = np.random.default_rng(5)
     box = ct.certify_box(CASE, None)
     pts = box.lo + rng.uniform(0, 1, (400, 4)) * (box.hi - box.lo)
-    verdict, _ = prove(CASE, ct.make_model("RSS"), pts, pts, box.lo, box.hi)
+    verdict, _ = prove(CASE, ct.make_model("RSS"), pts, pts)
     contact = ct.simulate_points(CASE, ct.make_model("RSS"), pts, ct.settings_for(CASE))
     decided = verdict != UNDECIDED
     assert decided.mean() > 0.97
@@ -175,11 +175,11 @@ def test_a_verdict_does_not_depend_on_the_batch() -> None:
                      [[121.25, 85.0, 23.3125, 0.3], [122.34375, 88.75, 25.171875, 0.325]]])
     lo, hi = np.concatenate([pair[:, 0], lo[2:]]), np.concatenate([pair[:, 1], hi[2:]])
     model = ct.make_model("RSS")
-    together, _ = prove(CASE, model, lo, hi, box.lo, box.hi)
+    together, _ = prove(CASE, model, lo, hi)
     order = rng.permutation(240)
     shuffled = np.empty_like(together)
     for part in np.array_split(order, 7):
-        shuffled[part], _ = prove(CASE, model, lo[part], hi[part], box.lo, box.hi)
+        shuffled[part], _ = prove(CASE, model, lo[part], hi[part])
     assert np.array_equal(together, shuffled)
     assert 0 < (together == UNDECIDED).sum() < 240
 

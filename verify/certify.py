@@ -135,16 +135,15 @@ _WORKER: dict[str, Any] = {}
 
 
 def _init_worker(case_name: str, model_name: str, params: dict[str, Any],
-                 root_lo: np.ndarray, root_hi: np.ndarray, settings: ProofSettings) -> None:
+                 settings: ProofSettings) -> None:
     _WORKER.update(case=CASES[case_name], model=make_model(model_name, params),
-                   root_lo=root_lo, root_hi=root_hi, settings=settings)
+                   settings=settings)
 
 
 def _work(chunk: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     w = _WORKER
     with np.errstate(all="ignore"):
-        return prove(w["case"], w["model"], chunk[0], chunk[1], w["root_lo"], w["root_hi"],
-                     w["settings"])
+        return prove(w["case"], w["model"], chunk[0], chunk[1], w["settings"])
 
 
 def _split(lo: np.ndarray, hi: np.ndarray, span: np.ndarray, weight: np.ndarray
@@ -209,14 +208,15 @@ def certify(
                        {}, {}, 0.0, 0, min_width=min_width, version=package_version())
     rate = 0.0
     evaluations = 0
+    volume = {SAFE: 0.0, UNSAFE: 0.0}
+    count = {SAFE: 0, UNSAFE: 0, UNDECIDED: 0}
     pool = None
     if workers > 1:
         ctx = multiprocessing.get_context("fork")
         pool = ctx.Pool(workers, initializer=_init_worker,
-                        initargs=(case.name, model.name, params or {}, root.lo, root.hi,
-                                  settings))
+                        initargs=(case.name, model.name, params or {}, settings))
     else:
-        _init_worker(case.name, model.name, params or {}, root.lo, root.hi, settings)
+        _init_worker(case.name, model.name, params or {}, settings)
     try:
         while pending_lo.shape[0]:
             elapsed = time.perf_counter() - t0
@@ -258,11 +258,14 @@ def certify(
                 pending_lo = np.concatenate([pending_lo, a, c])
                 pending_hi = np.concatenate([pending_hi, b, d])
                 pending_axis = np.concatenate([pending_axis, cut, cut])
-            _fill(cert, done, why, pending_lo, pending_hi, time.perf_counter() - t0,
-                  evaluations)
-            cert.history.append((cert.seconds, cert.volume("safe"), cert.volume("unsafe"),
-                                 cert.count("safe"), cert.count("unsafe"),
-                                 cert.count("undecided")))
+            # Running totals for the progress (the box lists are joined once, at the end).
+            for v in (SAFE, UNSAFE):
+                volume[v] += float(box_volumes(done[v][-1], root).sum())
+                count[v] += done[v][-1].shape[0]
+            count[UNDECIDED] += int(small.sum())
+            cert.seconds, cert.evaluations = time.perf_counter() - t0, evaluations
+            cert.history.append((cert.seconds, volume[SAFE], volume[UNSAFE], count[SAFE],
+                                 count[UNSAFE], count[UNDECIDED] + pending_lo.shape[0]))
             if progress is not None:
                 progress(cert, pending_lo.shape[0])
     finally:
@@ -467,7 +470,7 @@ def check(doc: dict[str, Any], *, batch: int = 4096) -> CheckReport:
             bad: list[int] = []
             for start in range(0, arr.shape[0], batch):
                 part = arr[start:start + batch]
-                got, _ = prove(case, model, part[:, 0], part[:, 1], root.lo, root.hi, settings)
+                got, _ = prove(case, model, part[:, 0], part[:, 1], settings)
                 bad.extend((start + np.flatnonzero(got != code)).tolist())
             checked[verdict] = int(arr.shape[0])
             failed[verdict] = bad

@@ -51,7 +51,7 @@ class VolumeProgress:
         if not self.tty and cert.seconds - self.last < 10.0:
             return
         self.last = cert.seconds
-        safe, unsafe = cert.volume("safe"), cert.volume("unsafe")
+        _, safe, unsafe = cert.history[-1][:3]
         text = (f"  {self.label}: {cert.seconds:5.1f} s, decided {safe + unsafe:6.1%} "
                 f"(safe {safe:.1%}, unsafe {unsafe:.1%}), {cert.evaluations:,} boxes "
                 f"evaluated, {pending:,} pending")

@@ -35,8 +35,7 @@ first later sample with a negative gap has −(L_ego + L_other) < gap < 0: the b
 Forking: a box whose first unsafe verdict is undecided at a step is followed as two branches
 (the verdict forced true, forced false), each exact in its discrete state, instead of their hull.
 Each point of the box follows exactly one branch, so the box is SAFE (UNSAFE) iff every
-branch is; an empty branch is dropped.  Forks are made on boxes whose widest side is at most
-``fork_width`` of the root box's range (costly on large boxes, useless there).
+branch is; an empty branch is dropped.
 
 Decided boxes leave the batch as soon as they are decided.
 """
@@ -82,10 +81,6 @@ class ProofSettings:
     """Samples after t = 0: the case's horizon (36 s for the cut-in cases) at ``freq``."""
     fork: bool = True
     """Follow the first unsafe verdict's two branches (latched now / not yet) apart."""
-    fork_width: float = 1.0
-    """... on boxes at most this wide (fraction of the root box's ranges, every side): on
-    larger boxes the reaction start spreads over many steps and the branches cost more than
-    they decide."""
     latch_block: int = 1000
     """Latched branches whose first unsafe steps fall in one block of this many steps are
     merged into one (their hull); 1 keeps every latch step apart (exact reaction timing)."""
@@ -97,8 +92,8 @@ class ProofSettings:
             raise ValueError(f"n_steps {self.n_steps!r}: expected a positive integer")
         if not (isinstance(self.latch_block, int) and self.latch_block >= 1):
             raise ValueError(f"latch_block {self.latch_block!r}: expected an integer ≥ 1")
-        if not (isinstance(self.fork, bool) and isinstance(self.fork_width, (int, float))):
-            raise ValueError("fork must be a boolean and fork_width a number")
+        if not isinstance(self.fork, bool):
+            raise ValueError(f"fork {self.fork!r}: expected a boolean")
 
 
 def si_box(case: Case, lo: np.ndarray, hi: np.ndarray) -> dict[str, iv.Interval]:
@@ -115,7 +110,6 @@ def si_box(case: Case, lo: np.ndarray, hi: np.ndarray) -> dict[str, iv.Interval]
 
 
 def prove(case: Case, model: SafetyModel, lo: np.ndarray, hi: np.ndarray,
-          root_lo: np.ndarray, root_hi: np.ndarray,
           settings: ProofSettings = ProofSettings()) -> tuple[np.ndarray, np.ndarray]:
     """Verdict (SAFE/UNSAFE/UNDECIDED) and reason code of every box ``lo[i] ≤ θ ≤ hi[i]``."""
     n_boxes = lo.shape[0]
@@ -123,9 +117,8 @@ def prove(case: Case, model: SafetyModel, lo: np.ndarray, hi: np.ndarray,
     reason = np.zeros(n_boxes, dtype=np.int8)
     if n_boxes == 0:
         return verdict, reason
-    span = np.where(root_hi > root_lo, root_hi - root_lo, 1.0)
     run = _Run(case, model, lo, hi, settings)
-    run.simulate(((hi - lo) / span).max(axis=1) <= settings.fork_width)
+    run.simulate()
     # Box verdicts from their branches: all SAFE → SAFE, all UNSAFE → UNSAFE.
     has = run.has
     safe = has[:, SAFE] & ~has[:, UNSAFE] & ~has[:, UNDECIDED]
@@ -166,7 +159,7 @@ class _Run:
             self.reason[boxes] = _R[why]
         self.done[rows] = True
 
-    def simulate(self, forkable: np.ndarray) -> None:
+    def simulate(self) -> None:
         ops = INTERVAL
         world = self.world
         like = world.plan_speed
@@ -252,8 +245,7 @@ class _Run:
             split = np.zeros(self.origin.shape[0], dtype=bool)
             if self.settings.fork and not self.direct:
                 fresh = iv.as_bool_interval(cstate.latched).certainly_false
-                split = (fresh & iv.as_bool_interval(new_cstate.unsafe).undecided
-                         & ~self.done & forkable[self.origin])
+                split = fresh & iv.as_bool_interval(new_cstate.unsafe).undecided & ~self.done
             if not split.any():
                 cstate = new_cstate
                 state = world.advance(ops, state, k, command)
@@ -278,8 +270,8 @@ class _Run:
             state = _assign(state, rows, sub_state, later)
             cstate = _assign(new_cstate, rows, sub_c, later)
             now = np.arange(m)
-            state = _concat(state, _take(sub_state, now))
-            cstate = _concat(cstate, _take(sub_c, now))
+            state = _concat(state, sub_world.take_state(sub_state, now))
+            cstate = _concat(cstate, Controller.take_state(sub_c, now))
             index = np.concatenate([np.arange(self.origin.shape[0]), rows])
             self.origin, self.done = self.origin[index], self.done[index]
             maybe_hit, armed, quiet, since = (maybe_hit[index], armed[:, index], quiet[index],
@@ -397,10 +389,6 @@ def _map(state: Any, fn: Any) -> Any:
         else:
             raise TypeError(f"state field {name}: {type(v).__name__} is not an interval")
     return dataclasses.replace(state, **out)
-
-
-def _take(state: Any, index: np.ndarray) -> Any:
-    return _map(state, lambda a, b, _: (a[index], b[index]))
 
 
 def _assign(state: Any, rows: np.ndarray, source: Any, source_rows: np.ndarray) -> Any:
