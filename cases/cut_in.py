@@ -128,6 +128,7 @@ def cut_in_vehicle(ops: Ops, theta: dict[str, Any], braking: tuple[Value, Value]
             lateral_speed=lateral_speed,
             lateral_settled=settled,
             lateral_monotone=True,
+            approach_monotone=True,  # min(a·t, v_lat), then 0 at the centre
             name="cut_in",
         )
     a_brake, t_brake = braking
@@ -155,6 +156,7 @@ def cut_in_vehicle(ops: Ops, theta: dict[str, Any], braking: tuple[Value, Value]
         lateral_speed=lateral_speed,
         lateral_settled=settled,
         lateral_monotone=True,
+        approach_monotone=True,
         constant_speed=False,
         name="cut_in",
     )

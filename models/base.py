@@ -138,6 +138,12 @@ class SafetyModel:
     the gaps grow.  True for RSS (d_lon fixed), FSM (PFS falls with the gap, CFS is 0 when not
     closing), CC (no closing, no overlap) and Reg157 (TTC infinite or growing)."""
 
+    safe_when_ahead: ClassVar[bool] = False
+    """Claim used by certification's ``passed`` exit: a target certainly behind the ego
+    (``ego_ahead``, its centre behind the ego's) is judged safe, whatever else is observed.
+    True for every rule-based model: each masks its verdict with "not ego_ahead" (tested under
+    intervals over the whole observation domain)."""
+
     @property
     def reaction(self) -> ReactionParams:
         raise NotImplementedError
@@ -187,9 +193,10 @@ class SafetyModel:
         raise NotImplementedError(f"{self.name} defines no following distance")
 
     # -- certification (interval backend; see models/invariants.py) ---------------------------
-    def lateral_holds(self, lat_gap_high: Any) -> Any:
+    def lateral_holds(self, lat_gap_high: Any, toward_low: Any = None) -> Any:
         """Rows whose check's lateral condition holds at every lateral gap ≤ ``lat_gap_high``
-        (m); None: the model has no invariant."""
+        (m), at every lateral speed toward the ego ≥ ``toward_low`` (m/s; None: any speed ≥ 0),
+        and at the ego lane's centre; None: the model has no invariant."""
         return None
 
     def reacted_invariant(self, gap: Any, closing_speed: Any, decel_low: Any, dt: float,

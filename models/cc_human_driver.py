@@ -67,6 +67,7 @@ class CCParams:
 class CCHumanDriver(SafetyModel):
     name = "CC_human_driver"
     stays_safe_receding = True
+    safe_when_ahead = True
     params: CCParams = field(default_factory=CCParams)
 
     @property

@@ -99,6 +99,7 @@ def critical_metric(
 class FSM(SafetyModel):
     name = "FSM"
     stays_safe_receding = True
+    safe_when_ahead = True
     diagnostics = ("pfs", "cfs")
     params: FSMParams = field(default_factory=FSMParams)
 

@@ -75,14 +75,23 @@ def _sum_up(x: FloatArray) -> FloatArray:
 
 def _product_widening(p: FloatArray, exact_zero: Any) -> FloatArray:
     # A product may underflow to a subnormal or to 0: widen those by 2⁻¹⁰⁷⁴, except a 0 that
-    # comes from a factor that is exactly 0.
+    # comes from a factor that is exactly 0 (``exact_zero``: a callable giving those, called
+    # only in the rare case that there are small products at all).
     a = np.abs(p)
-    small = a < _NORMAL
     w = np.minimum(a, _MAX)
     w *= _ULP_FACTOR
-    if small.any():  # rare: one pass to find them
-        w = w + np.where(small & ~np.asarray(exact_zero, dtype=bool), _TINY, 0.0)
+    if a.size and a.min() < _NORMAL:  # rare (a nan is never below: it is widened as is)
+        small = a < _NORMAL
+        w = w + np.where(small & ~np.asarray(exact_zero(), dtype=bool), _TINY, 0.0)
     return w
+
+
+def _product_down(p: FloatArray, exact_zero: Any) -> FloatArray:
+    return np.minimum(p - _product_widening(p, exact_zero), _MAX)
+
+
+def _product_up(p: FloatArray, exact_zero: Any) -> FloatArray:
+    return np.maximum(p + _product_widening(p, exact_zero), -_MAX)
 
 
 def _hull4(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray
@@ -117,11 +126,14 @@ class Interval:
         raise TypeError("an Interval has no truth value: use ops.where or its bounds")
 
     def __init__(self, lo: Any, hi: Any | None = None) -> None:
-        lo_arr = np.asarray(lo, dtype=np.float64)
-        hi_arr = lo_arr if hi is None else np.asarray(hi, dtype=np.float64)
-        lo_arr, hi_arr = np.broadcast_arrays(lo_arr, hi_arr)
-        self.lo: FloatArray = np.array(lo_arr, dtype=np.float64)
-        self.hi: FloatArray = np.array(hi_arr, dtype=np.float64)
+        # Own copies of the bounds (callers may reuse their arrays); broadcast only when the
+        # shapes differ (the per-step hot path builds thousands of same-shaped intervals).
+        lo_arr = np.array(lo, dtype=np.float64)
+        hi_arr = lo_arr.copy() if hi is None else np.array(hi, dtype=np.float64)
+        if lo_arr.shape != hi_arr.shape:
+            lo_arr, hi_arr = (np.array(x) for x in np.broadcast_arrays(lo_arr, hi_arr))
+        self.lo: FloatArray = lo_arr
+        self.hi: FloatArray = hi_arr
 
     # -- construction helpers -------------------------------------------------------------
     @staticmethod
@@ -172,16 +184,23 @@ class Interval:
                 return _make(zero, zero.copy())
             if c > 0.0 or c < 0.0:
                 a, b = (self.lo, self.hi) if c > 0.0 else (self.hi, self.lo)
-                pa, pb = a * c, b * c
-                return _make(np.minimum(pa - _product_widening(pa, a == 0.0), _MAX),
-                             np.maximum(pb + _product_widening(pb, b == 0.0), -_MAX))
+                return _make(_product_down(a * c, lambda: a == 0.0),
+                             _product_up(b * c, lambda: b == 0.0))
         o = as_interval(other)
+
+        def zero() -> BoolArray:  # a factor that is exactly the point 0: every product is 0
+            return ((self.lo == 0.0) & (self.hi == 0.0)) | ((o.lo == 0.0) & (o.hi == 0.0))
+
+        # Both factors nonnegative (speeds, distances, times: the common case): the bounds
+        # are the products of the bounds, two products instead of four and their hull.
+        if (self.lo.min(initial=np.inf) >= 0.0) and (o.lo.min(initial=np.inf) >= 0.0):
+            with np.errstate(invalid="ignore"):
+                lo, hi = self.lo * o.lo, self.hi * o.hi
+            if not (np.isnan(lo).any() or np.isnan(hi).any()):  # 0·inf: the general path
+                return _make(_product_down(lo, zero), _product_up(hi, zero))
         with np.errstate(invalid="ignore"):
             lo, hi = _hull4(self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi)
-        # A factor that is exactly the point 0 makes every product exactly 0.
-        zero = ((self.lo == 0.0) & (self.hi == 0.0)) | ((o.lo == 0.0) & (o.hi == 0.0))
-        return _make(np.minimum(lo - _product_widening(lo, zero), _MAX),
-                     np.maximum(hi + _product_widening(hi, zero), -_MAX))
+        return _make(_product_down(lo, zero), _product_up(hi, zero))
 
     __rmul__ = __mul__
 
@@ -192,8 +211,8 @@ class Interval:
                 a, b = (self.lo, self.hi) if k > 0.0 else (self.hi, self.lo)
                 with np.errstate(over="ignore", under="ignore"):
                     qa, qb = a / k, b / k
-                return _make(np.minimum(qa - _product_widening(qa, a == 0.0), _MAX),
-                             np.maximum(qb + _product_widening(qb, b == 0.0), -_MAX))
+                return _make(_product_down(qa, lambda: a == 0.0),
+                             _product_up(qb, lambda: b == 0.0))
         o = as_interval(other)
         spans_zero = (o.lo <= 0.0) & (o.hi >= 0.0)
         safe_lo = np.where(spans_zero, 1.0, o.lo)
@@ -260,9 +279,11 @@ class BoolInterval:
                         "certainly_true or certainly_false")
 
     def __init__(self, can_true: Any, can_false: Any) -> None:
-        ct, cf = np.broadcast_arrays(np.asarray(can_true, bool), np.asarray(can_false, bool))
-        self.can_true: BoolArray = np.array(ct, dtype=bool)
-        self.can_false: BoolArray = np.array(cf, dtype=bool)
+        ct, cf = np.array(can_true, dtype=bool), np.array(can_false, dtype=bool)
+        if ct.shape != cf.shape:
+            ct, cf = (np.array(x) for x in np.broadcast_arrays(ct, cf))
+        self.can_true: BoolArray = ct
+        self.can_false: BoolArray = cf
 
     @staticmethod
     def exact(b: Any) -> BoolInterval:

@@ -80,6 +80,7 @@ class RBAParams:
 class RBA(SafetyModel):
     name = "RBA"
     stays_safe_receding = True
+    safe_when_ahead = True
     profiles = ("default",)
     params: RBAParams = field(default_factory=RBAParams)
 

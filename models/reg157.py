@@ -39,6 +39,7 @@ class Reg157Params:
 class Reg157(SafetyModel):
     name = "Reg157"
     stays_safe_receding = True
+    safe_when_ahead = True
     params: Reg157Params = field(default_factory=Reg157Params)
 
     @property
@@ -69,7 +70,8 @@ class Reg157(SafetyModel):
         return Assessment(unsafe=unsafe, demand=p.max_decel)
 
     # -- certification: models/invariants.py's set P, with ε = 0 --------------------------------
-    def lateral_holds(self, lat_gap_high: Any) -> Any:
+    def lateral_holds(self, lat_gap_high: Any, toward_low: Any = None) -> Any:
+        # Its lateral condition does not depend on the lateral speed.
         return np.asarray(lat_gap_high) <= self.params.lateral_safe_dist
 
     def reacted_invariant(self, gap: Any, closing_speed: Any, decel_low: Any, dt: float,

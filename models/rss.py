@@ -89,6 +89,7 @@ def lateral_safe_distance(lat_speed: Value, params: RSSParams | None = None, *,
 class RSS(SafetyModel):
     name = "RSS"
     stays_safe_receding = True
+    safe_when_ahead = True
     params: RSSParams = field(default_factory=RSSParams)
 
     @property
@@ -111,10 +112,14 @@ class RSS(SafetyModel):
         )
         return Assessment(unsafe=unsafe, demand=self.params.max_decel)
 
-    def lateral_holds(self, lat_gap_high: Any) -> Any:
-        # lat_gap < d_lat, and d_lat is smallest at zero lateral speed toward the ego.
-        d_lat_min = lateral_safe_distance(iv.Interval(0.0), self.params, ops=_INTERVAL_OPS).lo
-        return np.asarray(lat_gap_high) < d_lat_min
+    def lateral_holds(self, lat_gap_high: Any, toward_low: Any = None) -> Any:
+        # lat_gap < d_lat(v), and d_lat is increasing in the lateral speed v ≥ 0 toward the
+        # ego: its smallest value is at the lowest speed (0 if unknown).  At the lane's
+        # centre the lateral gap is negative, below d_lat(0) ≥ μ ≥ 0.
+        speed = 0.0 if toward_low is None else np.maximum(np.asarray(toward_low), 0.0)
+        d_lat = lateral_safe_distance(iv.Interval(speed), self.params, ops=_INTERVAL_OPS).lo
+        at_rest = lateral_safe_distance(iv.Interval(0.0), self.params, ops=_INTERVAL_OPS).lo
+        return (np.asarray(lat_gap_high) < d_lat) & (at_rest > 0.0)
 
     def reacted_invariant(self, gap: Any, closing_speed: Any, decel_low: Any, dt: float,
                           hold_left: Any) -> Any:

@@ -38,6 +38,7 @@ class TTCRuleParams:
 class TTCRule(SafetyModel):
     name = "TTC_rule"
     stays_safe_receding = True
+    safe_when_ahead = True
     params: TTCRuleParams = field(default_factory=TTCRuleParams)
 
     @property
@@ -58,7 +59,8 @@ class TTCRule(SafetyModel):
         return Assessment(unsafe=unsafe, demand=p.max_decel)
 
     # -- certification: models/invariants.py's set P, with ε = 0 --------------------------------
-    def lateral_holds(self, lat_gap_high: Any) -> Any:
+    def lateral_holds(self, lat_gap_high: Any, toward_low: Any = None) -> Any:
+        # Its lateral condition does not depend on the lateral speed.
         return np.asarray(lat_gap_high) <= self.params.lateral_margin
 
     def reacted_invariant(self, gap: Any, closing_speed: Any, decel_low: Any, dt: float,

@@ -58,6 +58,11 @@ class ScriptedVehicle:
     lateral_monotone: bool = False
     """Its lateral gap to an ego that keeps its lane never increases (a cut-in: it moves toward
     the ego lane's centre and stays there); used by certification's terminal invariants."""
+    approach_monotone: bool = False
+    """While it moves toward the ego lane's centre its lateral speed toward the ego never
+    decreases, and it stops there (lateral gap −(w_ego + w_other)/2): with
+    ``lateral_monotone``, every later lateral gap is ≤ the current one at a lateral speed
+    toward the ego ≥ the current one, or the vehicle sits at the centre (certification)."""
     name: str = "other"
 
 

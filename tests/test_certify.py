@@ -4,6 +4,7 @@ against the numeric simulator at 10⁶ points, certificates re-proven and tamper
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 from fractions import Fraction
@@ -99,7 +100,7 @@ def test_rss_certificate_is_sound_at_a_million_points(rss_certificate: ct.Certif
     assert abs(sum(cert.volume(v) for v in ("safe", "unsafe", "undecided")) - 1) < 1e-12
     assert cert.count("safe") > 100 and cert.count("unsafe") > 10
     reasons = {REASONS[r] for r in cert.reasons["safe"]}
-    assert {"clear", "invariant"} <= reasons, reasons
+    assert {"invariant", "passed"} <= reasons, reasons
     spot = ct.spot_check(cert, 1_000_000, seed=7)
     assert spot["points"] == 1_000_000
     assert spot["safe"]["violations"] == 0, spot["safe"]
@@ -107,7 +108,7 @@ def test_rss_certificate_is_sound_at_a_million_points(rss_certificate: ct.Certif
 
 
 def test_boxes_of_each_proof_argument_hold_numerically(rss_certificate: ct.Certificate) -> None:
-    """Every argument (horizon, receding, terminal and cruise invariants, contact, crossing)
+    """Every argument (horizon, receding, passed, the invariants, contact, crossing)
     checked apart: 2,000 points in the boxes each one decided, faces and corners included."""
     cert = rss_certificate
     rng = np.random.default_rng(11)
@@ -325,3 +326,43 @@ def test_the_reaction_never_accelerates(name: str) -> None:
     assert trace is not None
     assert trace["ego_a"].max() <= 0.0
     assert trace["ego_a"].min() < -1.0  # it does brake
+
+
+@pytest.mark.parametrize("name", ["RSS", "FSM", "CC_human_driver", "Reg157", "TTC_rule", "RBA"])
+def test_a_vehicle_behind_the_ego_is_judged_safe(name: str) -> None:
+    """The passed argument's premise (``safe_when_ahead``): with the ego certainly ahead, the
+    verdict is certainly safe for every observation in a wide interval box (so for every
+    point in it), hazard flag and lateral motion included."""
+    from models.base import EgoObs, TargetObs, VehicleShape
+    from models.ops import INTERVAL
+    from models.profile import DEFAULT
+
+    model = ct.make_model(name)
+    assert model.safe_when_ahead
+    n = 64
+    rng = np.random.default_rng(7)
+
+    def wide(a: float, b: float) -> iv.Interval:
+        cut = np.sort(rng.uniform(a, b, (2, n)), axis=0)
+        cut[:, 0] = a, b  # the first row spans the whole range
+        return iv.Interval(cut[0], cut[1])
+
+    either = iv.BoolInterval(np.ones(n, dtype=bool), np.ones(n, dtype=bool))
+    yes = iv.BoolInterval(np.ones(n, dtype=bool), np.zeros(n, dtype=bool))
+    gap = wide(-1000.0, 1000.0)
+    ego = EgoObs(speed=wide(0.0, 70.0), accel=wide(-10.0, 5.0), speed_error=wide(-30.0, 30.0),
+                 shape=VehicleShape(), plan_speed=wide(0.0, 70.0))
+    target = TargetObs(gap=gap, centre_distance=gap + 4.3, lon_sep=wide(-10.0, 1000.0),
+                       lat_gap=wide(-3.0, 10.0), speed=wide(0.0, 70.0),
+                       lat_speed_toward=wide(-5.0, 5.0), ego_ahead=yes, lateral=wide(-5.0, 5.0),
+                       visible=True, shape=VehicleShape(), lateral_speed=wide(-5.0, 5.0),
+                       hazard=either)
+    with np.errstate(all="ignore"):
+        verdict = iv.as_bool_interval(model.assess(INTERVAL, DEFAULT, ego, target).unsafe)
+    assert verdict.certainly_false.all()
+    # ... and the claim is not vacuous: the same box with the ego behind can be unsafe.
+    behind = dataclasses.replace(target, ego_ahead=iv.BoolInterval(np.zeros(n, dtype=bool),
+                                                                   np.ones(n, dtype=bool)))
+    with np.errstate(all="ignore"):
+        verdict = iv.as_bool_interval(model.assess(INTERVAL, DEFAULT, ego, behind).unsafe)
+    assert verdict.can_true.any()

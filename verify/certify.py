@@ -39,11 +39,12 @@ INITIAL_BOXES = 256
 """The root box is bisected up front into this many boxes (the first rounds would otherwise
 simulate a handful of boxes each, for the same fixed cost per step as thousands)."""
 
-ROUND_SECONDS = 4.0
-"""Target duration of one round (the batch size adapts to the measured boxes per second)."""
+ROUND_SECONDS = (2.0, 8.0)
+"""Target duration of one round, 1/15 of the time limit within these bounds (s): the batch
+size adapts to the measured boxes per second.  Long rounds amortise the interval kernel's
+fixed cost per step (about 4 ms of Python per step, whatever the batch size)."""
 
-MIN_BATCH, MAX_BATCH = 256, 16384
-MIN_CHUNK = 2000
+MIN_BATCH, MAX_BATCH = 256, 65536
 
 
 @dataclass
@@ -223,18 +224,18 @@ def certify(
             remaining = time_limit - elapsed
             if remaining <= 0:
                 break
-            target = min(ROUND_SECONDS, max(remaining, 0.5))
+            target = min(float(np.clip(time_limit / 15, *ROUND_SECONDS)), max(remaining, 0.5))
             n = MIN_BATCH if rate == 0 else int(np.clip(rate * target, MIN_BATCH,
                                                         MAX_BATCH * workers))
             lo, hi, axis = pending_lo[:n], pending_hi[:n], pending_axis[:n]
             pending_lo, pending_hi, pending_axis = pending_lo[n:], pending_hi[n:], \
                 pending_axis[n:]
             started = time.perf_counter()
-            # Large batches in a few chunks per worker, so the pool balances chunks that end
-            # early; small ones in one per worker (a chunk costs ~0.3 s of fixed overhead).
-            parts = workers * 3 if lo.shape[0] >= 3 * MIN_CHUNK * workers else workers
-            chunks = [(a, b) for a, b in zip(np.array_split(lo, parts),
-                                            np.array_split(hi, parts)) if a.shape[0]]
+            # One chunk per worker: the larger a chunk, the less the kernel's fixed cost per
+            # step weighs (measured: 1.3 M box evaluations in 120 s against 0.93 M with three
+            # chunks per worker).
+            chunks = [(a, b) for a, b in zip(np.array_split(lo, workers),
+                                            np.array_split(hi, workers)) if a.shape[0]]
             results = pool.map(_work, chunks) if pool is not None else [_work(c) for c in
                                                                            chunks]
             verdict = np.concatenate([r[0] for r in results])

@@ -17,6 +17,12 @@ Exits for SAFE (each proves "no contact at any later sample" for every point):
   accelerate again: it has latched (the reaction's accelerations are −brake, −hold or 0, with
   a demand ≥ 0, tested for every model), or its speed error to the plan is ≥ 0 (tracking then
   never accelerates, see :mod:`models.controller`).  The gap can then never shrink.
+- ``passed``: every other vehicle is certainly behind the ego by more than both lengths (no
+  longitudinal overlap), at a constant speed no higher than the lowest speed the ego can still
+  reach.  The model judges a vehicle behind the ego safe (``safe_when_ahead``, tested for every
+  rule-based model under intervals), so the ego never brakes again: a latched one holds its
+  speed (or releases at ``hold_decel`` for what is left of the delay), an unlatched one tracks
+  its plan, monotone toward the planned speed.  The gap can then never grow back toward 0.
 - ``invariant``: the forward-invariant set of the common reaction (:mod:`models.invariants`)
   with the model's own lemma that a safe verdict keeps it (RSS, TTC_rule, Reg157, next to
   their equations), for a reacted ego, or for a cruising one that enters it when it reacts
@@ -58,12 +64,12 @@ from models.profile import DEFAULT
 UNDECIDED, SAFE, UNSAFE = 0, 1, 2
 VERDICTS = {SAFE: "safe", UNSAFE: "unsafe", UNDECIDED: "undecided"}
 
-REASONS = ("none", "clear", "receding", "invariant", "contact", "crossing")
+REASONS = ("none", "clear", "receding", "invariant", "contact", "crossing", "passed")
 """Why a box got its verdict (index = reason code): SAFE by ``clear`` (no contact up to the
-horizon), ``receding`` or ``invariant``; UNSAFE by ``contact`` or ``crossing``."""
+horizon), ``receding``, ``invariant`` or ``passed``; UNSAFE by ``contact`` or ``crossing``."""
 _R = {name: i for i, name in enumerate(REASONS)}
 
-GIVE_UP, GIVE_UP_HIT = 30, 60
+GIVE_UP, GIVE_UP_HIT = 10, 20
 """A possibly-hit row stops (UNDECIDED) after GIVE_UP samples without possible contact, or
 GIVE_UP_HIT samples after the first possible one: an UNSAFE proof rarely comes later."""
 
@@ -171,6 +177,9 @@ class _Run:
         maybe_hit = np.zeros(self.n_boxes, dtype=bool)
         quiet = np.zeros(self.n_boxes, dtype=np.int64)  # samples since contact was possible
         since = np.zeros(self.n_boxes, dtype=np.int64)  # samples since it first was
+        # The first other vehicle's lateral gap (upper bound) and lateral speed toward the ego
+        # (lower bound) at the previous sample, for the cruise argument (none before k = 0).
+        before = np.stack([np.full(self.n_boxes, np.inf), np.full(self.n_boxes, -np.inf)])
         armed = np.zeros((n_others, self.n_boxes), dtype=bool)
         halves = [(world.ego_shape.length + o.shape.length) / 2 for o in world.others]
         constant = all(o.constant_speed for o in world.others)
@@ -178,7 +187,6 @@ class _Run:
         n_steps = self.settings.n_steps
         since_retire = 0
         for k in range(n_steps + 1):
-            t = k * self.dt
             ego, targets = world.observe(ops, state, k)
             # -- contact at sample k, and the crossing certificate -------------------------------
             hit = np.zeros(self.origin.shape[0], dtype=bool)
@@ -219,17 +227,24 @@ class _Run:
                 break
             # -- exits that prove no later contact ------------------------------------------
             if not self.direct and constant:
-                receding, invariant = self._forever(ops, world, state, cstate, ego, targets,
-                                                    t, k, hold_steps)
-                forever = receding | invariant
+                receding, invariant, passed = self._forever(world, state, cstate, ego,
+                                                            targets, k, hold_steps, before)
+                forever = receding | invariant | passed
                 self._end(np.flatnonzero(live & receding & ~maybe_hit), SAFE, "receding")
-                self._end(np.flatnonzero(live & invariant & ~receding & ~maybe_hit), SAFE,
-                          "invariant")
+                self._end(np.flatnonzero(live & passed & ~receding & ~maybe_hit), SAFE,
+                          "passed")
+                self._end(np.flatnonzero(live & invariant & ~receding & ~passed & ~maybe_hit),
+                          SAFE, "invariant")
                 # Possibly hit already, never again: neither verdict can be proven any more.
                 self._end(np.flatnonzero(live & forever & maybe_hit), UNDECIDED, "none")
             # A box with branches of different outcomes is undecided: stop its other rows.
             mixed = self.has[:, UNDECIDED] | (self.has[:, SAFE] & self.has[:, UNSAFE])
             self.done |= mixed[self.origin]
+            if targets:
+                before = np.stack([iv.as_interval(targets[0].lat_gap).hi
+                                   + np.zeros(self.origin.shape[0]),
+                                   iv.as_interval(targets[0].lat_speed_toward).lo
+                                   + np.zeros(self.origin.shape[0])])
             since_retire += 1
             if self.done.all():
                 return
@@ -238,6 +253,7 @@ class _Run:
                 world, state, cstate = self._take(world, state, cstate, keep)
                 maybe_hit, armed, quiet, since = (maybe_hit[keep], armed[:, keep], quiet[keep],
                                                    since[keep])
+                before = before[:, keep]
                 ego, targets = world.observe(ops, state, k)
                 since_retire = 0
             # -- control, with the first verdict split into its two branches -----------------
@@ -276,6 +292,7 @@ class _Run:
             self.origin, self.done = self.origin[index], self.done[index]
             maybe_hit, armed, quiet, since = (maybe_hit[index], armed[:, index], quiet[index],
                                                since[index])
+            before = before[:, index]
             world = world.take(index)
             # Merge the latched rows of each box that branched now into one (hull of their
             # enclosures); only those boxes, so that a box's verdict does not depend on the
@@ -308,33 +325,43 @@ class _Run:
             since = np.concatenate([since[keep[:n_other]],
                                     np.maximum.reduceat(since[order], starts)])
             armed = np.concatenate([armed[:, keep[:n_other]], armed_m], axis=1)
+            before = np.concatenate([before[:, keep[:n_other]], np.stack([
+                np.maximum.reduceat(before[0, order], starts),
+                np.minimum.reduceat(before[1, order], starts)])], axis=1)
             self.origin, self.done = self.origin[keep], self.done[keep]
             world = world.take(keep)
 
-    def _forever(self, ops: Any, world: Any, state: Any, cstate: Any, ego: Any,
-                 targets: list[Any], t: float, k: int, hold_steps: int
-                 ) -> tuple[np.ndarray, np.ndarray]:
-        """Rows where no later sample can have contact: by the receding argument, and by the
-        model's terminal invariant."""
+    def _forever(self, world: Any, state: Any, cstate: Any, ego: Any, targets: list[Any],
+                 k: int, hold_steps: int, before: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rows where no later sample can have contact: by the receding argument, by the
+        model's terminal invariant, and by the passed argument."""
         speed = iv.as_interval(ego.speed)
-        latched = iv.as_bool_interval(cstate.latched).certainly_true
+        latch = iv.as_bool_interval(cstate.latched)
+        latched = latch.certainly_true
         never_faster = latched | (iv.as_interval(state.speed_error).lo >= 0.0)
         receding = never_faster.copy()
         for tgt in targets:
             receding &= (iv.as_interval(tgt.gap).lo > 0.0) & (
                 speed.hi <= iv.as_interval(tgt.speed).lo)
+        # Steps of reaction delay left at most (the delay releases at hold_decel).
+        hold_left = np.maximum(iv.as_interval(cstate.clock).hi + hold_steps - k, 0.0)
+        passed = self._passed(world, ego, targets, latch, hold_left)
         none = np.zeros_like(receding)
         if not self.invariants or len(targets) != 1:
-            return receding, none
+            return receding, none, passed
         tgt = targets[0]
         other = world.others[0]
         # The model's lateral condition holds at every later sample: the lateral gap never
-        # grows again (ego in its lane) and already satisfies it.
-        settled = (np.asarray(other.lateral_monotone and not world.escape_lanes)
-                   & self.model.lateral_holds(iv.as_interval(tgt.lat_gap).hi))
+        # grows again (ego in its lane) and already satisfies it, and the lateral speed toward
+        # the ego (where the condition depends on it) can only grow until the vehicle stops
+        # at the lane's centre.
+        monotone = other.lateral_monotone and not world.escape_lanes
+        approach = other.approach_monotone and not world.escape_lanes
+        settled = monotone & self.model.lateral_holds(
+            iv.as_interval(tgt.lat_gap).hi,
+            iv.as_interval(tgt.lat_speed_toward).lo if approach else None)
         ahead = settled & (iv.as_interval(tgt.speed).lo >= 0.0)
-        # Steps of reaction delay left at most (the delay holds the speed, deceleration 0).
-        hold_left = np.maximum(iv.as_interval(cstate.clock).hi + hold_steps - k, 0.0)
         closing = speed - tgt.speed
         inv = ahead & latched & self.model.reacted_invariant(
             tgt.gap, closing, iv.as_interval(cstate.decel).lo, self.dt,
@@ -345,10 +372,8 @@ class _Run:
         if cruising.any() and k > 0:
             # The cruise argument uses the verdict of the step before the first unsafe one,
             # which may be this one: the lateral condition must already have held at k − 1.
-            side = (world.ego_shape.width + other.shape.width) / 2
-            before = iv.absolute(other.lateral(ops, t - self.dt)) - side
-            was_settled = np.asarray(other.lateral_monotone and not world.escape_lanes) \
-                & self.model.lateral_holds(iv.as_interval(before).hi)
+            was_settled = monotone & self.model.lateral_holds(
+                before[0], before[1] if approach else None)
             # ... and the ego was not ahead then (a safe verdict with the ego ahead bounds no
             # gap): cruising, the gap at k − 1 is gap_k + w·dt > −half (the other's centre
             # ahead).  Later, the ego cannot get ahead unlatched: with w⁺·dt < half the gap
@@ -361,7 +386,34 @@ class _Run:
             enters = self.model.cruise_invariant(speed, tgt.speed, self.dt, hold_steps)
             if enters is not None:
                 inv |= ahead & was_settled & was_ahead & cruising & enters
-        return receding, inv
+        return receding, inv, passed
+
+    def _passed(self, world: Any, ego: Any, targets: list[Any], latch: iv.BoolInterval,
+                hold_left: np.ndarray) -> np.ndarray:
+        """Rows with every other vehicle certainly behind the ego's rear (gap < −(L_ego +
+        L_other)) at a constant speed no higher than the ego's lowest reachable speed.
+
+        Every later verdict is safe (``safe_when_ahead``) while that holds, and it holds by
+        induction: the ego never brakes, so its speed stays ≥ that bound ≥ the other's, and the
+        gap never grows.  Latched: acceleration 0, or −hold_decel for at most ``hold_left``
+        more steps.  Not latched: it never latches; tracking moves the speed monotonically
+        toward the plan (the rate limit never overshoots), so it stays ≥ min(speed, plan).
+        """
+        if not self.model.safe_when_ahead:
+            return np.zeros(latch.can_true.shape[0], dtype=bool)
+        speed = iv.as_interval(ego.speed)
+        release = self.model.reaction.hold_decel * self.dt
+        lowest_latched = (speed - iv.Interval(hold_left) * release).lo if release > 0 \
+            else speed.lo
+        lowest_free = np.minimum(speed.lo, iv.as_interval(world.plan_speed).lo)
+        lowest = np.minimum(np.where(latch.can_true, lowest_latched, np.inf),
+                            np.where(latch.can_false, lowest_free, np.inf))
+        passed = np.ones(speed.lo.shape[0], dtype=bool)
+        for tgt, other in zip(targets, world.others):
+            half = (world.ego_shape.length + other.shape.length) / 2
+            passed &= (iv.as_interval(tgt.gap).hi < -2 * half) & (
+                iv.as_interval(tgt.speed).hi <= lowest)
+        return passed
 
     def _take(self, world: Any, state: Any, cstate: Any, index: np.ndarray
               ) -> tuple[Any, Any, Any]:
