@@ -180,8 +180,8 @@ class Interval:
         if not isinstance(other, Interval) and np.ndim(other) == 0:
             c = float(other)  # a constant factor: the common case, two products
             if c == 0.0 and np.isfinite(self.lo).all() and np.isfinite(self.hi).all():
-                zero = np.zeros(np.broadcast(self.lo, self.hi).shape)
-                return _make(zero, zero.copy())
+                zeros = np.zeros(np.broadcast(self.lo, self.hi).shape)
+                return _make(zeros, zeros.copy())
             if c > 0.0 or c < 0.0:
                 a, b = (self.lo, self.hi) if c > 0.0 else (self.hi, self.lo)
                 return _make(_product_down(a * c, lambda: a == 0.0),
