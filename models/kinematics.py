@@ -24,6 +24,25 @@ def displacement(ops: Ops, speed: Value, accel: Value, dt: float) -> Value:
     return ops.monotone(closed_form, (speed, accel), (+1, +1))
 
 
+def extra_displacement(ops: Ops, speed: Value, accel: Value, dt: float) -> Value:
+    """m, the displacement beyond ``speed·dt``: ``a·dt²/2``, or ``v²/(2|a|) − v·dt`` for a
+    vehicle that stops within the step.
+
+    Non-increasing in v (0 outside a stop, ``(v + a·dt)/a < 0`` inside) and non-decreasing
+    in a, and continuous where the vehicle just stops (both forms give ``a·dt²/2``).  The
+    default world advances the ego's lag behind its plan with it, as ``−speed_error·dt −
+    extra``: for an ego that cruises that is exactly 0, where ``plan·dt − displacement``
+    would carry the interval width of both speeds into the lag at every step.
+    """
+
+    def closed_form(v: Value, a: Value) -> Value:
+        stops = v + a * dt < 0  # only possible with a < 0
+        braking = ops.where(a < 0, -a, 1.0)
+        return ops.where(stops, (v * v) / (2 * braking) - v * dt, a * (dt * dt) / 2)
+
+    return ops.monotone(closed_form, (speed, accel), (-1, +1))
+
+
 def next_speed(ops: Ops, speed: Value, accel: Value, dt: float) -> Value:
     """m/s, speed after one step, clamped at 0."""
     return ops.maximum(speed + accel * dt, 0.0)

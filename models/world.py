@@ -179,7 +179,10 @@ class ExactWorld:
         accel = command.accel
         dt = self.dt
         v = state.ego_speed
-        moved = kinematics.displacement(ops, v, accel, dt)
+        # The lag grows by plan·dt − displacement = −speed_error·dt − extra: written with the
+        # speed error (its own state, exactly 0 while cruising) so that the plan speed and the
+        # ego's speed, both as wide as the box's v_ego, do not meet in an interval difference.
+        extra = kinematics.extra_displacement(ops, v, accel, dt)
         applied = kinematics.applied_accel(ops, v, accel, dt)
         start = state.lane_change_start
         if self.escape_lanes and command.lane_change is not None:
@@ -190,7 +193,7 @@ class ExactWorld:
             ego_speed=kinematics.next_speed(ops, v, accel, dt),
             ego_accel=applied,
             speed_error=state.speed_error + applied * dt,
-            lag=state.lag + (self.plan_speed * dt - moved),
+            lag=state.lag - (state.speed_error * dt + extra),
             lane_change_start=start,
         )
 
