@@ -10,7 +10,9 @@ from hypothesis import strategies as st
 from cases import CASES
 from cases.cut_in import JRC_LAT_SPEEDS, LATERAL_ACCEL, _reference_lateral
 from models import MODELS, REFERENCE_MODELS, kinematics
+from models.controller import Command
 from models.ops import NUMPY
+from models.profile import DEFAULT as DEFAULT_PROFILE
 from verify.run import simulate
 
 
@@ -24,6 +26,55 @@ def test_exact_kinematics() -> None:
     assert kinematics.next_speed(NUMPY, np.array([0.2]), np.array([-5.0]), 0.1)[0] == 0.0
     assert kinematics.applied_accel(NUMPY, np.array([0.2]), np.array([-5.0]), 0.1)[0] == \
         pytest.approx(-2.0)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(0.0, 60.0), st.floats(0.0, 60.0), st.floats(-10.0, 5.0), st.floats(-10.0, 5.0),
+       st.floats(0.0, 1.0), st.floats(0.0, 1.0))
+def test_extra_displacement_is_monotone_and_enclosed(v1: float, v2: float, a1: float, a2: float,
+                                                     u: float, w: float) -> None:
+    """The certification's lag update relies on extra_displacement = displacement − v·dt being
+    non-increasing in v and non-decreasing in a (its interval form evaluates the corners):
+    checked against the displacement's closed form, and the corner interval encloses every
+    point of the box."""
+    from models import interval as iv
+    from models.ops import INTERVAL
+
+    dt = 0.1
+    v_lo, v_hi = sorted((v1, v2))
+    a_lo, a_hi = sorted((a1, a2))
+
+    def extra(v: float, a: float) -> float:
+        return float(kinematics.extra_displacement(NUMPY, np.array([v]), np.array([a]), dt)[0])
+
+    # The definition, and the signs of the monotonicity (a float tolerance for the rounding).
+    assert extra(v_lo, a_lo) == pytest.approx(
+        float(kinematics.displacement(NUMPY, np.array([v_lo]), np.array([a_lo]), dt)[0])
+        - v_lo * dt, abs=1e-12)
+    assert extra(v_hi, a_lo) <= extra(v_lo, a_lo) + 1e-12
+    assert extra(v_lo, a_lo) <= extra(v_lo, a_hi) + 1e-12
+    box = kinematics.extra_displacement(INTERVAL, iv.Interval(v_lo, v_hi), iv.Interval(a_lo, a_hi),
+                                        dt)
+    v, a = v_lo + u * (v_hi - v_lo), a_lo + w * (a_hi - a_lo)
+    assert box.lo[()] <= extra(v, a) <= box.hi[()]
+
+
+def test_lag_is_the_plan_minus_the_travelled_distance() -> None:
+    """The default world advances the lag as −speed_error·dt − extra: the same as plan·dt −
+    displacement (to rounding) for an ego that brakes, stops and tracks its plan again."""
+    world = CASES["cut_in"].build(NUMPY, DEFAULT_PROFILE, MODELS["RSS"](),
+                                  {"v_ego": np.array([30.0]), "v_cut": np.array([10.0]),
+                                   "dx0": np.array([20.0]), "v_lat": np.array([1.0])},
+                                  None, 10.0, 100)
+    state = world.initial(NUMPY)
+    travelled = 0.0
+    for k in range(100):
+        accel = np.array([-7.0 if k < 60 else 1.0])
+        travelled += float(kinematics.displacement(NUMPY, state.ego_speed, accel, 0.1)[0])
+        state = world.advance(NUMPY, state, k, Command(accel, False, False, False, False, None,
+                                                       None, None))
+        assert float(state.lag[0]) == pytest.approx(30.0 * 0.1 * (k + 1) - travelled, abs=1e-9)
+    assert float(state.ego_speed[0]) > 0.0  # it stopped, then tracked back up
 
 
 def test_reference_lateral_profile_counts() -> None:
