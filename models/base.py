@@ -140,9 +140,9 @@ class SafetyModel:
 
     safe_when_ahead: ClassVar[bool] = False
     """Claim used by certification's ``passed`` exit: a target certainly behind the ego
-    (``ego_ahead``, its centre behind the ego's) is judged safe, whatever else is observed.
-    True for every rule-based model: each masks its verdict with "not ego_ahead" (tested under
-    intervals over the whole observation domain)."""
+    (``ego_ahead``, its centre behind the ego's) is judged safe, whatever else is observed of
+    it.  True for every rule-based model: each masks its verdict with "not ego_ahead" (its
+    ``assess`` is tested under intervals on a wide observation box)."""
 
     @property
     def reaction(self) -> ReactionParams:

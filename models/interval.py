@@ -80,7 +80,8 @@ def _product_widening(p: FloatArray, exact_zero: Any) -> FloatArray:
     a = np.abs(p)
     w = np.minimum(a, _MAX)
     w *= _ULP_FACTOR
-    if a.size and a.min() < _NORMAL:  # rare (a nan is never below: it is widened as is)
+    lowest = a.min() if a.size else _NORMAL
+    if not lowest >= _NORMAL:  # rare: small products, or a nan (which hides the minimum)
         small = a < _NORMAL
         w = w + np.where(small & ~np.asarray(exact_zero(), dtype=bool), _TINY, 0.0)
     return w

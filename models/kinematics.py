@@ -4,8 +4,9 @@ Over a step of length dt with constant commanded acceleration a from speed v >= 
 moves ``v·dt + a·dt²/2`` unless it comes to rest within the step, in which case it moves the
 exact stopping distance ``v²/(2|a|)`` and stays at rest: no negative speed, no creep
 (spec/models.md, "Time and integration").  For v >= 0 (the only speeds the simulator produces)
-both the displacement and the new speed are non-decreasing in v and in a, which the interval
-backend uses (``ops.monotone``).
+both the displacement and the new speed are non-decreasing in v and in a, and the displacement
+beyond v·dt is non-increasing in v and non-decreasing in a, which the interval backend uses
+(``ops.monotone``).
 """
 
 from __future__ import annotations
@@ -28,8 +29,9 @@ def extra_displacement(ops: Ops, speed: Value, accel: Value, dt: float) -> Value
     """m, the displacement beyond ``speed·dt``: ``a·dt²/2``, or ``v²/(2|a|) − v·dt`` for a
     vehicle that stops within the step.
 
-    Non-increasing in v (0 outside a stop, ``(v + a·dt)/a < 0`` inside) and non-decreasing
-    in a, and continuous where the vehicle just stops (both forms give ``a·dt²/2``).  The
+    Non-increasing in v (∂/∂v is 0 outside a stop, ``−(v + a·dt)/a < 0`` inside) and
+    non-decreasing in a (``a·dt²/2``, or ``v²/(2a²)`` inside a stop), and continuous where
+    the vehicle just stops (both forms give ``a·dt²/2``).  The
     default world advances the ego's lag behind its plan with it, as ``−speed_error·dt −
     extra``: for an ego that cruises that is exactly 0, where ``plan·dt − displacement``
     would carry the interval width of both speeds into the lag at every step.

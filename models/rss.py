@@ -118,8 +118,11 @@ class RSS(SafetyModel):
         # centre the lateral gap is negative, below d_lat(0) ≥ μ ≥ 0.
         speed = 0.0 if toward_low is None else np.maximum(np.asarray(toward_low), 0.0)
         d_lat = lateral_safe_distance(iv.Interval(speed), self.params, ops=_INTERVAL_OPS).lo
-        at_rest = lateral_safe_distance(iv.Interval(0.0), self.params, ops=_INTERVAL_OPS).lo
-        return (np.asarray(lat_gap_high) < d_lat) & (at_rest > 0.0)
+        # d_lat increasing in v needs a_lat > 0 and ρ ≥ 0.
+        p = self.params
+        at_rest = lateral_safe_distance(iv.Interval(0.0), p, ops=_INTERVAL_OPS).lo
+        valid = at_rest > 0.0 and p.lateral_accel > 0.0 and p.response_time >= 0.0
+        return (np.asarray(lat_gap_high) < d_lat) & valid
 
     def reacted_invariant(self, gap: Any, closing_speed: Any, decel_low: Any, dt: float,
                           hold_left: Any) -> Any:

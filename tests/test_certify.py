@@ -9,6 +9,7 @@ import json
 import math
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -17,8 +18,10 @@ from hypothesis import strategies as st
 
 from cases import CASES, InputError
 from models import interval as iv
+from models.profile import DEFAULT as DEFAULT_PROFILE
 from verify import certify as ct
 from verify.cli import main
+from verify.falsify import case_box
 from verify.prove import REASONS, UNDECIDED, UNSAFE, prove
 
 CASE = CASES["cut_in"]
@@ -366,3 +369,106 @@ def test_a_vehicle_behind_the_ego_is_judged_safe(name: str) -> None:
     with np.errstate(all="ignore"):
         verdict = iv.as_bool_interval(model.assess(INTERVAL, DEFAULT, ego, behind).unsafe)
     assert verdict.can_true.any()
+
+
+@pytest.mark.parametrize("case_name", ["cut_in", "cut_in_brake"])
+def test_the_cut_in_vehicle_approaches_monotonically(case_name: str) -> None:
+    """The flags the lateral lemmas rest on (``lateral_monotone``, ``approach_monotone``),
+    checked on the closed forms at 5,000 points and every sample: the lateral gap never
+    grows, the lateral speed toward the ego never falls while the vehicle moves, and once it
+    stops it sits at the lane's centre (lateral gap −(w_ego + w_other)/2, speed 0)."""
+    from models.ops import NUMPY
+
+    case = CASES[case_name]
+    rng = np.random.default_rng(5)
+    box = ct.certify_box(case, None) if "certify" in case.boxes else case_box(case, None)
+    pts = box.lo + rng.uniform(0, 1, (5000, box.dim)) * (box.hi - box.lo)
+    display = {k: pts[:, i] for i, k in enumerate(box.names)}
+    world = case.build(NUMPY, DEFAULT_PROFILE, ct.make_model("RSS"), case.space.to_si(display),
+                       None, 10.0, 360)
+    other = world.others[0]
+    assert other.lateral_monotone and other.approach_monotone
+    side = (world.ego_shape.width + other.shape.width) / 2
+    state = world.initial(NUMPY)
+    previous = None
+    both_seen = False  # a sample with vehicles on their way and vehicles at the centre
+    for k in range(361):
+        _, targets = world.observe(NUMPY, state, k)
+        lat_gap, toward = targets[0].lat_gap, targets[0].lat_speed_toward
+        at_centre = np.asarray(targets[0].lateral) == 0.0
+        assert np.all(toward[at_centre] == 0.0) and np.all(lat_gap[at_centre] == -side)
+        if previous is not None:
+            moving = ~at_centre
+            assert np.all(lat_gap <= previous[0])
+            assert np.all(toward[moving] >= previous[1][moving])
+            assert np.all(at_centre[previous[2]])  # it stays there
+        previous = (lat_gap, toward, at_centre)
+        both_seen |= bool(at_centre.any() and (~at_centre).any())
+    assert both_seen
+
+
+def test_the_passed_bound_follows_the_reaction() -> None:
+    """``_passed``'s lowest reachable speed: a latched ego loses hold_decel·dt per delay step
+    left (CC releases at 0.4 m/s²), an unlatched one can slow down to its plan only, and the
+    other vehicle must be behind the ego's rear."""
+    from types import SimpleNamespace
+
+    from models.base import VehicleShape
+    from verify.prove import _Run
+
+    n = 1
+    run = object.__new__(_Run)
+    run.model, run.dt = ct.make_model("CC_human_driver"), 0.1
+    assert run.model.reaction.hold_decel == pytest.approx(0.4)
+    shape = VehicleShape()
+    world = SimpleNamespace(ego_shape=shape, others=[SimpleNamespace(shape=shape)],
+                            plan_speed=iv.Interval(20.0 * np.ones(n)))
+
+    def passed(speed: float, other_speed: float, gap: float, latched: bool, left: float) -> bool:
+        ego = SimpleNamespace(speed=iv.Interval(speed * np.ones(n)))
+        tgt = SimpleNamespace(gap=iv.Interval(gap * np.ones(n)),
+                              speed=iv.Interval(other_speed * np.ones(n)))
+        latch = iv.BoolInterval(np.full(n, latched), np.full(n, not latched))
+        return bool(run._passed(world, ego, [tgt], latch, np.full(n, left))[0])
+
+    assert passed(25.0, 24.0, -9.0, True, 0.0)
+    assert passed(25.0, 24.0, -9.0, True, 20.0)  # 0.8 m/s lost at most: still above 24
+    assert not passed(25.0, 24.9, -9.0, True, 20.0)  # ... but not above 24.9
+    assert not passed(25.0, 24.0, -8.0, True, 0.0)  # overlapping the other's length still
+    assert passed(25.0, 19.5, -9.0, False, 0.0)  # tracking slows to the plan, 20 m/s
+    assert not passed(25.0, 21.0, -9.0, False, 0.0)
+
+
+def test_the_previous_sample_follows_its_rows(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The kernel carries the previous sample's lateral gap and approach speed (the cruise
+    lemma's "held at k − 1") through retirement, forks and merges: at every step each row's
+    values bound the closed form at t − dt of that row's box."""
+    from models.ops import INTERVAL
+    from verify import prove as pv
+
+    seen = {"steps": 0, "forked": 0}
+    forever = pv._Run._forever
+
+    def checked(self: Any, world: Any, state: Any, cstate: Any, ego: Any, targets: Any,
+                k: int, hold_steps: int, before: np.ndarray) -> Any:
+        if k > 0:
+            other = world.others[0]
+            t = (k - 1) / self.settings.freq
+            side = (world.ego_shape.width + other.shape.width) / 2
+            lat = iv.absolute(other.lateral(INTERVAL, t)) - side
+            toward = -iv.as_interval(other.lateral_speed(INTERVAL, t))  # moving toward y = 0
+            assert np.all(before[0] >= lat.hi - 1e-9)
+            assert np.all(before[1] <= toward.lo + 1e-9)
+            seen["steps"] += 1
+            seen["forked"] = max(seen["forked"], self.origin.shape[0] - np.unique(
+                self.origin).shape[0])
+        return forever(self, world, state, cstate, ego, targets, k, hold_steps, before)
+
+    monkeypatch.setattr(pv._Run, "_forever", checked)
+    rng = np.random.default_rng(9)
+    box = ct.certify_box(CASE, None)
+    width = (box.hi - box.lo) / 16
+    lo = box.lo + rng.uniform(0, 1, (400, 4)) * (box.hi - box.lo - width)
+    with np.errstate(all="ignore"):
+        prove(CASE, ct.make_model("RSS"), lo, lo + width, ct.settings_for(CASE))
+    assert seen["steps"] > 20 and seen["forked"] > 0

@@ -402,9 +402,10 @@ class _Run:
         if not self.model.safe_when_ahead:
             return np.zeros(latch.can_true.shape[0], dtype=bool)
         speed = iv.as_interval(ego.speed)
-        release = self.model.reaction.hold_decel * self.dt
-        lowest_latched = (speed - iv.Interval(hold_left) * release).lo if release > 0 \
-            else speed.lo
+        hold_decel = self.model.reaction.hold_decel
+        # (the release per step rounded outward, like every other product of the kernel)
+        lowest_latched = (speed - iv.Interval(hold_left) * (iv.Interval(hold_decel) * self.dt)
+                          ).lo if hold_decel > 0 else speed.lo
         lowest_free = np.minimum(speed.lo, iv.as_interval(world.plan_speed).lo)
         lowest = np.minimum(np.where(latch.can_true, lowest_latched, np.inf),
                             np.where(latch.can_false, lowest_free, np.inf))
