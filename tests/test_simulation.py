@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -45,7 +47,9 @@ def test_extra_displacement_is_monotone_and_enclosed(v1: float, v2: float, a1: f
     a_lo, a_hi = sorted((a1, a2))
 
     def extra(v: float, a: float) -> float:
-        return float(kinematics.extra_displacement(NUMPY, np.array([v]), np.array([a]), dt)[0])
+        with np.errstate(all="ignore"):  # the branch `where` drops may overflow
+            return float(kinematics.extra_displacement(NUMPY, np.array([v]), np.array([a]),
+                                                       dt)[0])
 
     # The definition, and the signs of the monotonicity (a float tolerance for the rounding).
     assert extra(v_lo, a_lo) == pytest.approx(
@@ -53,10 +57,16 @@ def test_extra_displacement_is_monotone_and_enclosed(v1: float, v2: float, a1: f
         - v_lo * dt, abs=1e-12)
     assert extra(v_hi, a_lo) <= extra(v_lo, a_lo) + 1e-12
     assert extra(v_lo, a_lo) <= extra(v_lo, a_hi) + 1e-12
-    box = kinematics.extra_displacement(INTERVAL, iv.Interval(v_lo, v_hi), iv.Interval(a_lo, a_hi),
-                                        dt)
-    v, a = v_lo + u * (v_hi - v_lo), a_lo + w * (a_hi - a_lo)
-    assert box.lo[()] <= extra(v, a) <= box.hi[()]
+    with np.errstate(all="ignore"):
+        box = kinematics.extra_displacement(INTERVAL, iv.Interval(v_lo, v_hi),
+                                            iv.Interval(a_lo, a_hi), dt)
+    # (clipped: lo + u·(hi − lo) can round past hi)
+    v = min(max(v_lo + u * (v_hi - v_lo), v_lo), v_hi)
+    a = min(max(a_lo + w * (a_hi - a_lo), a_lo), a_hi)
+    # The enclosure is of the exact value (floats can underflow near 1e-300): rationals.
+    fv, fa, fdt, fdt2 = Fraction(v), Fraction(a), Fraction(dt), Fraction(dt * dt)
+    exact = (fv * fv / (2 * -fa) - fv * fdt) if fv + fa * fdt < 0 else fa * fdt2 / 2
+    assert Fraction(float(box.lo[()])) <= exact <= Fraction(float(box.hi[()]))
 
 
 def test_lag_is_the_plan_minus_the_travelled_distance() -> None:
