@@ -431,49 +431,53 @@ def _fields(state: Any) -> list[str]:
     return [f.name for f in dataclasses.fields(state) if f.name != "memory"]
 
 
-def _map(state: Any, fn: Any) -> Any:
+Bounds = tuple[np.ndarray, np.ndarray]
+"""An Interval's (lo, hi) or a BoolInterval's (can_true, can_false)."""
+
+
+def _fieldwise(fn: Any, state: Any, *others: Any) -> Any:
+    """``state`` with every interval field replaced by ``fn(bounds, other_bounds, boolean)``:
+    its bounds, the same field's bounds in each of ``others``, and whether it is boolean."""
     out: dict[str, Any] = {}
     for name in _fields(state):
         v = getattr(state, name)
-        if isinstance(v, iv.Interval):
-            out[name] = iv.Interval(*fn(v.lo, v.hi, False))
-        elif isinstance(v, iv.BoolInterval):
-            out[name] = iv.BoolInterval(*fn(v.can_true, v.can_false, True))
-        else:
+        if not isinstance(v, (iv.Interval, iv.BoolInterval)):
             raise TypeError(f"state field {name}: {type(v).__name__} is not an interval")
+        boolean = isinstance(v, iv.BoolInterval)
+        a, b = fn(_bounds(v), [_bounds(getattr(o, name)) for o in others], boolean)
+        out[name] = iv.BoolInterval(a, b) if boolean else iv.Interval(a, b)
     return dataclasses.replace(state, **out)
+
+
+def _bounds(x: Any) -> Bounds:
+    return (x.can_true, x.can_false) if isinstance(x, iv.BoolInterval) else (x.lo, x.hi)
 
 
 def _assign(state: Any, rows: np.ndarray, source: Any, source_rows: np.ndarray) -> Any:
     """``state`` with its rows ``rows`` replaced by ``source``'s rows ``source_rows``."""
-    out: dict[str, Any] = {}
-    for name in _fields(state):
-        v, w = getattr(state, name), getattr(source, name)
-        pair = ((v.lo, v.hi, w.lo, w.hi) if isinstance(v, iv.Interval)
-                else (v.can_true, v.can_false, w.can_true, w.can_false))
-        a, b = np.array(np.broadcast_to(pair[0], pair[0].shape)), pair[1].copy()
-        a[rows], b[rows] = pair[2][source_rows], pair[3][source_rows]
-        out[name] = iv.Interval(a, b) if isinstance(v, iv.Interval) else iv.BoolInterval(a, b)
-    return dataclasses.replace(state, **out)
+
+    def fn(mine: Bounds, theirs: list[Bounds], boolean: bool) -> Bounds:
+        a, b = np.array(np.broadcast_to(mine[0], mine[0].shape)), mine[1].copy()
+        a[rows], b[rows] = theirs[0][0][source_rows], theirs[0][1][source_rows]
+        return a, b
+
+    return _fieldwise(fn, state, source)
 
 
 def _concat(state: Any, more: Any) -> Any:
-    out: dict[str, Any] = {}
-    for name in _fields(state):
-        v, w = getattr(state, name), getattr(more, name)
-        if isinstance(v, iv.Interval):
-            out[name] = iv.Interval(np.concatenate([v.lo, w.lo]), np.concatenate([v.hi, w.hi]))
-        else:
-            out[name] = iv.BoolInterval(np.concatenate([v.can_true, w.can_true]),
-                                        np.concatenate([v.can_false, w.can_false]))
-    return dataclasses.replace(state, **out)
+    def fn(mine: Bounds, theirs: list[Bounds], boolean: bool) -> Bounds:
+        return (np.concatenate([mine[0], theirs[0][0]]),
+                np.concatenate([mine[1], theirs[0][1]]))
+
+    return _fieldwise(fn, state, more)
 
 
 def _merge(state: Any, order: np.ndarray, starts: np.ndarray, keep: np.ndarray) -> Any:
     """Rows ``keep[:-len(starts)]`` as they are, then one hull per group of ``order``."""
     n_other = keep.shape[0] - starts.shape[0]
 
-    def fn(a: np.ndarray, b: np.ndarray, boolean: bool) -> tuple[np.ndarray, np.ndarray]:
+    def fn(mine: Bounds, theirs: list[Bounds], boolean: bool) -> Bounds:
+        a, b = mine
         if boolean:  # can_true, can_false: either is possible if it is in any branch
             ga = np.logical_or.reduceat(a[order], starts)
             gb = np.logical_or.reduceat(b[order], starts)
@@ -483,4 +487,4 @@ def _merge(state: Any, order: np.ndarray, starts: np.ndarray, keep: np.ndarray) 
         return (np.concatenate([a[keep[:n_other]], ga]),
                 np.concatenate([b[keep[:n_other]], gb]))
 
-    return _map(state, fn)
+    return _fieldwise(fn, state)
