@@ -83,4 +83,3 @@ class Reg157(SafetyModel):
         inside, ramp = in_invariant_set(self.reaction, gap, closing_speed, decel_low, dt,
                                         hold_left, 0.0)
         return inside & (p.reaction_time + p.ttc_margin >= (2.0 + ramp) * dt * (1 + 1e-9))
-

@@ -17,6 +17,7 @@ The ``jrc`` profile uses d_lon raw (not clamped at 0) and |v_l|, as the referenc
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -94,8 +95,7 @@ class RSS(SafetyModel):
 
     @property
     def reaction(self) -> ReactionParams:
-        p = self.params
-        return ReactionParams(p.response_time, 0.0, p.brake_jerk, p.max_decel)
+        return reaction_of(self.params)
 
     def assess(self, ops: Ops, profile: Profile, ego: EgoObs, target: TargetObs) -> Assessment:
         d_lon = longitudinal_safe_distance(
@@ -118,11 +118,7 @@ class RSS(SafetyModel):
         # centre the lateral gap is negative, below d_lat(0) ≥ μ ≥ 0.
         speed = 0.0 if toward_low is None else np.maximum(np.asarray(toward_low), 0.0)
         d_lat = lateral_safe_distance(iv.Interval(speed), self.params, ops=_INTERVAL_OPS).lo
-        # d_lat increasing in v needs a_lat > 0 and ρ ≥ 0.
-        p = self.params
-        at_rest = lateral_safe_distance(iv.Interval(0.0), p, ops=_INTERVAL_OPS).lo
-        valid = at_rest > 0.0 and p.lateral_accel > 0.0 and p.response_time >= 0.0
-        return (np.asarray(lat_gap_high) < d_lat) & valid
+        return (np.asarray(lat_gap_high) < d_lat) & _lateral_lemma_applies(self.params)
 
     def reacted_invariant(self, gap: Any, closing_speed: Any, decel_low: Any, dt: float,
                           hold_left: Any) -> Any:
@@ -149,6 +145,20 @@ class RSS(SafetyModel):
         return longitudinal_safe_distance(speed, speed, p, ops=ops or NUMPY)
 
 
+def reaction_of(params: RSSParams) -> ReactionParams:
+    """RSS's reaction: after ρ, jerk-limited braking up to b_max; the speed held during ρ."""
+    return ReactionParams(params.response_time, 0.0, params.brake_jerk, params.max_decel)
+
+
+@functools.lru_cache(maxsize=16)
+def _lateral_lemma_applies(params: RSSParams) -> bool:
+    """d_lat is increasing in the lateral speed (a_lat > 0, ρ ≥ 0) and above the negative
+    lateral gap of a vehicle at the lane's centre (d_lat(0) > 0): a property of the
+    parameters, computed once."""
+    at_rest = lateral_safe_distance(iv.Interval(0.0), params, ops=_INTERVAL_OPS).lo
+    return bool(at_rest > 0.0 and params.lateral_accel > 0.0 and params.response_time >= 0.0)
+
+
 TERMINAL_MARGIN = 0.01
 """m, ε of :func:`terminal_invariant`: the robustness it proves (any 0 < ε ≤ a_acc ρ²/2)."""
 
@@ -172,8 +182,8 @@ def terminal_invariant(params: RSSParams, gap: Any, closing_speed: Any, decel_lo
     p = params
     beta, b_max = p.max_brake_front, p.max_decel
     eps = TERMINAL_MARGIN
-    reaction = ReactionParams(p.response_time, 0.0, p.brake_jerk, p.max_decel)
-    inside, ramp = in_invariant_set(reaction, gap, closing_speed, decel_low, dt, hold_left, eps)
+    inside, ramp = in_invariant_set(reaction_of(p), gap, closing_speed, decel_low, dt,
+                                    hold_left, eps)
     if not (p.min_brake_rear <= beta <= b_max and 0 < eps <= p.max_accel * p.response_time ** 2
             / 2 and np.isfinite(p.brake_jerk) and p.brake_jerk > 0):
         return np.zeros(np.shape(inside), dtype=bool)

@@ -87,4 +87,3 @@ class TTCRule(SafetyModel):
         r = self.reaction
         limit = 2 * r.max_decel * (self.params.ttc_threshold - (2.0 + ramp + hold) * dt)
         return iv.maximum(closing_speed, 0.0).hi < limit * (1 - 1e-9)
-
