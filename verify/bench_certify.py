@@ -15,8 +15,7 @@ import json
 import sys
 from typing import Any
 
-from cases import CASES, InputError
-from models import MODELS
+from cases import InputError
 from verify import certify as ct
 from verify.io import check_writable, json_ready, staged, write_json
 
@@ -58,21 +57,17 @@ def at(cert: ct.Certificate, seconds: float) -> tuple[float, float, float, int, 
 
 
 def cmd_bench_certify(args: argparse.Namespace) -> int:
+    from verify import run as api
     from verify.cli import _out_path
-    from verify.cli_certify import VolumeProgress, box_arg, write_outputs
+    from verify.cli_certify import VolumeProgress, certifiable_model, write_outputs
+    from verify.cli_falsify import falsify_box
     from verify.plots import plot_certify_progress
 
-    if args.case not in CASES:
-        raise InputError(f"unknown case {args.case!r}")
-    case = CASES[args.case]
-    models = [m.strip() for m in args.models.split(",") if m.strip()]
-    for m in models:
-        if m not in MODELS:
-            raise InputError(f"--models: unknown model {m!r}")
-        if MODELS[m]().direct and m != "IDM":
-            raise InputError(f"--models: {m}'s planner cannot run under interval arithmetic")
+    case = api.get_case(args.case)
+    models = [certifiable_model(m.strip(), "--models") for m in args.models.split(",")
+              if m.strip()]
     checkpoints = _checkpoints(args.seconds)
-    box = box_arg(args.box, case)
+    box = falsify_box(args.box, case)
     out = _out_path(args.out, "--out") if args.out else None
     if out is not None:
         check_writable(out, "--out")

@@ -31,7 +31,7 @@ from models import MODELS
 from models.base import SafetyModel
 from verify.falsify import Box, case_box
 from verify.prove import SAFE, UNDECIDED, UNSAFE, ProofSettings, prove
-from verify.run import package_version
+from verify.run import model_params, package_version
 
 FORMAT = "cutin-certificate/1"
 
@@ -114,13 +114,6 @@ def make_model(name: str, params: dict[str, Any] | None = None) -> SafetyModel:
             raise InputError(f"model {name} has no parameters to set")
         model = dataclasses.replace(model, params=dataclasses.replace(p, **params))  # type: ignore[type-var]
     return model
-
-
-def model_params(model: SafetyModel) -> dict[str, Any]:
-    p = getattr(model, "params", None)
-    if p is None or not dataclasses.is_dataclass(p) or isinstance(p, type):
-        return {}
-    return dataclasses.asdict(p)
 
 
 def settings_for(case: Case, dt: float = 0.1) -> ProofSettings:

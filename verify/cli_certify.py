@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from cases import InputError
-from cases.base import Case
+from models import MODELS
 from verify import certify as ct
 from verify.io import check_writable, json_ready, staged, write_json
 
@@ -65,10 +65,14 @@ class VolumeProgress:
             print(file=sys.stderr)
 
 
-def box_arg(spec: str | None, case: Case) -> dict[str, tuple[float, float]] | None:
-    from verify.cli_falsify import falsify_box
-
-    return falsify_box(spec, case)
+def certifiable_model(name: str, flag: str) -> str:
+    """``name`` if certification can run it (a rule-based model, or IDM), else InputError."""
+    if name not in MODELS:
+        raise InputError(f"{flag}: unknown model {name!r}; expected one of {', '.join(MODELS)}")
+    if MODELS[name]().direct and name != "IDM":
+        raise InputError(f"{flag} {name}: its planner cannot run under interval arithmetic; "
+                         "certification covers the rule-based models")
+    return name
 
 
 def slice_crashes(cert: ct.Certificate, slices: list[tuple[float, float]],
@@ -111,15 +115,13 @@ def write_outputs(cert: ct.Certificate, out: Path, summary: dict[str, Any]) -> d
 def cmd_certify(args: argparse.Namespace) -> int:
     from verify import run as api
     from verify.cli import _freq, _out_path
+    from verify.cli_falsify import falsify_box
 
     case = api.get_case(args.case)
     _freq(args.dt)
-    model = ct.make_model(args.model)
-    if model.direct and args.model != "IDM":
-        raise InputError(f"--model {args.model}: its planner cannot run under interval "
-                         "arithmetic; certification covers the rule-based models")
+    certifiable_model(args.model, "--model")
     ct.check_settings(args.time_limit, args.min_width, args.workers)
-    box = box_arg(args.box, case)
+    box = falsify_box(args.box, case)
     ct.certify_box(case, box)  # a bad range fails here, before any folder is made
     out = _out_path(args.out, "--out") if args.out else None
     if out is not None:
@@ -149,21 +151,10 @@ def cmd_certify(args: argparse.Namespace) -> int:
     return 0
 
 
-def load_certificate(path: str) -> dict[str, Any]:
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{path}: no such file")
-    try:
-        doc = json.loads(p.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise InputError(f"{path}: not a JSON file ({err})") from None
-    if not isinstance(doc, dict):
-        raise InputError(f"{path}: expected a JSON object")
-    return doc
-
-
 def cmd_check(args: argparse.Namespace) -> int:
-    doc = load_certificate(args.file)
+    from verify.inputs import load_json_object
+
+    doc = load_json_object(args.file)
     t0 = time.perf_counter()
     report = ct.check(doc)
     out = report.as_dict() | {"file": args.file, "seconds": time.perf_counter() - t0}

@@ -79,16 +79,11 @@ def write(path: Path, doc: dict[str, Any]) -> None:
 
 def load(path: str | Path) -> dict[str, Any]:
     """Reads and checks a counterexample file; one-line errors name the culprit."""
+    from verify.inputs import load_json_object
+
     p = Path(path)
-    try:
-        doc = json.loads(p.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{p}: no such file") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputError(f"{p}: cannot read ({err})") from None
-    except json.JSONDecodeError as err:
-        raise InputError(f"{p}: not JSON ({err.msg} at line {err.lineno})") from None
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+    doc = load_json_object(p)
+    if doc.get("format") != FORMAT:
         raise InputError(f"{p}: not a counterexample file (expected format {FORMAT!r})")
     _check_document(doc, str(p))
     return doc

@@ -19,6 +19,7 @@ TOML (a grid and/or a box; values in the case's display units)::
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -119,6 +120,22 @@ def load_toml(path: str) -> dict[str, Any]:
         raise InputError(f"{path}: not a UTF-8 text file") from None
     except OSError as err:
         raise InputError(f"{path}: cannot read ({err.strerror})") from None
+
+
+def load_json_object(path: str | Path) -> dict[str, Any]:
+    """A JSON object from a file (counterexamples, certificates); one-line errors."""
+    p = Path(path)
+    try:
+        doc = json.loads(p.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{p}: no such file") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise InputError(f"{p}: cannot read ({err})") from None
+    except json.JSONDecodeError as err:
+        raise InputError(f"{p}: not JSON ({err.msg} at line {err.lineno})") from None
+    if not isinstance(doc, dict):
+        raise InputError(f"{p}: expected a JSON object")
+    return doc
 
 
 def grid_from_toml(path: str, case: Case) -> Grid:

@@ -113,6 +113,14 @@ def _scalar(x: Any) -> Any:
     return x
 
 
+def model_params(model: SafetyModel) -> dict[str, Any]:
+    """The model's parameters as plain data ({} for a model without a parameter dataclass)."""
+    p = getattr(model, "params", None)
+    if p is None or not dataclasses.is_dataclass(p) or isinstance(p, type):
+        return {}
+    return dataclasses.asdict(p)
+
+
 def provenance(case: Case, model: SafetyModel, profile: Profile, freq: float,
                n_steps: int | None, **extra: Any) -> dict[str, Any]:
     return {
@@ -120,8 +128,7 @@ def provenance(case: Case, model: SafetyModel, profile: Profile, freq: float,
         "version": package_version(),
         "case": case.name,
         "model": model.name,
-        "model_params": dataclasses.asdict(model.params)  # type: ignore[attr-defined]
-        if dataclasses.is_dataclass(getattr(model, "params", None)) else {},
+        "model_params": model_params(model),
         "profile": profile.name,
         "dt": 1.0 / freq,
         "steps": n_steps,
