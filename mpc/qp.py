@@ -8,8 +8,8 @@ and one headway slack h (m) shared by the headway rows:
     minimise  Σ_k w_v (v_k − v_ref)² + w_a a_k² + Σ_k w_u u_k²
               + w_s s + w_s2 s² + w_h h + w_h2 h²
     s.t.      x_0 = 0, v_0 = v, a_0 = a                          (current state)
-              x_{k+1} = x_k + h_k v_k + h_k²/2 a_k + h_k³/6 u_k  (exact for constant jerk)
-              v_{k+1} = v_k + h_k a_k + h_k²/2 u_k,  a_{k+1} = a_k + h_k u_k
+              a_{k+1} = a_k + h_k u_k,
+              v_{k+1} = v_k + h_k a_{k+1},  x_{k+1} = x_k + h_k v_k + h_k²/2 a_{k+1}
               0 <= v_k <= v_max,  −b_max <= a_k <= a_max,  |u_k| <= j_max,  0 <= s <= s_max,
               h >= 0
               for each vehicle i predicted to overlap the ego's lane at step k, the rows
@@ -22,6 +22,12 @@ and one headway slack h (m) shared by the headway rows:
                               rear gap_ik >= d_min − s                          (row 4)
               (the d_min rows keep an opening vehicle from licensing an overlap: the TTC row
               alone falls below d_min, even below 0, when the gap opens fast)
+
+The dynamics are the simulator's: the acceleration a_{k+1} that the jerk reaches is held over
+step k, as the world holds the planner's command over a control step (the planner applies
+a_1).  A ramp within the step (constant jerk) would predict the first step's braking half a
+step late: at a closing speed of 30 m/s that is more than a metre of predicted collision the
+world never has, enough to give up an option that would have saved the scenario.
 
 The rows' coefficients are fixed; a row is switched off by an infinite bound, so the matrix A
 never changes: a decision only updates vectors (q, l, u) through OSQP's ``update`` and
@@ -159,9 +165,10 @@ def matrices(p: MPCParams, layout: Layout) -> tuple[Any, Any, F64, F64, F64]:
     row({layout.a(0): 1.0}, 0.0, 0.0)
     for k in range(N):
         h = lengths[k]
+        # a_{k+1} = a_k + h·u_k held over the step (the simulator's semantics)
         row({layout.x(k + 1): 1.0, layout.x(k): -1.0, layout.v(k): -h, layout.a(k): -h * h / 2,
-             layout.u(k): -h**3 / 6}, 0.0, 0.0)
-        row({layout.v(k + 1): 1.0, layout.v(k): -1.0, layout.a(k): -h, layout.u(k): -h * h / 2},
+             layout.u(k): -h**3 / 2}, 0.0, 0.0)
+        row({layout.v(k + 1): 1.0, layout.v(k): -1.0, layout.a(k): -h, layout.u(k): -h * h},
             0.0, 0.0)
         row({layout.a(k + 1): 1.0, layout.a(k): -1.0, layout.u(k): -h}, 0.0, 0.0)
     for k in range(1, N + 1):
@@ -268,16 +275,17 @@ def extremal(p: MPCParams, speed: F64, accel: F64, sign: float, control_period: 
     them), so it is the least-slack plan of an option whose rows all bound the ego from one
     side.  Vectorised in closed form on the prediction grid: the acceleration moves toward
     its limit at the jerk bound, a_k = limit − d·max(D − j t_k, 0) (D = |limit − a_0|,
-    d its direction); constant jerk between samples; a stop (or v_max) inside a step ends
-    the motion there with the position it reaches."""
+    d its direction), and a_{k+1} is held over step k (the QP's and the simulator's
+    dynamics); a stop (or v_max) inside a step ends the motion there with the position it
+    reaches (exact for a constant acceleration)."""
     limit = -p.max_decel if sign < 0 else p.max_accel
     h = np.asarray(p.step_lengths())
     t = np.concatenate([[0.0], np.cumsum(h)])
     distance = limit - accel[:, None]
     a = limit - np.sign(distance) * np.maximum(np.abs(distance) - p.max_jerk * t, 0.0)
-    dv = h * (a[:, :-1] + a[:, 1:]) / 2
+    dv = h * a[:, 1:]
     v = np.concatenate([speed[:, None], speed[:, None] + np.cumsum(dv, axis=1)], axis=1)
-    dx = h * v[:, :-1] + h * h * (2 * a[:, :-1] + a[:, 1:]) / 6
+    dx = h * v[:, :-1] + h * h * a[:, 1:] / 2
     x = np.concatenate([np.zeros((speed.shape[0], 1)), np.cumsum(dx, axis=1)], axis=1)
     if sign < 0:
         ended = v[:, 1:] < 0  # once below 0 it stays (the acceleration is then negative)

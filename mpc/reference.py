@@ -42,10 +42,10 @@ def solve_reference(p: MPCParams, vehicles: int, pred: Prediction,
     s = cp.Variable()  # safety slack (m)
     hw = cp.Variable()  # headway slack (m)
     cons = [x[0] == 0, v[0] == pred.speed, a[0] == pred.accel,
-            x[1:] == x[:-1] + cp.multiply(h, v[:-1]) + cp.multiply(h * h / 2, a[:-1])
-            + cp.multiply(h**3 / 6, u),
-            v[1:] == v[:-1] + cp.multiply(h, a[:-1]) + cp.multiply(h * h / 2, u),
+            # the acceleration a_{k+1} reached is held over step k (as the simulator does)
             a[1:] == a[:-1] + cp.multiply(h, u),
+            v[1:] == v[:-1] + cp.multiply(h, a[1:]),
+            x[1:] == x[:-1] + cp.multiply(h, v[:-1]) + cp.multiply(h * h / 2, a[1:]),
             v[1:] >= 0, v[1:] <= p.max_speed,
             a[1:] >= -p.max_decel, a[1:] <= p.max_accel,
             cp.abs(u) <= p.max_jerk, hw >= 0]

@@ -10,14 +10,22 @@ import numpy as np
 import pytest
 
 from cases import CASES
-from models import MODELS
+from models import MODELS, kinematics
 from models.base import GRAVITY
 from models.ops import NUMPY
 from models.profile import DEFAULT
 from mpc.oracle import OracleParams, lp_margin, oracle
 from mpc.params import MPCParams
 from mpc.planner import MPC
-from mpc.qp import ROWS, CachedQP, Prediction, extremal, row_values
+from mpc.qp import (
+    FEASIBILITY_WEIGHT,
+    ROWS,
+    CachedQP,
+    Prediction,
+    extremal,
+    matrices,
+    row_values,
+)
 from mpc.reference import solve_reference
 from verify.run import simulate
 
@@ -60,7 +68,7 @@ def test_cached_osqp_equals_fresh_cvxpy(feasibility: bool) -> None:
     vehicles = 2
     qp = CachedQP(P, vehicles)
     warm = None
-    checked = 0
+    checked = unpolished = 0
     for _ in range(40):
         speed = rng.uniform(5, 40)
         pred = Prediction(speed=speed, accel=rng.uniform(-3, 2), speed_ref=rng.uniform(5, 40),
@@ -73,17 +81,25 @@ def test_cached_osqp_equals_fresh_cvxpy(feasibility: bool) -> None:
         ref = solve_reference(P, vehicles, pred, slack_max=slack_max, feasibility=feasibility)
         lay = qp.layout
         assert res.info.obj_val == pytest.approx(ref.objective, rel=2e-3, abs=2e-2)
-        assert res.x[lay.s] == pytest.approx(ref.slack, abs=2e-2)
+        # (2 cm where the planner decides, near 0; 0.1 % of a margin of tens of metres)
+        assert res.x[lay.s] == pytest.approx(ref.slack, abs=2e-2, rel=1e-3)
+        polished = res.info.status_polish == 1
+        unpolished += not polished
         if not feasibility:
             # (the feasibility QP's plan is pinned down only by its faint comfort terms, within
             # OSQP's tolerance it is not unique: there, the value and the slack are compared)
-            assert res.x[lay.u(0)] == pytest.approx(ref.jerk0, abs=0.5)
+            if polished:  # an exact active-set solve: the first jerk itself agrees
+                assert res.x[lay.u(0)] == pytest.approx(ref.jerk0, abs=0.5)
             # (the coarse tail is weakly determined by the cost: looser than the first steps)
             speeds = res.x[lay.v(0): lay.v(lay.steps) + 1]
-            np.testing.assert_allclose(speeds[:11], ref.speeds[:11], atol=2e-2)
+            # (unpolished: ADMM's eps = 1e-4 on an objective of ~10⁴ leaves a few cm/s)
+            np.testing.assert_allclose(speeds[:11], ref.speeds[:11],
+                                       atol=2e-2 if polished else 5e-2)
             np.testing.assert_allclose(speeds, ref.speeds, atol=0.1)
         checked += 1
     assert checked >= 30
+    if not feasibility:  # the comfort QP's polish, an exact active-set solve, mostly succeeds
+        assert unpolished <= 3
 
 
 def test_extremal_motion_matches_fine_integration() -> None:
@@ -97,14 +113,14 @@ def test_extremal_motion_matches_fine_integration() -> None:
         for i in range(0, n, 7):
             if sign > 0 and speed[i] - min(accel[i], 0) ** 2 / (2 * P.max_jerk) < 0:
                 continue  # stops before the acceleration turns: approximated (see extremal)
-            # Linear acceleration between samples (constant jerk), 400 sub-steps per step.
+            # The acceleration reached at the end of each step held over it (as the world
+            # holds a command), 400 sub-steps per step.
             x, v = 0.0, speed[i]
             xs, vs = [0.0], [v]
             for k in range(P.steps):
-                for j in range(400):
+                for _ in range(400):
                     tau = h[k] / 400
-                    a = ext.a[i, k] + (ext.a[i, k + 1] - ext.a[i, k]) * (j + 0.5) / 400
-                    nv = min(max(v + a * tau, 0.0), P.max_speed)
+                    nv = min(max(v + ext.a[i, k + 1] * tau, 0.0), P.max_speed)
                     x += (v + nv) / 2 * tau
                     v = nv
                 xs.append(x)
@@ -115,12 +131,22 @@ def test_extremal_motion_matches_fine_integration() -> None:
         assert np.all(np.abs(np.diff(ext.a, axis=1)) <= P.max_jerk * h + 1e-9)
         assert np.all(ext.a >= -P.max_decel - 1e-12) and np.all(ext.a <= P.max_accel + 1e-12)
         assert np.all(np.abs(ext.first_accel - accel) <= P.max_jerk * 0.1 + 1e-12)
+        # Its first step is the world's step under the command it applies (one dynamics
+        # model for planner and simulator).
+        # (not where full acceleration starts from a stop inside the step: approximated)
+        same = (sign < 0) | (speed + ext.first_accel * 0.1 > 0)
+        moved = kinematics.displacement(NUMPY, speed, ext.first_accel, 0.1)
+        reached = kinematics.next_speed(NUMPY, speed, ext.first_accel, 0.1)
+        assert same.sum() > n * 0.9
+        np.testing.assert_allclose(ext.x[same, 1], moved[same], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ext.v[same, 1], reached[same], rtol=0, atol=1e-9)
 
 
 def test_closed_form_least_slack_equals_the_feasibility_qp() -> None:
     # One-sided rows: full braking (or full acceleration) attains the least slack.
     rng = np.random.default_rng(6)
     qp = CachedQP(P, 1)
+    hessian, gap_matrix = matrices(P, qp.layout)[:2]
     model = MPC()
     compared = solved = 0
     for _trial in range(400):
@@ -137,21 +163,47 @@ def test_closed_form_least_slack_equals_the_feasibility_qp() -> None:
             lower[0, 0, on, 4] = (P.d_min - 10 + 30 * t)[on]
         brake = row_values(P, extremal(P, np.array([speed]), np.array([accel]), -1, 0.1))
         fast = row_values(P, extremal(P, np.array([speed]), np.array([accel]), +1, 0.1))
-        least, exact, _ = model.least_slack(lower, brake, fast, P.slack_tolerance)
+        least, exact, brake_side = model.least_slack(lower, brake, fast, P.slack_tolerance)
         assert exact[0]
         pred = Prediction(speed=speed, accel=accel, speed_ref=speed, lower=lower.reshape(-1))
         res = qp.solve(pred, None, feasibility=True)
+
+        def feasibility_objective(z: np.ndarray, pred: Prediction = pred) -> float:
+            q, _, _ = qp.vectors(pred)
+            q = FEASIBILITY_WEIGHT * q
+            q[qp.layout.s] = 1.0
+            return float(0.5 * z @ (FEASIBILITY_WEIGHT * (hessian @ z)) + q @ z)
+
         if res.info.status != "solved":  # counted below: most solves must succeed
             continue
         solved += 1
         expected = float(least[0])
         if abs(expected) < 5:  # where the planner's decisions are made
-            # The closed form is the exact least slack: the QP cannot beat it (beyond its 2 cm
-            # tolerance on rows of ~100 m), and its faint comfort terms (min s + ε·comfort)
-            # keep it above by ε times the comfort a metre of slack costs: a few per cent of
-            # the margin (hence the planner's hard-row check near 0, mpc.planner).
+            # The closed form is the exact least slack: the QP cannot beat it by more than
+            # it violates its own rows (OSQP's eps on rows of ~100 m: cm).  Its faint comfort
+            # terms (min s + ε·comfort) may keep it above (hence the planner's hard-row check
+            # near 0, mpc.planner), but only where that buys comfort: its objective is no
+            # worse than the closed-form plan's, which is feasible for it.
             found = float(res.x[qp.layout.s])
-            assert expected - 0.02 <= found <= expected + 0.05 + 0.06 * abs(expected)
+            _, lo, hi = qp.vectors(pred)
+            lo[qp.layout.slack_row] = -np.inf  # (the feasibility QP's own slack bounds)
+            ax = gap_matrix @ res.x
+            violation = max(0.0, float(np.max(np.maximum(lo - ax, ax - hi))))
+            assert violation < 0.05
+            assert found >= expected - 1e-3 - violation
+            ext = extremal(P, np.array([speed]), np.array([accel]),
+                           -1.0 if bool(brake_side[0]) else 1.0, 0.1)
+            lay = qp.layout
+            plan = np.zeros(lay.n)
+            plan[lay.x(0): lay.x(lay.steps) + 1] = ext.x[0]
+            plan[lay.v(0): lay.v(lay.steps) + 1] = ext.v[0]
+            plan[lay.a(0): lay.a(lay.steps) + 1] = ext.a[0]
+            plan[lay.u(0): lay.u(lay.steps - 1) + 1] = np.diff(ext.a[0]) / np.asarray(
+                P.step_lengths())
+            plan[lay.s] = expected
+            headway = lower[0, 0, :, 1] - row_values(P, ext)[0, :, 1]
+            plan[lay.h] = max(0.0, float(np.max(headway)))
+            assert feasibility_objective(res.x) <= feasibility_objective(plan) + 1e-2
             compared += 1
     assert compared >= 20 and solved >= 360
 
