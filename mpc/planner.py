@@ -25,7 +25,10 @@ Choice (``decide``):
 4. Hedge: if every option collides under the cautious prediction below and no lane change
    can be started (none in the case, or one under way), the lateral prediction is redone
    with lower lateral-speed caps (``hedge_lateral_speeds``) and the first under which an
-   option avoids the collision is acted on as in 3.  While a
+   option avoids the collision is acted on as in 3 — or, where under that cap no vehicle
+   comes into the option's path at all, planned for comfort as in 2 (there is nothing to
+   brake or accelerate for in that future, and a full-braking default would only lose
+   ground in the others).  While a
    cut-in's lateral speed builds up its final value cannot be known; planning only for the
    future in which the collision is certain gives away those in which it can be avoided.
 
@@ -361,7 +364,14 @@ class MPC(SafetyModel):
                     ladder[rung] = (o, *self._slacks(o, brake_rows, accel_rows))
                 o, o_slack, o_bare = ladder[rung]
                 saving = [k for k in available if float(o_bare[k][0][s]) <= p.slack_tolerance]
-                if saving:
+                clear = [k for k in saving if float(o_bare[k][0][s]) == -np.inf]
+                if clear:
+                    # In this future no vehicle comes into the option's path at all: nothing
+                    # to brake or accelerate for, so plan for comfort (step 2) rather than an
+                    # extremal motion that would only lose ground in the other futures.
+                    decision = self._feasible(qp, o, o_slack, clear, state, memory, s,
+                                              int(chosen[s]))[0]
+                if saving and decision is None:
                     decision = self._least_slack_plan(qp, o, o_bare, saving, state, memory, s,
                                                       int(chosen[s]), brake, accel_ext, o_slack)
                 if decision is not None:
