@@ -56,8 +56,11 @@ class OracleParams:
     blind_time: float = 0.0
     """s, the ego's acceleration stays at its initial value (0) for this long: the oracle of a
     controller that sees the scene this much late.  0 is the physical limit; one control step
-    (0.1 s) is the limit of any causal controller in the cut-in cases, whose cut-in starts its
-    lateral motion from rest at t = 0, so that nothing shows it before the second sample."""
+    (0.1 s) is the limit of a *reactive* controller in the cut-in cases, one that does not act
+    before the cut-in moves: it starts its lateral motion from rest at t = 0, so that nothing
+    shows it before the second sample.  (A causal controller may still act on the first step
+    without knowing — brake for every slower car in the next lane; :mod:`mpc.causal_limit`
+    gives what that can save.)"""
     lane_change_step: float = 0.1
     """s, grid of the lane change's start time."""
     lane_change_latest: float = 8.0

@@ -194,6 +194,11 @@ def compare(sample: int | None, seed: int, processes: int, models: list[str] | N
         if "CC_human_driver" in measures[name]:
             api.add_cc_avoided(summary[name], measures[name],
                                measures[name]["CC_human_driver"]["contact"])
+        if "MPC" in measures[name] and case.name == "cut_in":  # (its v_lat / dx0 family)
+            mpc = summary[name]["MPC"]
+            (mpc["causal_family_avoidable_crashes"],
+             mpc["reactive_family_avoidable_crashes"]) = causal_family_crashes(
+                case, pts, measures[name]["MPC"])
         if case.name == "cut_in_traffic":
             # Braking alone cannot avoid the collision, a lane change can (oracle).
             needs_change = (oracle["oracle_keep_margin"] < 0) & (oracle["oracle_margin"] >= 0)
@@ -207,12 +212,46 @@ def compare(sample: int | None, seed: int, processes: int, models: list[str] | N
                       time.perf_counter() - started, chosen)
 
 
+FAMILY_VALUES = np.round(np.arange(0.0, 1.7 + 1e-9, 0.1), 10)
+"""m/s, the lateral speeds of a crash's same-start family (the jrc grids' v_lat values)."""
+
+
+def causal_family_crashes(case: Any, pts: dict[str, np.ndarray], m: dict[str, np.ndarray]
+                          ) -> tuple[int, int]:
+    """Of the MPC's crashes in scenarios the oracle avoids with >= 0.5 m, how many one causal
+    controller could avoid together with every other scenario of the same start (same initial
+    gap and speeds, v_lat unknown in FAMILY_VALUES) that the oracle avoids with >= 0.5 m
+    (:func:`mpc.causal_limit.family_limit`): crashes a better causal planner could remove
+    without giving up another.  Second, the same for a *reactive* controller, one that does
+    not act on the first control step, before the cut-in shows any lateral motion (the
+    family: the scenarios both oracles avoid, with >= 0.5 m and with a one-step delay)."""
+    from mpc.causal_limit import family_limit, same_start_family
+    from mpc.oracle import OracleParams, oracle
+
+    late = OracleParams(blind_time=0.1)
+    causal = reactive = 0
+    for i in np.flatnonzero(m["contact"] & (m["oracle_margin"] >= 0.5)):
+        point = {k: float(v[i]) for k, v in pts.items()}
+        world, values = same_start_family(case, point, "v_lat", FAMILY_VALUES, "dx0")
+        margin, late_margin = oracle(world).margin, oracle(world, late).margin
+        own = values == point["v_lat"]
+        family, _ = same_start_family(case, point, "v_lat", values[margin >= 0.5], "dx0")
+        causal += family_limit(family).forced_collisions == 0
+        members = (margin >= 0.5) & (late_margin >= 0)
+        if members[own][0]:
+            family, _ = same_start_family(case, point, "v_lat", values[members], "dx0")
+            reactive += family_limit(family, late).forced_collisions == 0
+    return causal, reactive
+
+
 CONTRACT_KEYS = ("n", "crashes", "avoidable_crashes", "avoidable_crashes_margin_0_5",
                  "harsh_braking_share", "max_jerk", "lane_changes")
 
 
 def _case_rows(summary: dict[str, Any]) -> dict[str, Any]:
-    extra = ("crash_pct", "causal_avoidable_crashes_margin_0_5", "cc_avoided_crashes",
+    extra = ("crash_pct", "causal_avoidable_crashes_margin_0_5",
+             "causal_family_avoidable_crashes", "reactive_family_avoidable_crashes",
+             "cc_avoided_crashes",
              "lane_change_crashes", "avoidable_scenarios")
     return {k: summary[k] for k in (*CONTRACT_KEYS, *extra) if k in summary}
 
@@ -324,5 +363,13 @@ def print_bench(payload: dict[str, Any], comparison: Comparison) -> None:
               f"{rows['RBA']['changed_lane']} changes, {rows['RBA']['crashed']} crashes)")
     print("  avoid. = crashes in scenarios the oracle avoids (margin ≥ 0), ≥0.5 m = with margin "
           "≥ 0.5 m, causal = ≥ 0.5 m for a controller acting one step late")
+    for name, rows in payload["cases"].items():
+        if "causal_family_avoidable_crashes" in rows.get("MPC", {}):
+            print(f"  {name}: of the MPC's {rows['MPC']['avoidable_crashes_margin_0_5']} crashes "
+                  "in ≥0.5 m scenarios, one causal controller could avoid "
+                  f"{rows['MPC']['causal_family_avoidable_crashes']} together with every "
+                  "other ≥0.5 m scenario of the same start (v_lat unknown; "
+                  "mpc.causal_limit), and one that does not act before the cut-in moves "
+                  f"{rows['MPC']['reactive_family_avoidable_crashes']}")
     for f in payload.get("files", {}).values():
         print(f"  wrote {f}")

@@ -355,7 +355,9 @@ def oracle_columns(case: Case, model: str, display: Mapping[str, np.ndarray], pr
     ``oracle_margin`` (m, the best margin any admissible control keeps; the physical limit),
     ``oracle_avoidable`` (margin >= 0), ``oracle_keep_margin`` (m, the best without a lane
     change) and ``oracle_margin_causal`` (m, the same for a controller that sees the scene one
-    control step late: what any causal controller can at best do)."""
+    control step late: what a controller that does not act before a cut-in moves can at best
+    do; one that brakes for every slower car in the next lane can do more, see
+    mpc.causal_limit)."""
     from mpc.oracle import OracleParams, oracle
 
     m = get_model(model, case, profile)
