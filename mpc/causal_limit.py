@@ -3,12 +3,13 @@
 The avoidability oracle (:mod:`mpc.oracle`) knows each scenario's whole future.  A controller
 does not: scenarios that look the same so far must get the same control.  In the cut-in case,
 scenarios that start alike and differ only in the cut-in's final lateral speed v_lat look
-identical until the slower one's lateral speed stops growing (``same_start_family`` builds
-them: the grids' dx0 is the gap at the lane crossing, so it is adjusted) (it builds up at 1.5 m/s² from rest, so v_lat = 0.8
-and 1.7 m/s cannot be told apart before 0.53 s).  A clairvoyant plan that passes the v_lat = 0.8
-cut-in and one that brakes behind the v_lat = 1.7 one may differ from t = 0 on; then no
-controller can carry out both, and at least one of the two scenarios collides for every
-controller — although the oracle finds each avoidable on its own.
+identical until the slower one's lateral speed stops growing: it builds up at 1.5 m/s² from
+rest, so v_lat = 0.8 and 1.7 m/s cannot be told apart before 0.53 s (``same_start_family``
+builds such a family: the grids' dx0 is the gap at the lane crossing, so it is adjusted).
+A clairvoyant plan that passes the v_lat = 0.8 cut-in and one that brakes behind the
+v_lat = 1.7 one may differ from t = 0 on; then no controller can carry out both, and at least
+one of the two scenarios collides for every controller — although the oracle finds each
+avoidable on its own.
 
 ``family_limit`` gives, for a family of scenarios (one world, same ego start), the largest
 number of the given scenarios that one non-anticipative control can keep contact-free:

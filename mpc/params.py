@@ -65,10 +65,11 @@ class MPCParams:
     """cost units of switching between the last chosen option and another (ours: a plan to
     pass a cut-in, or to stay behind it, is kept unless the other becomes clearly better;
     switching back and forth ends alongside it)."""
-    switch_margin: float = 0.1
+    switch_margin: float = 0.3
     """m, when every option violates its margins, the last option is kept unless another
     keeps a collision margin larger by this much (ours: no dithering between braking and
-    passing)."""
+    passing; at 0.1 m a planner that had begun braking for a cut-in 1 m ahead switched to
+    passing it on a 0.1 m difference in the cautious prediction, and lost both)."""
     lane_change_cost: float = 200.0
     """cost units of choosing a lane change (ours: worth about 14 m/s of speed error over 1 s,
     so a free lane is not taken to keep a comfortable speed, only to avoid slack)."""
