@@ -190,18 +190,13 @@ def family_limit(world: Any, p: OracleParams | None = None, tolerance: float = 0
     cost[zi:zi + n] = -1.0
     lower = np.zeros(n_var)
     upper = np.ones(n_var)
-    for s in range(n):
-        lower[a_col(s, 0):a_col(s, 0) + steps] = -p.max_decel
-        upper[a_col(s, 0):a_col(s, 0) + steps] = p.max_accel
-        lower[v_col(s, 1):v_col(s, 1) + steps] = 0.0
-        upper[v_col(s, 1):v_col(s, 1) + steps] = p.max_speed
-        lower[x_col(s, 1):x_col(s, 1) + steps] = 0.0
-        upper[x_col(s, 1):x_col(s, 1) + steps] = p.max_speed * times[1:steps + 1]
     # A blind controller (``p.blind_time``) holds a = 0 on its first steps, as the oracle's.
     blind = min(round(p.blind_time * world.freq), steps)
     for s in range(n):
-        lower[a_col(s, 0):a_col(s, 0) + blind] = 0.0
-        upper[a_col(s, 0):a_col(s, 0) + blind] = 0.0
+        lower[a_col(s, 0):a_col(s, 0) + steps] = [0.0] * blind + [-p.max_decel] * (steps - blind)
+        upper[a_col(s, 0):a_col(s, 0) + steps] = [0.0] * blind + [p.max_accel] * (steps - blind)
+        upper[v_col(s, 1):v_col(s, 1) + steps] = p.max_speed  # (v, X >= 0: lower is 0)
+        upper[x_col(s, 1):x_col(s, 1) + steps] = p.max_speed * times[1:steps + 1]
     integrality = np.zeros(n_var)
     integrality[zi:] = 1
     res = milp(cost, constraints=LinearConstraint(matrix, np.asarray(lo), np.asarray(hi)),

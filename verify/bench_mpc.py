@@ -233,14 +233,11 @@ def causal_family_crashes(case: Any, pts: dict[str, np.ndarray], m: dict[str, np
     for i in np.flatnonzero(m["contact"] & (m["oracle_margin"] >= 0.5)):
         point = {k: float(v[i]) for k, v in pts.items()}
         world, values = same_start_family(case, point, "v_lat", FAMILY_VALUES, "dx0")
-        margin, late_margin = oracle(world).margin, oracle(world, late).margin
-        own = values == point["v_lat"]
-        family, _ = same_start_family(case, point, "v_lat", values[margin >= 0.5], "dx0")
-        causal += family_limit(family).forced_collisions == 0
-        members = (margin >= 0.5) & (late_margin >= 0)
-        if members[own][0]:
-            family, _ = same_start_family(case, point, "v_lat", values[members], "dx0")
-            reactive += family_limit(family, late).forced_collisions == 0
+        avoidable = oracle(world).margin >= 0.5  # the crash's own scenario among them
+        causal += family_limit(world.take(avoidable)).forced_collisions == 0
+        members = avoidable & (oracle(world, late).margin >= 0)
+        if members[values == point["v_lat"]][0]:
+            reactive += family_limit(world.take(members), late).forced_collisions == 0
     return causal, reactive
 
 
