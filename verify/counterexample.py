@@ -143,8 +143,10 @@ def replay(doc: dict[str, Any], trace: bool = False) -> tuple[Any, dict[str, Any
     profile = api.get_profile(doc["profile"])
     model = api.get_model(doc["model"], case, profile)
     recorded_params = doc.get("model_params") or {}
-    current = api.provenance(case, model, profile, 10.0, None)["model_params"]
-    if recorded_params and json.loads(json.dumps(current)) != recorded_params:
+    # (as JSON has them: tuples read back as lists)
+    current = json.loads(json.dumps(api.provenance(case, model, profile, 10.0, None)
+                                    ["model_params"]))
+    if recorded_params and current != recorded_params:
         changed = sorted(k for k in set(current) | set(recorded_params)
                          if current.get(k) != recorded_params.get(k))
         raise InputError(f"model {model.name}: its parameters differ from the file's "
