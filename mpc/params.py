@@ -79,13 +79,15 @@ class MPCParams:
     """m, an option whose rows bound the ego from both sides is tried with hard rows when the
     feasibility QP's least slack is below this (that slack is biased upward by its faint
     comfort terms, see mpc.qp)."""
-    hedge_lateral_speeds: tuple[float, ...] = (1.5, 1.0, 0.0)
+    hedge_lateral_speeds: tuple[float, ...] = (1.5, 1.0, 0.5, 0.0)
     """m/s, when every option collides under the cautious lateral prediction and no lane
     change can be started, these lower caps of the predicted lateral speed (0: the observed
     speed held) are tried in turn and the first under which an option avoids the collision
-    is acted on (ours: while a
-    lateral manoeuvre builds up its final speed is unknown; planning for a future in which
-    the collision is certain gives away the futures in which it can be avoided)."""
+    is acted on (ours: while a lateral manoeuvre builds up its final speed is unknown;
+    planning for a future in which the collision is certain gives away the futures in which
+    it can be avoided.  The 0.5 rung: with 1.0 next to 0, a cut-in settling at 0.8 m/s was
+    braked for on the 1.0 future, where passing looked 7 m short, and passing came too late;
+    at 0.5 passing is seen to save it)."""
     eps: float = 1.0e-4
     """OSQP absolute and relative tolerances."""
     max_iter: int = 2000

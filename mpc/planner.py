@@ -1,8 +1,9 @@
 """MPC: the optimal counterpart to RBA, choosing between braking and a lane change.
 
 At every control step, for each option — keep the lane behind the vehicles ahead (KEEP), keep
-it passing ahead of the vehicles ahead that are not yet in it (PASS), and change lane (CHANGE,
-where the case has an escape lane and no lane change has started) — one QP (:mod:`mpc.qp`)
+it passing ahead of the vehicles ahead that are not yet in it or that the ego is already
+alongside (PASS), and change lane (CHANGE, where the case has an escape lane and no lane
+change has started) — one QP (:mod:`mpc.qp`)
 plans jerk over a 5 s horizon under speed, acceleration and jerk bounds, the TTC/distance rows
 and a time-headway row for every vehicle predicted to occupy the ego's (predicted) lane, and
 rows that keep vehicles behind the ego (those approaching from behind in the target lane)
@@ -24,13 +25,14 @@ Choice (``decide``):
    QP's plan when mixed): when margins are violated, it recovers them as fast as it can.
 4. Hedge: if every option collides under the cautious prediction below and no lane change
    can be started (none in the case, or one under way), the lateral prediction is redone
-   with lower lateral-speed caps (``hedge_lateral_speeds``) and the first under which an
-   option avoids the collision is acted on as in 3 — or, where under that cap no vehicle
-   comes into the option's path at all, planned for comfort as in 2 (there is nothing to
-   brake or accelerate for in that future, and a full-braking default would only lose
-   ground in the others).  While a
-   cut-in's lateral speed builds up its final value cannot be known; planning only for the
-   future in which the collision is certain gives away those in which it can be avoided.
+   with lower lateral-speed caps (``hedge_lateral_speeds``), the futures from the worst to
+   the mildest, and the first under which an option avoids the collision is acted on as
+   in 3.  Where under that cap no vehicle comes into a saving option's path at all, any
+   action is safe in that future: the planner acts for the mildest future that still has a
+   collision (the cap before), as in 3 — neither a comfort plan nor a full-braking default
+   that would give away the futures that can be saved.  While a cut-in's lateral speed
+   builds up its final value cannot be known; planning only for the future in which the
+   collision is certain gives away those in which it can be avoided.
 
 The planner applies the acceleration its plan reaches after one control step.
 
@@ -233,7 +235,9 @@ class MPC(SafetyModel):
             lateral_keep = np.abs(path - y_keep)
             lateral_change = np.abs(path - y_change)
             over_keep = (lateral_keep < side + p.lateral_margin) & visible[:, None]
-            passable_i = ahead & ~in_lane_now & over_keep.any(axis=1, keepdims=True)
+            # Passable: ahead and not yet in the lane — or already alongside (the ego's front
+            # past its rear), where passing is the only way on that does not brake into it.
+            passable_i = ahead & (~in_lane_now | (g < 0)) & over_keep.any(axis=1, keepdims=True)
             passable |= passable_i[:, 0]
             # Stay behind it: gap = g + v_i t − x;  stay ahead: rear gap = rear + x − v_i t.
             rear = -g - 2 * half
@@ -355,8 +359,12 @@ class MPC(SafetyModel):
                                               int(chosen[s]))
             # Only where no lane change can come: a lane change away from a cut-in is the
             # answer that holds whatever its final lateral speed (and it is ranked above).
+            # Not where one is blocked for now (by a vehicle approaching from behind): an
+            # in-lane plan for a milder future then gave away the lane change that becomes
+            # free a second later (11 crashes more on cut_in_traffic).
             hopeless = CHANGE not in available and all(
                 float(bare_slack[o][0][s]) > p.slack_tolerance for o in available)
+            milder = (opts, slack, bare_slack)  # the mildest future seen with a collision
             for rung, cap in enumerate(p.hedge_lateral_speeds if hopeless and not failed
                                        else ()):
                 if rung not in ladder:  # once per step and rung, vectorised, when needed
@@ -364,13 +372,17 @@ class MPC(SafetyModel):
                     ladder[rung] = (o, *self._slacks(o, brake_rows, accel_rows))
                 o, o_slack, o_bare = ladder[rung]
                 saving = [k for k in available if float(o_bare[k][0][s]) <= p.slack_tolerance]
-                clear = [k for k in saving if float(o_bare[k][0][s]) == -np.inf]
-                if clear:
-                    # In this future no vehicle comes into the option's path at all: nothing
-                    # to brake or accelerate for, so plan for comfort (step 2) rather than an
-                    # extremal motion that would only lose ground in the other futures.
-                    decision = self._feasible(qp, o, o_slack, clear, state, memory, s,
-                                              int(chosen[s]))[0]
+                if any(float(o_bare[k][0][s]) == -np.inf for k in saving):
+                    # In this future the saving options have nothing in their path: whatever
+                    # the ego does is safe in it, so act for the mildest future that still
+                    # has a collision (its least-slack option and plan, as in step 3).
+                    decision = self._least_slack_plan(qp, milder[0], milder[2], available,
+                                                      state, memory, s, int(chosen[s]),
+                                                      brake, accel_ext, milder[1])
+                    if decision is None:  # (only if a solve failed) plan for comfort there
+                        decision = self._feasible(qp, o, o_slack, saving, state, memory, s,
+                                                  int(chosen[s]))[0]
+                milder = (o, o_slack, o_bare)
                 if saving and decision is None:
                     decision = self._least_slack_plan(qp, o, o_bare, saving, state, memory, s,
                                                       int(chosen[s]), brake, accel_ext, o_slack)

@@ -331,6 +331,20 @@ def test_mpc_hedge_keeps_passing_ahead_possible() -> None:
     assert simulate("cut_in", cautious, pts).measures["contact"][0]
 
 
+def test_mpc_avoids_the_slow_cut_ins_a_reactive_controller_avoids() -> None:
+    # A 10 km/h cut-in ahead of the ego at 130 km/h: only passing ahead saves it, with 0.07 to
+    # 0.55 m to spare for a controller that acts one step after the cut-in starts to move.
+    # Each once caught the MPC: braking on the 1.0 m/s future when the 0.8 m/s one could be
+    # passed (57 m), a comfort plan where the mildest future had nothing to avoid (41 m),
+    # and braking once alongside the cut-in, when it counted as in lane (29 m).
+    pts = {"v_ego": np.full(4, 130.0), "v_cut": np.full(4, 10.0),
+           "dx0": np.array([29.0, 41.0, 47.0, 57.0]), "v_lat": np.array([1.2, 1.0, 0.9, 0.8])}
+    late = oracle(_world("cut_in", pts, horizon=CASES["cut_in"].horizon),
+                  OracleParams(blind_time=0.1))
+    assert np.all(late.margin > 0.05)
+    assert not simulate("cut_in", "MPC", pts).measures["contact"].any()
+
+
 def test_mpc_lets_a_gentle_cut_in_in_without_harsh_braking() -> None:
     # A cut-in 40 m ahead, 10 km/h slower: the headway is restored gently.
     pts = {"v_ego": np.array([100.0]), "v_cut": np.array([90.0]), "dx0": np.array([40.0]),
