@@ -38,6 +38,15 @@ class MPCParams:
     time_headway: float = 0.5
     """s, time-headway term T_h·v (ours: a short automated-driving headway; R157 §5.2.3.3
     asks 1.6 s for steady following, which the slack lets a cut-in violate briefly)."""
+    close_up_rate: float = 0.25
+    """1/s, behind a slower vehicle the speed reference is its speed plus this times the gap
+    beyond d_min + T_h v (ACC's constant-time-gap law; ours: a gap settles with a 4 s time
+    constant, and 40 m too many are closed at 10 m/s above the leader's speed).  Without the
+    cap the headway's only price was a speed deficit against the plan speed, and the planner
+    closed up to d_min behind a slower car."""
+    other_max_decel: float = 12.0
+    """m/s², bound on the other vehicles' deceleration estimated from two samples (ours:
+    above any car's braking, 1.2 g; filters measurement jumps)."""
     other_lateral_accel: float = 3.0
     """m/s², bound on the other vehicles' lateral acceleration estimated from two samples
     (ours: a firm evasive lane change, as the ego's own; filters measurement jumps)."""

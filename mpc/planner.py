@@ -17,7 +17,11 @@ Choice (``decide``):
    every row's violation at once.  Otherwise a feasibility QP gives it.
 2. If some option has s* = 0 (below the tolerance), each such option's comfort QP is solved
    with the safety rows hard, and the cheapest plan is taken (lane-change cost, and a cost
-   for switching away from the last option, added).
+   for switching away from the last option, added).  Each plan tracks the plan speed capped
+   by the speed of the vehicle it follows (plus ``close_up_rate`` times its gap beyond the
+   headway: ACC's constant-time-gap law), so that it settles at the headway behind a slower
+   car; the options are compared on their speed against the plan speed itself (what a lane
+   change gains).
 3. Otherwise every option violates the margins: the planner picks the option with the least
    *collision* slack (the same rows with d_min = 0, no TTC, no lateral margin — as the
    oracle judges; a lane change only if it is predicted collision-free) and follows that
@@ -37,7 +41,9 @@ Choice (``decide``):
 The planner applies the acceleration its plan reaches after one control step.
 
 Prediction (documented choice, beside the issue's constant velocity): other vehicles keep
-their longitudinal speed; laterally, a lateral acceleration observed over the last step is
+their longitudinal speed, except that a deceleration observed over the last step continues
+until standstill (a braking car predicted at constant speed is seen to stop ever later, and
+the braking comes too late); laterally, a lateral acceleration observed over the last step is
 predicted to continue up to a lateral speed of ``other_lateral_speed`` (2 m/s), then constant
 lateral speed, until the vehicle reaches the lane centre it is heading to.  A lateral
 manoeuvre that has just begun would otherwise be taken for a slow drift and the cut-in seen
@@ -131,6 +137,9 @@ class _Options:
     available: dict[int, B]
     active: B
     """Scenarios with any row of KEEP on."""
+    lead_speed: dict[int, F64]
+    """m/s, (scenarios, N): the slowest vehicle the option keeps the ego behind at each
+    predicted step (+inf: none), the cap of its speed reference."""
 
 
 @dataclass
@@ -206,7 +215,8 @@ class MPC(SafetyModel):
         return np.where(e >= 0, under_way, y_now)
 
     def options(self, ego: EgoObs, targets: list[TargetObs], n: int, lane: int,
-                lateral_accel: F64, lateral_cap: float | None = None) -> _Options:
+                lateral_accel: F64, lateral_cap: float | None = None,
+                braking: F64 | None = None) -> _Options:
         """Every option's gap-row bounds for every scenario (vectorised)."""
         p = self.params
         t = self._times()[None, :]
@@ -219,13 +229,23 @@ class MPC(SafetyModel):
         lower = {o: np.full((n, V, N, ROWS), -np.inf) for o in (KEEP, PASS, CHANGE)}
         bare = {o: np.full((n, V, N, ROWS), -np.inf) for o in (KEEP, PASS, CHANGE)}
         passable = np.zeros(n, dtype=bool)
+        lead = {o: np.full((n, N), np.inf) for o in (KEEP, PASS, CHANGE)}
 
         def arr(x: Any) -> F64:
             return np.broadcast_to(np.asarray(x, dtype=np.float64), (n,))
 
         for i, tg in enumerate(targets):
             visible = np.broadcast_to(np.asarray(tg.visible, dtype=bool), (n,))
-            g, cd, v_i = arr(tg.gap)[:, None], arr(tg.centre_distance), arr(tg.speed)[:, None]
+            g, cd, v_now = arr(tg.gap)[:, None], arr(tg.centre_distance), arr(tg.speed)[:, None]
+            # Longitudinally: an observed deceleration continues until standstill, else the
+            # speed is held.  (With constant speed only, a car braking at 9 m/s² was seen
+            # to stop ever later, the planner built up its braking over 1.3 s and hit it
+            # from 12 m, where braking at once stops 8 m short of it.)
+            b_i = (np.zeros((n, 1)) if braking is None else braking[:, i:i + 1])
+            t_stop = np.where(b_i > 0, v_now / np.maximum(b_i, 1e-9), np.inf)
+            tau = np.minimum(t, t_stop)
+            moved = v_now * tau - b_i * tau * tau / 2  # m, its travel from now to t_k
+            v_i = np.maximum(v_now - b_i * t, 0.0)  # m/s, its speed at t_k
             path = self.other_lateral(arr(tg.lateral), arr(tg.lateral_speed),
                                       lateral_accel[:, i], lateral_cap)
             side = (ego.shape.width + tg.shape.width) / 2
@@ -239,7 +259,7 @@ class MPC(SafetyModel):
             # past its rear), where passing is the only way on that does not brake into it.
             passable_i = ahead & (~in_lane_now | (g < 0)) & over_keep.any(axis=1, keepdims=True)
             passable |= passable_i[:, 0]
-            # Stay behind it: gap = g + v_i t − x;  stay ahead: rear gap = rear + x − v_i t.
+            # Stay behind it: gap = g + moved − x;  stay ahead: rear gap = rear + x − moved.
             rear = -g - 2 * half
             for opt, lat, be_ahead in ((KEEP, lateral_keep, ~ahead),
                                        (PASS, lateral_keep, ~ahead | passable_i),
@@ -252,17 +272,23 @@ class MPC(SafetyModel):
                     ahead_on = over & be_ahead
                     blk = rows[:, i]
                     if with_ttc:
-                        blk[..., 0] = np.where(behind_on, d_min - g - v_i * t - p.ttc * v_i,
+                        # (ACC's constant-time-gap law: the lead's speed plus a share of the
+                        # gap beyond the headway, so that a far vehicle is still closed up on)
+                        follow = v_i + p.close_up_rate * np.maximum(
+                            g - p.d_min - p.time_headway * v_i, 0.0)
+                        lead[opt] = np.minimum(lead[opt], np.where(behind_on, follow, np.inf))
+                        blk[..., 0] = np.where(behind_on, d_min - g - moved - p.ttc * v_i,
                                                -np.inf)
                         blk[..., 1] = blk[..., 0]
-                        blk[..., 3] = np.where(ahead_on, d_min + p.ttc * v_i - rear + v_i * t,
+                        blk[..., 3] = np.where(ahead_on, d_min + p.ttc * v_i - rear + moved,
                                                -np.inf)
-                    blk[..., 2] = np.where(behind_on, d_min - g - v_i * t, -np.inf)
-                    blk[..., 4] = np.where(ahead_on, d_min - rear + v_i * t, -np.inf)
+                    blk[..., 2] = np.where(behind_on, d_min - g - moved, -np.inf)
+                    blk[..., 4] = np.where(ahead_on, d_min - rear + moved, -np.inf)
         available = {KEEP: np.ones(n, dtype=bool), PASS: passable,
                      CHANGE: (~changing if lane else np.zeros(n, dtype=bool))}
         active = np.isfinite(lower[KEEP]).any(axis=(1, 2, 3))
-        return _Options(lower=lower, bare=bare, available=available, active=active)
+        return _Options(lower=lower, bare=bare, available=available, active=active,
+                        lead_speed=lead)
 
     # -- decision -----------------------------------------------------------------------------
     @staticmethod
@@ -327,9 +353,15 @@ class MPC(SafetyModel):
         lateral_accel = np.clip((vy_now - vy_prev) / self.control_period,
                                 -p.other_lateral_accel, p.other_lateral_accel)
         memory["vy_prev"] = vy_now.copy()
+        # Longitudinal deceleration of every vehicle over the last step (0 at the first).
+        vx_now = np.stack([np.broadcast_to(np.asarray(t.speed, dtype=np.float64), (n,))
+                           for t in targets], axis=1) if targets else np.zeros((n, 0))
+        vx_prev = memory.get("vx_prev", vx_now)
+        braking = np.clip((vx_prev - vx_now) / self.control_period, 0.0, p.other_max_decel)
+        memory["vx_prev"] = vx_now.copy()
         chosen = memory.setdefault("option", np.full(n, -1, dtype=np.int64))
 
-        opts = self.options(ego, targets, n, lane, lateral_accel)
+        opts = self.options(ego, targets, n, lane, lateral_accel, braking=braking)
         brake = extremal(p, speed, accel_now, -1.0, self.control_period)
         accel_ext = extremal(p, speed, accel_now, +1.0, self.control_period)
         brake_rows, accel_rows = row_values(p, brake), row_values(p, accel_ext)
@@ -368,7 +400,7 @@ class MPC(SafetyModel):
             for rung, cap in enumerate(p.hedge_lateral_speeds if hopeless and not failed
                                        else ()):
                 if rung not in ladder:  # once per step and rung, vectorised, when needed
-                    o = self.options(ego, targets, n, lane, lateral_accel, cap)
+                    o = self.options(ego, targets, n, lane, lateral_accel, cap, braking)
                     ladder[rung] = (o, *self._slacks(o, brake_rows, accel_rows))
                 o, o_slack, o_bare = ladder[rung]
                 saving = [k for k in available if float(o_bare[k][0][s]) <= p.slack_tolerance]
@@ -416,12 +448,26 @@ class MPC(SafetyModel):
         self.telemetry.plans.append(PlanRecord(self.telemetry.steps, opt, times,
                                                np.asarray(x), np.asarray(v)))
 
-    def _solve(self, qp: CachedQP, lower: F64, state: tuple[float, float, float],
+    @staticmethod
+    def _speed_ref(opts: _Options, opt: int, s: int, plan: float) -> F64:
+        """m/s, option ``opt``'s speed reference per predicted step (see :meth:`_solve`)."""
+        return np.minimum(plan, opts.lead_speed[opt][s])
+
+    def _solve(self, qp: CachedQP, opts: _Options, state: tuple[float, float, float],
                memory: dict[str, Any], s: int, opt: int, feasibility: bool,
-               slack_max: float = np.inf) -> Any:
-        """One solve of option ``opt`` for scenario s, warm-started; None if not solved."""
+               slack_max: float = np.inf, bare: bool = False) -> Any:
+        """One solve of option ``opt`` for scenario s (its margin rows, or its ``bare``
+        collision rows), warm-started; None if not solved.
+
+        The speed reference is the plan speed, capped at every predicted step by the speed
+        of the slowest vehicle the option keeps the ego behind (ACC practice): against the
+        plan speed alone, the cost of every metre of headway was a speed deficit, and the
+        planner closed up to d_min = 2 m behind a slower car (0.14 s at 55 km/h) and could
+        not stop when it braked hard."""
         tel = self.telemetry
-        pred = Prediction(speed=state[0], accel=state[1], speed_ref=state[2],
+        lower = (opts.bare if bare else opts.lower)[opt][s]
+        pred = Prediction(speed=state[0], accel=state[1],
+                          speed_ref=self._speed_ref(opts, opt, s, state[2]),
                           lower=lower.reshape(-1))
         kind = "f" if feasibility else "c"
         warm = ((memory[f"x{kind}{opt}"][s], memory[f"y{kind}{opt}"][s])
@@ -461,21 +507,28 @@ class MPC(SafetyModel):
             if least > p.slack_tolerance:
                 if exact:
                     continue
-                res = self._solve(qp, opts.lower[opt][s], state, memory, s, opt,
+                res = self._solve(qp, opts, state, memory, s, opt,
                                   feasibility=True)
                 # The feasibility QP's faint comfort terms bias its slack upward (a few per
                 # cent of it): near 0 the comfort QP with hard rows decides.
                 failed |= res is None
                 if res is None or float(res.x[qp.layout.s]) > p.feasibility_bias_band:
                     continue
-            res = self._solve(qp, opts.lower[opt][s], state, memory, s, opt,
+            res = self._solve(qp, opts, state, memory, s, opt,
                               feasibility=False, slack_max=p.slack_tolerance)
             if res is None:
                 # Hard rows after a feasibility QP's bias band may be infeasible: a failure
                 # only counts where the margins were known to be satisfiable.
                 failed |= least <= p.slack_tolerance
                 continue
-            cost = float(res.info.obj_val) + (p.lane_change_cost if opt == CHANGE else 0.0)
+            # Options are compared on their speed against the plan speed, not against their
+            # own capped reference: a lane change is worth what it saves in progress (with
+            # the cap, keeping the lane behind a slower car looked costly wherever the ego
+            # was faster, and the ego changed lane to pass it on the right).
+            speeds = res.x[qp.layout.v(1): qp.layout.v(qp.layout.steps) + 1]
+            cost = (float(res.info.obj_val) - 2 * p.w_speed * float(
+                        speeds @ (state[2] - self._speed_ref(opts, opt, s, state[2])))
+                    + (p.lane_change_cost if opt == CHANGE else 0.0))
             if opt != previous and previous >= 0:
                 cost += p.switch_cost  # commit: no dithering between behind and ahead
             if best is None or cost < best[0]:
@@ -502,8 +555,8 @@ class MPC(SafetyModel):
             least = float(bare_slack[opt][0][s])
             behind, ahead = self._sides(opts.bare[opt][s])
             if behind and ahead:  # bounded from both sides: the feasibility QP's margin
-                res = self._solve(qp, opts.bare[opt][s], state, memory, s, opt,
-                                  feasibility=True)
+                res = self._solve(qp, opts, state, memory, s, opt, feasibility=True,
+                                  bare=True)
                 least = np.inf if res is None else float(res.x[qp.layout.s])
             if opt == CHANGE and least > p.slack_tolerance:
                 continue  # never change lane into a predicted collision (the ego's fault)
@@ -521,7 +574,7 @@ class MPC(SafetyModel):
             self.telemetry.closed_form += 1
             ext = brake if use_brake else accel_ext
             return opt, float(ext.first_accel[s]), ext.x[s], ext.v[s]
-        res = self._solve(qp, opts.lower[opt][s], state, memory, s, opt, feasibility=True)
+        res = self._solve(qp, opts, state, memory, s, opt, feasibility=True)
         if res is None:
             return None
         return (opt, *self._plan_of(qp, res, state[1]))

@@ -5,7 +5,7 @@ positions x_k (m, from the ego's current position), speeds v_k (m/s), accelerati
 (m/s²), jerks u_k (m/s³, the input, k < N), one safety slack s (m) shared by every safety row
 and one headway slack h (m) shared by the headway rows:
 
-    minimise  Σ_k w_v (v_k − v_ref)² + w_a a_k² + Σ_k w_u u_k²
+    minimise  Σ_k w_v (v_k − v_ref,k)² + w_a a_k² + Σ_k w_u u_k²
               + w_s s + w_s2 s² + w_h h + w_h2 h²
     s.t.      x_0 = 0, v_0 = v, a_0 = a                          (current state)
               a_{k+1} = a_k + h_k u_k,
@@ -199,7 +199,8 @@ class Prediction:
 
     speed: float
     accel: float
-    speed_ref: float
+    speed_ref: float | F64
+    """m/s, the speed reference v_ref (one value, or one per predicted step 1..N)."""
     lower: F64
     """Lower bounds of the gap rows (−inf: row off), in :class:`Layout` row order."""
 

@@ -62,7 +62,8 @@ def solve_reference(p: MPCParams, vehicles: int, pred: Prediction,
                 bound = lower[first + r]
                 if np.isfinite(bound):
                     cons.append(cx[r] * x[k] + cv[r] * v[k] + slack_of[r] >= bound)
-    comfort = (p.w_speed * cp.sum_squares(v[1:] - pred.speed_ref)
+    ref = np.broadcast_to(np.asarray(pred.speed_ref, dtype=np.float64), (N,))
+    comfort = (p.w_speed * cp.sum_squares(v[1:] - ref)
                + p.w_accel * cp.sum_squares(a[1:]) + p.w_jerk * cp.sum_squares(u)
                + p.w_slack * s + p.w_slack_quadratic * cp.square(s)
                + p.w_headway * hw + p.w_headway_quadratic * cp.square(hw))
@@ -72,7 +73,7 @@ def solve_reference(p: MPCParams, vehicles: int, pred: Prediction,
     if problem.status not in ("optimal", "optimal_inaccurate"):
         raise RuntimeError(f"reference QP: {problem.status}")
     # OSQP's objective drops the constant Σ w_v v_ref² of the speed term.
-    constant = p.w_speed * N * pred.speed_ref**2 * (FEASIBILITY_WEIGHT if feasibility else 1.0)
+    constant = p.w_speed * float(np.sum(ref**2)) * (FEASIBILITY_WEIGHT if feasibility else 1.0)
     assert s.value is not None and u.value is not None
     return ReferencePlan(objective=float(problem.value) - constant, slack=float(s.value),
                          jerk0=float(u.value[0]), positions=np.asarray(x.value),

@@ -356,6 +356,40 @@ def test_mpc_lets_a_gentle_cut_in_in_without_harsh_braking() -> None:
     assert out["robustness"][0] > 2.0
 
 
+def test_mpc_follows_a_slower_car_at_the_headway_and_stops_behind_its_hard_braking() -> None:
+    # A cut-in 40 m ahead at 70 km/h, in lane after 3.5 s.  Steady following is the
+    # headway row's equilibrium, gap = d_min + T_h v (the TTC term vanishes at equal speeds):
+    # 2 + 0.5 s × 19.4 m/s = 11.7 m.  Then it brakes at 9 m/s², harder than the ego can
+    # (7.59): from 11.7 m the ego stops behind it (the braking-distance deficit is
+    # v²/2 (1/7.59 − 1/9) = 3.9 m).  The planner once closed up to d_min = 2 m (0.1 s) there.
+    p = MPCParams()
+    pts = {"v_ego": np.array([100.0, 100.0]), "v_cut": np.array([70.0, 70.0]),
+           "dx0": np.array([40.0, 40.0]), "v_lat": np.array([1.0, 1.0]),
+           "a_brake": np.array([0.0, 9.0]), "t_brake": np.array([0.0, 5.0])}
+    res = simulate("cut_in_brake", "MPC", pts, trace=True)
+    assert not res.measures["contact"].any()
+    time = np.asarray(res.trace.time)
+    gap = np.asarray(res.trace.series["gap0"])
+    v_cut = 70.0 / 3.6
+    steady = p.d_min + p.time_headway * v_cut
+    # (the close-up law's time constant is 1 / close_up_rate = 4 s: settled after 30 s)
+    assert gap[0, -1] == pytest.approx(steady, abs=0.3)
+    assert abs(np.asarray(res.trace.series["ego_v"])[0, -1] - v_cut) < 0.05
+    assert np.all(gap[0, time > 10.0] > steady - 0.3)
+
+
+def test_mpc_does_not_change_lane_only_to_keep_its_speed() -> None:
+    # A cut-in 25 m ahead, 20 km/h slower, the escape lane free: braking gently behind it
+    # keeps every margin, so the lane change (which passes it on the right) is not worth its
+    # cost.  Compared against its own ACC reference (the cut-in's speed), keeping the lane
+    # once looked costly and the planner changed lane here.
+    pts = {"v_ego": np.array([90.0]), "v_cut": np.array([70.0]), "dx0": np.array([25.0]),
+           "v_lat": np.array([0.5]), "dx_adj": np.array([-250.0]), "v_adj": np.array([60.0])}
+    out = simulate("cut_in_traffic", "MPC", pts).measures
+    assert not out["contact"][0] and not out["lane_change"][0]
+    assert out["max_deceleration"][0] < 4.0
+
+
 def test_mpc_failed_solves_fall_back_to_maximum_braking() -> None:
     # An iteration limit of 1 makes every QP fail: the named fallback (full braking) acts and
     # is counted.
