@@ -138,8 +138,9 @@ class _Options:
     active: B
     """Scenarios with any row of KEEP on."""
     lead_speed: dict[int, F64]
-    """m/s, (scenarios, N): the slowest vehicle the option keeps the ego behind at each
-    predicted step (+inf: none), the cap of its speed reference."""
+    """m/s, (scenarios, N): the cap of the option's speed reference at each predicted step,
+    the lowest follow speed (speed plus ``close_up_rate`` times the gap beyond the headway)
+    of the vehicles it keeps the ego behind (+inf: none)."""
 
 
 @dataclass
@@ -459,8 +460,10 @@ class MPC(SafetyModel):
         """One solve of option ``opt`` for scenario s (its margin rows, or its ``bare``
         collision rows), warm-started; None if not solved.
 
-        The speed reference is the plan speed, capped at every predicted step by the speed
-        of the slowest vehicle the option keeps the ego behind (ACC practice): against the
+        The speed reference is the plan speed, capped at every predicted step by the lowest
+        follow speed of the vehicles the option keeps the ego behind (ACC practice; the
+        close-up term uses the current gap, so it still allows a little speed toward a car
+        predicted to stop — the hard rows bound the gap there): against the
         plan speed alone, the cost of every metre of headway was a speed deficit, and the
         planner closed up to d_min = 2 m behind a slower car (0.14 s at 55 km/h) and could
         not stop when it braked hard."""

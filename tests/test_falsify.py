@@ -369,7 +369,7 @@ def test_the_prior_of_a_lane_changing_model_ranks_by_its_immediate_escape() -> N
     assert res.history.stages == ["prior"] * 4
     case = get_case("cut_in_traffic")
     sim = CaseSimulator(case, "MPC", "robustness", case_box(case, None))
-    world = sim.world(np.array([res.best_params[k] for k in sim.box.names])[None, :])
+    world = sim.world(res.history.params[1][None, :])
     later = oracle(world, use_lp=False).margin[0]
     now = oracle(world, OracleParams(lane_change_latest=0.0), use_lp=False).margin[0]
     assert later > now + 1.0

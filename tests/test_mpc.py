@@ -69,9 +69,11 @@ def test_cached_osqp_equals_fresh_cvxpy(feasibility: bool) -> None:
     qp = CachedQP(P, vehicles)
     warm = None
     checked = unpolished = 0
-    for _ in range(40):
+    for i in range(40):
         speed = rng.uniform(5, 40)
-        pred = Prediction(speed=speed, accel=rng.uniform(-3, 2), speed_ref=rng.uniform(5, 40),
+        # (every other state with one speed reference per step, as behind a braking car)
+        ref = rng.uniform(5, 40, P.steps if i % 2 else None)
+        pred = Prediction(speed=speed, accel=rng.uniform(-3, 2), speed_ref=ref,
                           lower=_random_rows(rng, vehicles, speed, feasible=not feasibility))
         slack_max = np.inf if feasibility else 0.05
         res = qp.solve(pred, warm, slack_max=slack_max, feasibility=feasibility)
@@ -357,11 +359,11 @@ def test_mpc_lets_a_gentle_cut_in_in_without_harsh_braking() -> None:
 
 
 def test_mpc_follows_a_slower_car_at_the_headway_and_stops_behind_its_hard_braking() -> None:
-    # A cut-in 40 m ahead at 70 km/h, in lane after 3.5 s.  Steady following is the
-    # headway row's equilibrium, gap = d_min + T_h v (the TTC term vanishes at equal speeds):
-    # 2 + 0.5 s × 19.4 m/s = 11.7 m.  Then it brakes at 9 m/s², harder than the ego can
-    # (7.59): from 11.7 m the ego stops behind it (the braking-distance deficit is
-    # v²/2 (1/7.59 − 1/9) = 3.9 m).  The planner once closed up to d_min = 2 m (0.1 s) there.
+    # A cut-in 40 m ahead at 70 km/h, at the lane centre after 3.8 s.  Steady following is
+    # the headway row's equilibrium, gap = d_min + T_h v (the TTC term vanishes at equal
+    # speeds): 2 + 0.5 s × 19.4 m/s = 11.7 m; the planner once closed up to d_min = 2 m there.
+    # The second cut-in brakes at 9 m/s² from the lane centre on, harder than the ego can
+    # (7.59 m/s²): predicted at constant speed it was braked for too slowly and hit.
     p = MPCParams()
     pts = {"v_ego": np.array([100.0, 100.0]), "v_cut": np.array([70.0, 70.0]),
            "dx0": np.array([40.0, 40.0]), "v_lat": np.array([1.0, 1.0]),
