@@ -241,7 +241,7 @@ class MPC(SafetyModel):
             # Longitudinally: an observed deceleration continues until standstill, else the
             # speed is held.  (With constant speed only, a car braking at 9 m/s² was seen
             # to stop ever later, the planner built up its braking over 1.3 s and hit it
-            # from 12 m; predicted braking, it brakes at once and stops d_min behind it.)
+            # from 12 m; with its braking predicted, it brakes at once and stops d_min behind it.)
             b_i = (np.zeros((n, 1)) if braking is None else braking[:, i:i + 1])
             t_stop = np.where(b_i > 0, v_now / np.maximum(b_i, 1e-9), np.inf)
             tau = np.minimum(t, t_stop)
