@@ -216,9 +216,10 @@ class MPC(SafetyModel):
         return np.where(e >= 0, under_way, y_now)
 
     def options(self, ego: EgoObs, targets: list[TargetObs], n: int, lane: int,
-                lateral_accel: F64, lateral_cap: float | None = None,
-                braking: F64 | None = None) -> _Options:
-        """Every option's gap-row bounds for every scenario (vectorised)."""
+                lateral_accel: F64, braking: F64, lateral_cap: float | None = None
+                ) -> _Options:
+        """Every option's gap-row bounds for every scenario (vectorised); ``lateral_accel``
+        and ``braking`` (scenarios, vehicles) are the observed rates (m/s²)."""
         p = self.params
         t = self._times()[None, :]
         N = p.steps
@@ -242,7 +243,7 @@ class MPC(SafetyModel):
             # speed is held.  (With constant speed only, a car braking at 9 m/s² was seen
             # to stop ever later, the planner built up its braking over 1.3 s and hit it
             # from 12 m; with its braking predicted, it brakes at once and stops d_min behind it.)
-            b_i = (np.zeros((n, 1)) if braking is None else braking[:, i:i + 1])
+            b_i = braking[:, i:i + 1]
             t_stop = np.where(b_i > 0, v_now / np.maximum(b_i, 1e-9), np.inf)
             tau = np.minimum(t, t_stop)
             moved = v_now * tau - b_i * tau * tau / 2  # m, its travel from now to t_k
@@ -262,6 +263,9 @@ class MPC(SafetyModel):
             passable |= passable_i[:, 0]
             # Stay behind it: gap = g + moved − x;  stay ahead: rear gap = rear + x − moved.
             rear = -g - 2 * half
+            # The speed it is followed at (ACC's constant-time-gap law: its speed plus a share
+            # of the gap beyond the headway, so that a far vehicle is still closed up on).
+            follow = v_i + p.close_up_rate * np.maximum(g - p.d_min - p.time_headway * v_i, 0.0)
             for opt, lat, be_ahead in ((KEEP, lateral_keep, ~ahead),
                                        (PASS, lateral_keep, ~ahead | passable_i),
                                        (CHANGE, lateral_change, ~ahead)):
@@ -273,10 +277,6 @@ class MPC(SafetyModel):
                     ahead_on = over & be_ahead
                     blk = rows[:, i]
                     if with_ttc:
-                        # (ACC's constant-time-gap law: the lead's speed plus a share of the
-                        # gap beyond the headway, so that a far vehicle is still closed up on)
-                        follow = v_i + p.close_up_rate * np.maximum(
-                            g - p.d_min - p.time_headway * v_i, 0.0)
                         lead[opt] = np.minimum(lead[opt], np.where(behind_on, follow, np.inf))
                         blk[..., 0] = np.where(behind_on, d_min - g - moved - p.ttc * v_i,
                                                -np.inf)
@@ -347,22 +347,16 @@ class MPC(SafetyModel):
                     memory[f"x{kind}{opt}"] = np.zeros((n, lay.n))
                     memory[f"y{kind}{opt}"] = np.zeros((n, lay.m))
                     memory[f"warm{kind}{opt}"] = np.zeros(n, dtype=bool)
-        # Lateral acceleration of every vehicle over the last step (0 at the first).
-        vy_now = np.stack([np.broadcast_to(np.asarray(t.lateral_speed, dtype=np.float64), (n,))
-                           for t in targets], axis=1) if targets else np.zeros((n, 0))
-        vy_prev = memory.get("vy_prev", vy_now)
-        lateral_accel = np.clip((vy_now - vy_prev) / self.control_period,
+        # Every vehicle's lateral acceleration and longitudinal deceleration over the last
+        # step (0 at the first), bounded against measurement jumps.
+        lateral_accel = np.clip(self._observed_rate(memory, "vy_prev", targets, "lateral_speed",
+                                                    n),
                                 -p.other_lateral_accel, p.other_lateral_accel)
-        memory["vy_prev"] = vy_now.copy()
-        # Longitudinal deceleration of every vehicle over the last step (0 at the first).
-        vx_now = np.stack([np.broadcast_to(np.asarray(t.speed, dtype=np.float64), (n,))
-                           for t in targets], axis=1) if targets else np.zeros((n, 0))
-        vx_prev = memory.get("vx_prev", vx_now)
-        braking = np.clip((vx_prev - vx_now) / self.control_period, 0.0, p.other_max_decel)
-        memory["vx_prev"] = vx_now.copy()
+        braking = np.clip(-self._observed_rate(memory, "vx_prev", targets, "speed", n),
+                          0.0, p.other_max_decel)
         chosen = memory.setdefault("option", np.full(n, -1, dtype=np.int64))
 
-        opts = self.options(ego, targets, n, lane, lateral_accel, braking=braking)
+        opts = self.options(ego, targets, n, lane, lateral_accel, braking)
         brake = extremal(p, speed, accel_now, -1.0, self.control_period)
         accel_ext = extremal(p, speed, accel_now, +1.0, self.control_period)
         brake_rows, accel_rows = row_values(p, brake), row_values(p, accel_ext)
@@ -401,7 +395,7 @@ class MPC(SafetyModel):
             for rung, cap in enumerate(p.hedge_lateral_speeds if hopeless and not failed
                                        else ()):
                 if rung not in ladder:  # once per step and rung, vectorised, when needed
-                    o = self.options(ego, targets, n, lane, lateral_accel, cap, braking)
+                    o = self.options(ego, targets, n, lane, lateral_accel, braking, cap)
                     ladder[rung] = (o, *self._slacks(o, brake_rows, accel_rows))
                 o, o_slack, o_bare = ladder[rung]
                 saving = [k for k in available if float(o_bare[k][0][s]) <= p.slack_tolerance]
@@ -448,6 +442,16 @@ class MPC(SafetyModel):
             x = speed * times
         self.telemetry.plans.append(PlanRecord(self.telemetry.steps, opt, times,
                                                np.asarray(x), np.asarray(v)))
+
+    def _observed_rate(self, memory: dict[str, Any], key: str, targets: list[TargetObs],
+                       attr: str, n: int) -> F64:
+        """(scenarios, vehicles): the change of every vehicle's ``attr`` over the last
+        control step per second (0 at the first), its value kept in ``memory[key]``."""
+        now = (np.stack([np.broadcast_to(np.asarray(getattr(t, attr), dtype=np.float64), (n,))
+                         for t in targets], axis=1) if targets else np.zeros((n, 0)))
+        prev = memory.get(key, now)
+        memory[key] = now.copy()
+        return np.asarray((now - prev) / self.control_period)
 
     @staticmethod
     def _speed_ref(opts: _Options, opt: int, s: int, plan: float) -> F64:
