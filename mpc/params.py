@@ -44,6 +44,10 @@ class MPCParams:
     constant, and 40 m too many are closed at 10 m/s above the leader's speed).  Without the
     cap the headway's only price was a speed deficit against the plan speed, and the planner
     closed up to d_min behind a slower car."""
+    comfort_decel: float = 2.0
+    """m/s², the speed reference comes down to a follow speed below the current speed at
+    this deceleration (ours: well inside ISO 15622's 3.5 m/s² ACC limit; a reference that
+    jumps to the follow speed was tracked by braking at 6.5 m/s² for a car 35 m ahead)."""
     other_max_decel: float = 12.0
     """m/s², bound on the other vehicles' deceleration estimated from two samples (ours:
     above any car's braking, 1.2 g; filters measurement jumps)."""
@@ -97,6 +101,16 @@ class MPCParams:
     it can be avoided.  The 0.5 rung: with 1.0 next to 0, a cut-in settling at 0.8 m/s was
     braked for on the 1.0 future, where passing looked 7 m short, and passing came too late;
     at 0.5 passing is seen to save it)."""
+    lane_change_delay_step: float = 0.1
+    """s, when no option keeps the margins now, lane changes started later are tried, on
+    this grid (the control step: with a coarser grid the plan "start in 0.3 s" chosen at one
+    step was "start in 0.2 s" at the next, which was not on the grid, and the planner gave
+    up a lane change it had been braking for), each behind the faster vehicles approaching
+    from behind in the other lanes."""
+    lane_change_latest_delay: float = 2.0
+    """s, the latest of them (ours: the oracle lets such a vehicle pass and starts its lane
+    change 0.9 s later in cut_in_traffic's MPC crashes; beyond 2 s, with the 2.76 s lane
+    change, the 5 s horizon no longer sees it end)."""
     eps: float = 1.0e-4
     """OSQP absolute and relative tolerances."""
     max_iter: int = 2000
@@ -113,6 +127,13 @@ class MPCParams:
     speeds stay below about 1.5 m/s)."""
     maneuver: LaneChangeParams = field(default_factory=LaneChangeParams)
     """The lane change's lateral profile (the same as RBA's)."""
+
+    @property
+    def lane_change_delays(self) -> list[float]:
+        """s, the start delays of the later lane changes, earliest first (0: a lane change
+        started now, behind the vehicles it lets pass)."""
+        n = round(self.lane_change_latest_delay / self.lane_change_delay_step)
+        return [k * self.lane_change_delay_step for k in range(n + 1)]
 
     @property
     def steps(self) -> int:

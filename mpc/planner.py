@@ -3,9 +3,10 @@
 At every control step, for each option — keep the lane behind the vehicles ahead (KEEP), keep
 it passing ahead of the vehicles ahead that are not yet in it or that the ego is already
 alongside (PASS), and change lane (CHANGE, where the case has an escape lane and no lane
-change has started) — one QP (:mod:`mpc.qp`)
-plans jerk over a 5 s horizon under speed, acceleration and jerk bounds, the TTC/distance rows
-and a time-headway row for every vehicle predicted to occupy the ego's (predicted) lane, and
+change has started; LATER, the same started 0 to 2 s later, behind the faster vehicles
+approaching from behind in the target lane) — one QP (:mod:`mpc.qp`) plans jerk over a
+5 s horizon under speed, acceleration and jerk bounds, the TTC/distance rows and a
+time-headway row for every vehicle predicted to occupy the ego's (predicted) lane, and
 rows that keep vehicles behind the ego (those approaching from behind in the target lane)
 behind it.
 
@@ -19,14 +20,20 @@ Choice (``decide``):
    with the safety rows hard, and the cheapest plan is taken (lane-change cost, and a cost
    for switching away from the last option, added).  Each plan tracks the plan speed capped
    by the speed of the vehicle it follows (plus ``close_up_rate`` times its gap beyond the
-   headway: ACC's constant-time-gap law), so that it settles at the headway behind a slower
-   car; the options are compared on their speed against the plan speed itself (what a lane
-   change gains).
+   headway: ACC's constant-time-gap law), from now until that vehicle leaves the ego's
+   predicted path, and reached at ``comfort_decel``, so that it settles at the headway
+   behind a slower car and slows early, gently, for a car drifting in; the options are
+   compared on their speed against the plan speed itself (what a lane change gains).
+   2b. If none has, and a lane change can be started: the earliest LATER lane change whose
+   s* is 0 (delays 0, 0.1, …, 2 s; a delay of 0 starts it now, behind the vehicles it lets
+   pass, which the rest of that lane change then keeps to).
 3. Otherwise every option violates the margins: the planner picks the option with the least
    *collision* slack (the same rows with d_min = 0, no TTC, no lateral margin — as the
    oracle judges; a lane change only if it is predicted collision-free) and follows that
    option's least-slack plan (full braking behind, full acceleration ahead, the feasibility
    QP's plan when mixed): when margins are violated, it recovers them as fast as it can.
+   The LATER lane change with the least collision slack competes where a lane change can
+   be started.
 4. Hedge: if every option collides under the cautious prediction below and no lane change
    can be started (none in the case, or one under way), the lateral prediction is redone
    with lower lateral-speed caps (``hedge_lateral_speeds``), the futures from the worst to
@@ -61,6 +68,7 @@ verified as a black box (falsification yes, interval certification no).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -86,8 +94,8 @@ from mpc.qp import (
 
 F64 = NDArray[np.float64]
 B = NDArray[np.bool_]
-KEEP, PASS, CHANGE = 0, 1, 2
-OPTION_NAMES = ("keep", "pass", "change")
+KEEP, PASS, CHANGE, LATER = 0, 1, 2, 3
+OPTION_NAMES = ("keep", "pass", "change", "change later")
 FALLBACK = -2
 """Telemetry's option code of a fallback decision (maximum braking)."""
 
@@ -120,6 +128,8 @@ class Telemetry:
     plan (the QP's optimum is then known: keep cruising)."""
     hedged: int = 0
     """Decisions taken on a lower lateral-speed cap (``MPCParams.hedge_lateral_speeds``)."""
+    delayed: int = 0
+    """Decisions for a lane change started later (``MPCParams.lane_change_delays``)."""
     closed_form: int = 0
     """Decisions whose plan is the closed-form least-slack plan (margins violated)."""
     record: bool = False
@@ -197,17 +207,19 @@ class MPC(SafetyModel):
         path = np.clip(path, np.minimum(y, target_y), np.maximum(y, target_y))
         return np.where(direction == 0, y, path)
 
-    def ego_lateral(self, ego: EgoObs, n: int, lane: int, change: bool) -> F64:
-        """Predicted ego lateral positions (scenarios, N): its lane change (started now when
-        ``change``, else the one under way), or its current lateral position."""
+    def ego_lateral(self, ego: EgoObs, n: int, lane: int, change: bool, delay: float = 0.0
+                    ) -> F64:
+        """Predicted ego lateral positions (scenarios, N): its lane change (started in
+        ``delay`` s when ``change``, else the one under way), or its current lateral
+        position."""
         t = self._times()[None, :]
         m = self.params.maneuver
         y_now = np.broadcast_to(np.asarray(ego.lateral, dtype=np.float64), (n,))[:, None]
         if not lane:
             return np.broadcast_to(y_now, (n, t.shape[1]))
         if change:
-            return np.broadcast_to(lane * m.lateral_distance * progress(NUMPY, t / m.duration),
-                                   (n, t.shape[1]))
+            return np.broadcast_to(lane * m.lateral_distance
+                                   * progress(NUMPY, (t - delay) / m.duration), (n, t.shape[1]))
         elapsed = ego.lane_change_elapsed
         if elapsed is None:
             return np.broadcast_to(y_now, (n, t.shape[1]))
@@ -216,17 +228,28 @@ class MPC(SafetyModel):
         return np.where(e >= 0, under_way, y_now)
 
     def options(self, ego: EgoObs, targets: list[TargetObs], n: int, lane: int,
-                lateral_accel: F64, braking: F64, lateral_cap: float | None = None
-                ) -> _Options:
+                lateral_accel: F64, braking: F64, lateral_cap: float | None = None,
+                change_delay: float | None = None, let_pass: B | None = None) -> _Options:
         """Every option's gap-row bounds for every scenario (vectorised); ``lateral_accel``
-        and ``braking`` (scenarios, vehicles) are the observed rates (m/s²)."""
+        and ``braking`` (scenarios, vehicles) are the observed rates (m/s²).  With a
+        ``change_delay`` (s), CHANGE is the lane change started that much later (0: now)
+        behind the faster vehicles approaching from behind in the target lane (it lets them
+        pass), and the other options are left out (no rows).  ``let_pass`` (scenarios): the
+        lane change under way went in behind those vehicles, so KEEP and PASS let them pass
+        too."""
         p = self.params
         t = self._times()[None, :]
         N = p.steps
         V = len(targets)
         y_now = np.broadcast_to(np.asarray(ego.lateral, dtype=np.float64), (n,))
         y_keep = self.ego_lateral(ego, n, lane, change=False)
-        y_change = self.ego_lateral(ego, n, lane, change=True) if lane else y_keep
+        later = change_delay is not None
+        y_change = (self.ego_lateral(ego, n, lane, change=True, delay=change_delay or 0.0)
+                    if lane else y_keep)
+        target_y = lane * p.maneuver.lateral_distance
+        under_way_behind = (np.zeros((n, 1), dtype=bool) if let_pass is None
+                            else let_pass[:, None])
+        ego_speed = np.broadcast_to(np.asarray(ego.speed, dtype=np.float64), (n,))[:, None]
         changing = np.broadcast_to(np.asarray(ego.changing_lane, dtype=bool), (n,))
         lower = {o: np.full((n, V, N, ROWS), -np.inf) for o in (KEEP, PASS, CHANGE)}
         bare = {o: np.full((n, V, N, ROWS), -np.inf) for o in (KEEP, PASS, CHANGE)}
@@ -266,9 +289,15 @@ class MPC(SafetyModel):
             # The speed it is followed at (ACC's constant-time-gap law: its speed plus a share
             # of the gap beyond the headway, so that a far vehicle is still closed up on).
             follow = v_i + p.close_up_rate * np.maximum(g - p.d_min - p.time_headway * v_i, 0.0)
-            for opt, lat, be_ahead in ((KEEP, lateral_keep, ~ahead),
-                                       (PASS, lateral_keep, ~ahead | passable_i),
-                                       (CHANGE, lateral_change, ~ahead)):
+            # A later lane change goes in behind a faster vehicle approaching from behind in
+            # the target lane.
+            overtaking = (~ahead & (v_now > ego_speed) & visible[:, None]
+                          & (np.abs(arr(tg.lateral) - target_y) < LANE_WIDTH / 2)[:, None])
+            behind_it = overtaking & under_way_behind
+            kinds = ((KEEP, lateral_keep, ~ahead & ~behind_it),
+                     (PASS, lateral_keep, (~ahead & ~behind_it) | passable_i),
+                     (CHANGE, lateral_change, ~ahead & ~(overtaking if later else behind_it)))
+            for opt, lat, be_ahead in kinds[2:] if later else kinds:
                 for rows, d_min, margin, with_ttc in ((lower[opt], p.d_min, p.lateral_margin,
                                                        True),
                                                       (bare[opt], 0.0, 0.0, False)):
@@ -277,7 +306,12 @@ class MPC(SafetyModel):
                     ahead_on = over & be_ahead
                     blk = rows[:, i]
                     if with_ttc:
-                        lead[opt] = np.minimum(lead[opt], np.where(behind_on, follow, np.inf))
+                        # From now until the last step it is predicted in the path (not
+                        # only from its entry: planning for full speed until a drifting car
+                        # enters and braking hard then was the optimum, 7 m/s² spikes).
+                        until_out = np.flip(np.logical_or.accumulate(np.flip(behind_on, axis=1),
+                                                                     axis=1), axis=1)
+                        lead[opt] = np.minimum(lead[opt], np.where(until_out, follow, np.inf))
                         blk[..., 0] = np.where(behind_on, d_min - g - moved - p.ttc * v_i,
                                                -np.inf)
                         blk[..., 1] = blk[..., 0]
@@ -341,7 +375,7 @@ class MPC(SafetyModel):
         lane = ego.escape_lanes[0] if ego.escape_lanes else 0
         memory = memory if memory is not None else {}
         lay = qp.layout
-        for opt in (KEEP, PASS, CHANGE):
+        for opt in (KEEP, PASS, CHANGE, LATER):
             for kind in ("c", "f"):  # warm starts of the comfort and the feasibility QP
                 if f"x{kind}{opt}" not in memory:
                     memory[f"x{kind}{opt}"] = np.zeros((n, lay.n))
@@ -355,8 +389,12 @@ class MPC(SafetyModel):
         braking = np.clip(-self._observed_rate(memory, "vx_prev", targets, "speed", n),
                           0.0, p.other_max_decel)
         chosen = memory.setdefault("option", np.full(n, -1, dtype=np.int64))
+        # Lane changes under way that went in behind the vehicles approaching from behind.
+        changing = np.broadcast_to(np.asarray(ego.changing_lane, dtype=bool), (n,))
+        behind = memory.setdefault("behind", np.zeros(n, dtype=bool))
+        behind &= changing
 
-        opts = self.options(ego, targets, n, lane, lateral_accel, braking)
+        opts = self.options(ego, targets, n, lane, lateral_accel, braking, let_pass=behind)
         brake = extremal(p, speed, accel_now, -1.0, self.control_period)
         accel_ext = extremal(p, speed, accel_now, +1.0, self.control_period)
         brake_rows, accel_rows = row_values(p, brake), row_values(p, accel_ext)
@@ -370,6 +408,7 @@ class MPC(SafetyModel):
         record = tel.record
         ladder: dict[int, tuple[_Options, dict[int, tuple[F64, B, B]],
                                 dict[int, tuple[F64, B, B]]]] = {}
+        later = self._later(ego, targets, lane, lateral_accel, braking, brake_rows, accel_rows)
         for s in range(n):
             t0 = time.perf_counter()
             if (not opts.active[s] and abs(speed[s] - plan[s]) < 1e-9
@@ -384,6 +423,10 @@ class MPC(SafetyModel):
             available = [o for o in (KEEP, PASS, CHANGE) if opts.available[o][s]]
             decision, failed = self._feasible(qp, opts, slack, available, state, memory, s,
                                               int(chosen[s]))
+            delay = 0.0  # s, the chosen later lane change's delay (LATER)
+            if decision is None and not failed and CHANGE in available:
+                decision, failed, delay = self._change_later(later, qp, state, memory, s,
+                                                             int(chosen[s]))
             # Only where no lane change can come: a lane change away from a cut-in is the
             # answer that holds whatever its final lateral speed (and it is ranked above).
             # Not where one is blocked for now (by a vehicle approaching from behind): an
@@ -395,7 +438,8 @@ class MPC(SafetyModel):
             for rung, cap in enumerate(p.hedge_lateral_speeds if hopeless and not failed
                                        else ()):
                 if rung not in ladder:  # once per step and rung, vectorised, when needed
-                    o = self.options(ego, targets, n, lane, lateral_accel, braking, cap)
+                    o = self.options(ego, targets, n, lane, lateral_accel, braking, cap,
+                                     let_pass=behind)
                     ladder[rung] = (o, *self._slacks(o, brake_rows, accel_rows))
                 o, o_slack, o_bare = ladder[rung]
                 saving = [k for k in available if float(o_bare[k][0][s]) <= p.slack_tolerance]
@@ -417,9 +461,15 @@ class MPC(SafetyModel):
                     tel.hedged += 1
                     break
             if decision is None and not failed:
-                decision = self._least_slack_plan(qp, opts, bare_slack, available, state,
+                o3, slack3, bare3, available3 = opts, slack, bare_slack, available
+                if CHANGE in available:  # a later lane change competes (if collision-free)
+                    o3, slack3, bare3, delay = self._with_later(
+                        later, len(p.lane_change_delays), opts, slack, bare_slack, s,
+                        p.lane_change_delays)
+                    available3 = [*available, LATER]
+                decision = self._least_slack_plan(qp, o3, bare3, available3, state,
                                                   memory, s, int(chosen[s]), brake,
-                                                  accel_ext, slack)
+                                                  accel_ext, slack3)
             if decision is None:
                 tel.fallbacks += 1
                 accel[s] = float(brake.first_accel[s])
@@ -427,13 +477,83 @@ class MPC(SafetyModel):
                 opt, plan_x, plan_v = FALLBACK, brake.x[s], brake.v[s]
             else:
                 opt, accel[s], plan_x, plan_v = decision
-                request[s] = opt == CHANGE
+                # A later lane change due now is started (behind the vehicles it lets pass).
+                request[s] = opt == CHANGE or (opt == LATER and delay == 0.0)
+                behind[s] |= opt == LATER and delay == 0.0
+                tel.delayed += opt == LATER
                 chosen[s] = opt
             if record and s == 0:
                 self._record(opt, plan_x, plan_v, speed[s])
             tel.decision_seconds.append(shared + time.perf_counter() - t0)
         tel.steps += 1
         return accel, interacting, (request if lane else None), memory
+
+    def _later(self, ego: EgoObs, targets: list[TargetObs], lane: int, lateral_accel: F64,
+               braking: F64, brake_rows: F64, accel_rows: F64
+               ) -> Callable[[int], tuple[_Options, dict[int, tuple[F64, B, B]],
+                                          dict[int, tuple[F64, B, B]]]]:
+        """The later lane changes of this step (``lane_change_delays``), as option LATER:
+        rung → (options, least slacks with margins, without), computed once per step and
+        delay, vectorised, when first needed."""
+        p = self.params
+        n = brake_rows.shape[0]
+        cache: dict[int, tuple[_Options, dict[int, tuple[F64, B, B]],
+                               dict[int, tuple[F64, B, B]]]] = {}
+
+        def rung(k: int) -> tuple[_Options, dict[int, tuple[F64, B, B]],
+                                  dict[int, tuple[F64, B, B]]]:
+            if k not in cache:
+                o = self.options(ego, targets, n, lane, lateral_accel, braking,
+                                 change_delay=p.lane_change_delays[k])
+                o = _Options(lower={LATER: o.lower[CHANGE]}, bare={LATER: o.bare[CHANGE]},
+                             available={LATER: o.available[CHANGE]}, active=o.active,
+                             lead_speed={LATER: o.lead_speed[CHANGE]})
+                tol = p.slack_tolerance
+                cache[k] = (o, {LATER: self.least_slack(o.lower[LATER], brake_rows, accel_rows,
+                                                        tol)},
+                            {LATER: self.least_slack(o.bare[LATER], brake_rows, accel_rows,
+                                                     tol)})
+            return cache[k]
+
+        return rung
+
+    def _change_later(self, later: Callable[[int], tuple[_Options, dict[int, tuple[F64, B, B]],
+                                                         dict[int, tuple[F64, B, B]]]],
+                      qp: CachedQP, state: tuple[float, float, float], memory: dict[str, Any],
+                      s: int, previous: int
+                      ) -> tuple[tuple[int, float, F64, F64] | None, bool, float]:
+        """Step 2b: where no option keeps the margins now, the earliest later lane change
+        that keeps them, if any, whether a solve failed, and its delay (s).
+
+        Its first step keeps the lane; the decision is renewed at every step, and the lane
+        change is requested once starting it at once (CHANGE) is the better option.  Without
+        it a lane change blocked for now by a faster vehicle approaching from behind was given
+        up: the 14 crashes of cut_in_traffic's grid all had one, and the oracle avoids them
+        by letting it pass (its lane change starts 0.9 s later)."""
+        for k, delay in enumerate(self.params.lane_change_delays):
+            o, o_slack, _ = later(k)
+            decision, failed = self._feasible(qp, o, o_slack, [LATER], state, memory, s,
+                                              previous)
+            if decision is not None or failed:
+                return decision, failed, delay
+        return None, False, 0.0
+
+    @staticmethod
+    def _with_later(later: Callable[[int], tuple[_Options, dict[int, tuple[F64, B, B]],
+                                                 dict[int, tuple[F64, B, B]]]],
+                    n_delays: int, opts: _Options, slack: dict[int, tuple[F64, B, B]],
+                    bare_slack: dict[int, tuple[F64, B, B]], s: int, delays: list[float]
+                    ) -> tuple[_Options, dict[int, tuple[F64, B, B]], dict[int, tuple[F64, B, B]],
+                               float]:
+        """Step 3's options with LATER added: the later lane change with the least collision
+        slack (closed form; a lane change is only taken if predicted collision-free), and
+        its delay (s)."""
+        best = min(range(n_delays), key=lambda k: float(later(k)[2][LATER][0][s]))
+        o, o_slack, o_bare = later(best)
+        merged = _Options(lower={**opts.lower, **o.lower}, bare={**opts.bare, **o.bare},
+                          available={**opts.available, **o.available}, active=opts.active,
+                          lead_speed={**opts.lead_speed, **o.lead_speed})
+        return merged, {**slack, **o_slack}, {**bare_slack, **o_bare}, delays[best]
 
     def _record(self, opt: int, x: F64 | None, v: F64 | None, speed: float) -> None:
         times = np.concatenate([[0.0], self._times()])
@@ -453,10 +573,14 @@ class MPC(SafetyModel):
         memory[key] = now.copy()
         return np.asarray((now - prev) / self.control_period)
 
-    @staticmethod
-    def _speed_ref(opts: _Options, opt: int, s: int, plan: float) -> F64:
+    def _speed_ref(self, opts: _Options, opt: int, s: int, state: tuple[float, float, float]
+                   ) -> F64:
         """m/s, option ``opt``'s speed reference per predicted step (see :meth:`_solve`)."""
-        return np.minimum(plan, opts.lead_speed[opt][s])
+        speed, _, plan = state
+        # Down to the follow speed at a comfortable deceleration, not at once: a reference
+        # that jumps is tracked by braking hard.
+        ramp = speed - self.params.comfort_decel * self._times()
+        return np.minimum(plan, np.maximum(opts.lead_speed[opt][s], ramp))
 
     def _solve(self, qp: CachedQP, opts: _Options, state: tuple[float, float, float],
                memory: dict[str, Any], s: int, opt: int, feasibility: bool,
@@ -467,14 +591,14 @@ class MPC(SafetyModel):
         The speed reference is the plan speed, capped at every predicted step by the lowest
         follow speed of the vehicles the option keeps the ego behind (ACC practice; the
         close-up term uses the current gap, so it still allows a little speed toward a car
-        predicted to stop — the hard rows bound the gap there): against the
-        plan speed alone, the cost of every metre of headway was a speed deficit, and the
-        planner closed up to d_min = 2 m behind a slower car (0.14 s at 55 km/h) and could
-        not stop when it braked hard."""
+        predicted to stop — the hard rows bound the gap there) and reached at
+        ``comfort_decel`` (:meth:`_speed_ref`): against the plan speed alone, the cost of
+        every metre of headway was a speed deficit, and the planner closed up to d_min = 2 m
+        behind a slower car (0.14 s at 55 km/h) and could not stop when it braked hard."""
         tel = self.telemetry
         lower = (opts.bare if bare else opts.lower)[opt][s]
         pred = Prediction(speed=state[0], accel=state[1],
-                          speed_ref=self._speed_ref(opts, opt, s, state[2]),
+                          speed_ref=self._speed_ref(opts, opt, s, state),
                           lower=lower.reshape(-1))
         kind = "f" if feasibility else "c"
         warm = ((memory[f"x{kind}{opt}"][s], memory[f"y{kind}{opt}"][s])
@@ -534,7 +658,7 @@ class MPC(SafetyModel):
             # was faster, and the ego changed lane to pass it on the right).
             speeds = res.x[qp.layout.v(1): qp.layout.v(qp.layout.steps) + 1]
             cost = (float(res.info.obj_val) - 2 * p.w_speed * float(
-                        speeds @ (state[2] - self._speed_ref(opts, opt, s, state[2])))
+                        speeds @ (state[2] - self._speed_ref(opts, opt, s, state)))
                     + (p.lane_change_cost if opt == CHANGE else 0.0))
             if opt != previous and previous >= 0:
                 cost += p.switch_cost  # commit: no dithering between behind and ahead
@@ -565,7 +689,7 @@ class MPC(SafetyModel):
                 res = self._solve(qp, opts, state, memory, s, opt, feasibility=True,
                                   bare=True)
                 least = np.inf if res is None else float(res.x[qp.layout.s])
-            if opt == CHANGE and least > p.slack_tolerance:
+            if opt in (CHANGE, LATER) and least > p.slack_tolerance:
                 continue  # never change lane into a predicted collision (the ego's fault)
             scored.append((least, opt))
         if not scored or np.isnan(min(scored)[0]) or min(scored)[0] == np.inf:

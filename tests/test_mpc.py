@@ -315,6 +315,28 @@ def test_mpc_never_changes_lane_into_a_vehicle_from_behind() -> None:
     assert not out["lane_change_crash"].any()
 
 
+def test_mpc_lets_a_faster_car_pass_and_changes_lane_behind_it() -> None:
+    # cut_in_traffic, a vehicle approaching from behind in the escape lane (150 or 160 km/h):
+    # where neither braking in the lane nor a lane change at once keeps 0.5 m but a later lane
+    # change does (the oracle's lane change starts 1.1-1.5 s later), the MPC brakes, lets it
+    # pass and changes lane behind it.  It crashed in all 13 when it only planned lane
+    # changes started at once.
+    c = CASES["cut_in_traffic"]
+    pts = c.grids["rear-approach"].points()
+    world = _world("cut_in_traffic", pts, horizon=c.horizon)
+    best, at_once = oracle(world), oracle(world, OracleParams(lane_change_latest=0.0))
+    need = np.flatnonzero((best.keep_margin < 0.5) & (at_once.margin < 0.5)
+                          & (best.margin >= 0.5))
+    assert len(need) >= 10
+    assert np.all(best.lane_change_time[need] > 0.5)
+    mpc = MPC()
+    out = simulate("cut_in_traffic", mpc, {k: v[need] for k, v in pts.items()}).measures
+    assert not out["contact"].any()
+    assert out["lane_change"].all() and not out["lane_change_crash"].any()
+    assert np.all(out["lane_change_time"] > 0.0)  # it waited
+    assert mpc.telemetry.delayed > 0
+
+
 def test_mpc_hedge_keeps_passing_ahead_possible() -> None:
     # A slow cut-in (10 km/h) 37 m ahead of the ego at 110 km/h, lateral speed settling at
     # 0.8 m/s: only passing ahead avoids it (the oracle's margin is 11 m, 10.7 m for a
@@ -356,6 +378,22 @@ def test_mpc_lets_a_gentle_cut_in_in_without_harsh_braking() -> None:
     assert out["max_deceleration"][0] < 2.0
     # d_min = 2 m is a hard margin once the cut-in is in lane.
     assert out["robustness"][0] > 2.0
+
+
+def test_mpc_slows_early_for_a_drifting_cut_in_without_harsh_braking() -> None:
+    # Slow cut-ins (10 km/h) drifting in at 0.1-0.7 m/s (jrc-low).  Braking 3.5-7.3 m/s² was
+    # the optimum when the speed reference only came down at the predicted entry (keep the
+    # speed, then brake hard), or jumped to the follow speed at once; and closing in to d_min
+    # left a QP with hard rows and a sliver of a feasible set, which OSQP failed, and the
+    # fallback braked at 7.2 m/s² (30 km/h, 9 m).  The reference now comes down at
+    # comfort_decel: no braking above 4 m/s² (the comparison's harsh threshold), and d_min
+    # kept.
+    pts = {"v_ego": np.array([60.0, 30.0, 20.0, 40.0, 60.0]), "v_cut": np.full(5, 10.0),
+           "dx0": np.array([35.0, 9.0, 36.0, 13.0, 54.0]),
+           "v_lat": np.array([0.5, 0.5, 0.1, 0.6, 0.7])}
+    out = simulate("cut_in", "MPC", pts).measures
+    assert np.all(out["max_deceleration"] < 4.0)
+    assert np.all(out["robustness"] > MPCParams().d_min)
 
 
 def test_mpc_follows_a_slower_car_at_the_headway_and_stops_behind_its_hard_braking() -> None:
