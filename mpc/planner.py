@@ -302,6 +302,13 @@ class MPC(SafetyModel):
                                                        True),
                                                       (bare[opt], 0.0, 0.0, False)):
                     over = (lat < side + margin) & visible[:, None]
+                    if opt == CHANGE:
+                        # The ego enters (and leaves) the other lane between two samples:
+                        # the rows hold at the samples on either side too.  (A car passing
+                        # the ego was clear of it at the samples, 0.25 s apart, while the
+                        # ego was already beside it in between: a side impact.)
+                        over = (over | np.pad(over[:, 1:], ((0, 0), (0, 1)))
+                                | np.pad(over[:, :-1], ((0, 0), (1, 0))))
                     behind_on = over & ~be_ahead
                     ahead_on = over & be_ahead
                     blk = rows[:, i]

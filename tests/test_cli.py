@@ -266,6 +266,19 @@ def test_bench_mpc_json_contract_and_replay(tmp_path: Path,
 def test_bench_mpc_bad_input(capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = run(["bench", "mpc", "--timing", "0"], capsys)
     assert code == 2 and "--timing" in err and len(err.strip().splitlines()) == 1
+    code, _, err = run(["bench", "mpc", "--sets", "jrc-high,nope"], capsys)
+    assert code == 2 and "--sets" in err and "nope" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_bench_mpc_on_one_set(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(["bench", "mpc", "--timing", "1", "--sample", "4", "--processes", "1",
+                        "--sets", "cut_in_traffic", "--json"], capsys)
+    assert code == 0
+    data = json.loads(out)
+    assert set(data["cases"]) == {"cut_in_traffic"} and data["sets"] == ["cut_in_traffic"]
+    assert data["timing_scenarios"] == 1
+    assert all(s["n"] == 4 for s in data["cases"]["cut_in_traffic"].values())
 
 
 def test_run_sets_the_mpc_beside_the_models_on_a_sample(monkeypatch: pytest.MonkeyPatch) -> None:

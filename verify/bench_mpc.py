@@ -68,11 +68,12 @@ class Timing:
     iterations: dict[str, float]
 
 
-def time_decisions(count: int) -> Timing:
-    """Closed-loop runs of ``count`` scenarios, one at a time, timing every decision."""
+def time_decisions(count: int, sets: list[str] | None = None) -> Timing:
+    """Closed-loop runs of ``count`` scenarios, one at a time, timing every decision (spread
+    over ``sets``, default all)."""
     from mpc.planner import MPC
 
-    names = list(SETS)
+    names = sets or list(SETS)
     seconds: list[float] = []
     iterations: list[int] = []
     solves = failed = fallbacks = 0
@@ -132,15 +133,17 @@ class Comparison:
     """Per set: the scenarios' indices into :func:`set_points` (to replay any row)."""
 
 
-def compare(sample: int | None, seed: int, processes: int, models: list[str] | None = None
-            ) -> Comparison:
-    """Every model (and the MPC) on the same scenarios of each set; ``sample`` None: all."""
+def compare(sample: int | None, seed: int, processes: int, models: list[str] | None = None,
+            sets: list[str] | None = None) -> Comparison:
+    """Every model (and the MPC) on the same scenarios of each set (``sets``, default all);
+    ``sample`` None: all."""
+    names = sets or list(SETS)
     rng = np.random.default_rng(seed)
     started = time.perf_counter()
     chosen: dict[str, np.ndarray] = {}
     tasks: list[tuple[str, str, np.ndarray]] = []
     set_models: dict[str, list[str]] = {}
-    for name in SETS:
+    for name in names:
         n = set_points(name)["v_ego"].shape[0]
         idx = np.arange(n) if sample is None or sample >= n else np.sort(
             rng.choice(n, size=sample, replace=False))
@@ -179,7 +182,7 @@ def compare(sample: int | None, seed: int, processes: int, models: list[str] | N
     measures: dict[str, dict[str, dict[str, np.ndarray]]] = {}
     summary: dict[str, dict[str, dict[str, Any]]] = {}
     escape: dict[str, dict[str, dict[str, int]]] = {}
-    for name in SETS:
+    for name in names:
         case = CASES[SETS[name][0]]
         pts = _take(set_points(name), chosen[name])
         params[name] = pts
@@ -266,9 +269,16 @@ def cmd_bench_mpc(args: Any) -> int:
             raise InputError("--out: empty folder name")
         out_dir = Path(args.out)
         check_writable(out_dir, "--out")
-    timing = time_decisions(args.timing)
+    sets = None
+    if args.sets is not None:
+        sets = [name.strip() for name in args.sets.split(",") if name.strip()]
+        unknown = [name for name in sets if name not in SETS]
+        if unknown or not sets:
+            raise InputError(f"--sets: unknown set {', '.join(unknown) or repr(args.sets)} "
+                             f"(sets: {', '.join(SETS)})")
+    timing = time_decisions(args.timing, sets)
     sample = None if args.full else (args.sample or DEFAULT_SAMPLE)
-    comparison = compare(sample, args.seed, args.processes)
+    comparison = compare(sample, args.seed, args.processes, sets=sets)
     payload: dict[str, Any] = {
         "decision_ms": timing.decision_ms,
         "decisions": timing.decisions,
@@ -282,6 +292,7 @@ def cmd_bench_mpc(args: Any) -> int:
         "escape": comparison.escape,
         "comparison_solver": comparison.solver,
         "sample": sample,
+        "sets": list(comparison.params),
         "seed": args.seed,
         "sample_indices": None if sample is None else
         {name: idx.tolist() for name, idx in comparison.indices.items()},
@@ -306,7 +317,7 @@ def write_bench(comparison: Comparison, out_dir: Path, payload: dict[str, Any]
 
     files: dict[str, str] = {}
     with staged() as stage:
-        for name in SETS:
+        for name in comparison.params:
             result = api.SweepResult(SETS[name][0], name, DEFAULT.name, comparison.params[name],
                                      comparison.measures[name], comparison.summary[name], {},
                                      {"bench": "mpc", "seed": payload["seed"]})

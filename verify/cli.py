@@ -97,6 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
     bm.add_argument("--sample", type=int,
                     help="scenarios per set in the comparison (default 300)")
     bm.add_argument("--full", action="store_true", help="compare on the whole grids")
+    bm.add_argument("--sets", help="comma-separated scenario sets (default all: jrc-high, "
+                                   "jrc-low, cut_in_traffic)")
     bm.add_argument("--seed", type=int, default=1, help="seed of the sample")
     bm.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
     bm.add_argument("--out", help="folder for the summary JSON and the plots")
