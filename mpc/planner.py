@@ -165,6 +165,11 @@ class MPC(SafetyModel):
     its plan reaches after one step."""
     telemetry: Telemetry = field(default_factory=Telemetry)
     _qps: dict[int, CachedQP] = field(default_factory=dict, repr=False)
+    _t: F64 = field(init=False, repr=False)
+    """s, the prediction's sample times 1..N (the parameters are frozen)."""
+
+    def __post_init__(self) -> None:
+        self._t = np.asarray(self.params.times())
 
     @property
     def reaction(self) -> ReactionParams:
@@ -183,7 +188,7 @@ class MPC(SafetyModel):
 
     # -- prediction ---------------------------------------------------------------------------
     def _times(self) -> F64:
-        return np.asarray(self.params.times())
+        return self._t
 
     def other_lateral(self, y: F64, vy: F64, ay: F64, cap_speed: float | None = None) -> F64:
         """Predicted lateral positions (scenarios, N): the observed lateral acceleration ay
@@ -297,7 +302,8 @@ class MPC(SafetyModel):
             kinds = ((KEEP, lateral_keep, ~ahead & ~behind_it),
                      (PASS, lateral_keep, (~ahead & ~behind_it) | passable_i),
                      (CHANGE, lateral_change, ~ahead & ~(overtaking if later else behind_it)))
-            for opt, lat, be_ahead in kinds[2:] if later else kinds:
+            # (CHANGE has no rows without a lane to change to: it is not available there.)
+            for opt, lat, be_ahead in kinds[2:] if later else kinds if lane else kinds[:2]:
                 for rows, d_min, margin, with_ttc in ((lower[opt], p.d_min, p.lateral_margin,
                                                        True),
                                                       (bare[opt], 0.0, 0.0, False)):
@@ -307,8 +313,10 @@ class MPC(SafetyModel):
                         # the rows hold at the samples on either side too.  (A car passing
                         # the ego was clear of it at the samples, 0.25 s apart, while the
                         # ego was already beside it in between: a side impact.)
-                        over = (over | np.pad(over[:, 1:], ((0, 0), (0, 1)))
-                                | np.pad(over[:, :-1], ((0, 0), (1, 0))))
+                        sampled = over
+                        over = sampled.copy()
+                        over[:, :-1] |= sampled[:, 1:]
+                        over[:, 1:] |= sampled[:, :-1]
                     behind_on = over & ~be_ahead
                     ahead_on = over & be_ahead
                     blk = rows[:, i]
