@@ -479,8 +479,7 @@ class MPC(SafetyModel):
                 o3, slack3, bare3, available3 = opts, slack, bare_slack, available
                 if CHANGE in available:  # a later lane change competes (if collision-free)
                     o3, slack3, bare3, delay = self._with_later(
-                        later, len(p.lane_change_delays), opts, slack, bare_slack, s,
-                        p.lane_change_delays)
+                        later, p.lane_change_delays, opts, slack, bare_slack, s)
                     available3 = [*available, LATER]
                 decision = self._least_slack_plan(qp, o3, bare3, available3, state,
                                                   memory, s, int(chosen[s]), brake,
@@ -541,7 +540,7 @@ class MPC(SafetyModel):
         that keeps them, if any, whether a solve failed, and its delay (s).
 
         Its first step keeps the lane; the decision is renewed at every step, and the lane
-        change is requested once starting it at once (CHANGE) is the better option.  Without
+        change is requested once the chosen delay is 0 (or CHANGE is chosen).  Without
         it a lane change blocked for now by a faster vehicle approaching from behind was given
         up: the 14 crashes of cut_in_traffic's grid all had one, and the oracle avoids them
         by letting it pass (its lane change starts 0.9 s later)."""
@@ -556,14 +555,14 @@ class MPC(SafetyModel):
     @staticmethod
     def _with_later(later: Callable[[int], tuple[_Options, dict[int, tuple[F64, B, B]],
                                                  dict[int, tuple[F64, B, B]]]],
-                    n_delays: int, opts: _Options, slack: dict[int, tuple[F64, B, B]],
-                    bare_slack: dict[int, tuple[F64, B, B]], s: int, delays: list[float]
+                    delays: list[float], opts: _Options, slack: dict[int, tuple[F64, B, B]],
+                    bare_slack: dict[int, tuple[F64, B, B]], s: int
                     ) -> tuple[_Options, dict[int, tuple[F64, B, B]], dict[int, tuple[F64, B, B]],
                                float]:
         """Step 3's options with LATER added: the later lane change with the least collision
         slack (closed form; a lane change is only taken if predicted collision-free), and
         its delay (s)."""
-        best = min(range(n_delays), key=lambda k: float(later(k)[2][LATER][0][s]))
+        best = min(range(len(delays)), key=lambda k: float(later(k)[2][LATER][0][s]))
         o, o_slack, o_bare = later(best)
         merged = _Options(lower={**opts.lower, **o.lower}, bare={**opts.bare, **o.bare},
                           available={**opts.available, **o.available}, active=opts.active,
