@@ -109,8 +109,8 @@ class MPCParams:
     from behind in the other lanes."""
     lane_change_latest_delay: float = 2.0
     """s, the latest of them (ours: the oracle lets such a vehicle pass and starts its lane
-    change 0.9 s later in cut_in_traffic's MPC crashes; beyond 2 s, with the 2.76 s lane
-    change, the 5 s horizon no longer sees it end)."""
+    change 1.1-1.5 s later in 13 of cut_in_traffic's 14 grid crashes of the planner without
+    it; beyond 2 s, with the 2.76 s lane change, the 5 s horizon no longer sees it end)."""
     eps: float = 1.0e-4
     """OSQP absolute and relative tolerances."""
     max_iter: int = 2000
@@ -132,7 +132,7 @@ class MPCParams:
     def lane_change_delays(self) -> list[float]:
         """s, the start delays of the later lane changes, earliest first (0: a lane change
         started now, behind the vehicles it lets pass)."""
-        n = round(self.lane_change_latest_delay / self.lane_change_delay_step)
+        n = int(self.lane_change_latest_delay / self.lane_change_delay_step + 1e-9)
         return [k * self.lane_change_delay_step for k in range(n + 1)]
 
     @property

@@ -129,7 +129,8 @@ class Telemetry:
     hedged: int = 0
     """Decisions taken on a lower lateral-speed cap (``MPCParams.hedge_lateral_speeds``)."""
     delayed: int = 0
-    """Decisions for a lane change started later (``MPCParams.lane_change_delays``)."""
+    """Decisions for option LATER (``MPCParams.lane_change_delays``): waiting for a later
+    lane change, or starting one now behind the vehicles it lets pass."""
     closed_form: int = 0
     """Decisions whose plan is the closed-form least-slack plan (margins violated)."""
     record: bool = False
@@ -151,6 +152,13 @@ class _Options:
     """m/s, (scenarios, N): the cap of the option's speed reference at each predicted step,
     the lowest follow speed (speed plus ``close_up_rate`` times the gap beyond the headway)
     of the vehicles it keeps the ego behind (+inf: none)."""
+
+
+Slacks = dict[int, tuple[F64, B, B]]
+"""Per option: its least slack, whether exact, whether full braking attains it (least_slack)."""
+LaterRungs = Callable[[int], tuple[_Options, Slacks, Slacks]]
+"""Index into ``lane_change_delays`` → that later lane change (option LATER), its slacks with
+margins and without (MPC._later)."""
 
 
 @dataclass
@@ -296,14 +304,16 @@ class MPC(SafetyModel):
             follow = v_i + p.close_up_rate * np.maximum(g - p.d_min - p.time_headway * v_i, 0.0)
             # A later lane change goes in behind a faster vehicle approaching from behind in
             # the target lane.
-            overtaking = (~ahead & (v_now > ego_speed) & visible[:, None]
-                          & (np.abs(arr(tg.lateral) - target_y) < LANE_WIDTH / 2)[:, None])
-            behind_it = overtaking & under_way_behind
+            from_behind = (~ahead & visible[:, None]
+                           & (np.abs(arr(tg.lateral) - target_y) < LANE_WIDTH / 2)[:, None])
+            overtaking = from_behind & (v_now > ego_speed)
+            # (under way, whatever the speeds now: the ego may have slowed to its speed)
+            behind_it = from_behind & under_way_behind
             kinds = ((KEEP, lateral_keep, ~ahead & ~behind_it),
                      (PASS, lateral_keep, (~ahead & ~behind_it) | passable_i),
                      (CHANGE, lateral_change, ~ahead & ~(overtaking if later else behind_it)))
             # (CHANGE has no rows without a lane to change to: it is not available there.)
-            for opt, lat, be_ahead in kinds[2:] if later else kinds if lane else kinds[:2]:
+            for opt, lat, be_ahead in (kinds[2:] if later else (kinds if lane else kinds[:2])):
                 for rows, d_min, margin, with_ttc in ((lower[opt], p.d_min, p.lateral_margin,
                                                        True),
                                                       (bare[opt], 0.0, 0.0, False)):
@@ -404,10 +414,14 @@ class MPC(SafetyModel):
         braking = np.clip(-self._observed_rate(memory, "vx_prev", targets, "speed", n),
                           0.0, p.other_max_decel)
         chosen = memory.setdefault("option", np.full(n, -1, dtype=np.int64))
-        # Lane changes under way that went in behind the vehicles approaching from behind.
-        changing = np.broadcast_to(np.asarray(ego.changing_lane, dtype=bool), (n,))
+        # Lane changes under way that went in behind the vehicles approaching from behind
+        # (``changing_lane`` stays set once the lane change has started: until it ends).
+        elapsed = (np.full(n, -1.0) if ego.lane_change_elapsed is None else
+                   np.broadcast_to(np.asarray(ego.lane_change_elapsed, dtype=np.float64), (n,)))
+        under_way = (np.broadcast_to(np.asarray(ego.changing_lane, dtype=bool), (n,))
+                     & (elapsed < p.maneuver.duration))
         behind = memory.setdefault("behind", np.zeros(n, dtype=bool))
-        behind &= changing
+        behind &= under_way
 
         opts = self.options(ego, targets, n, lane, lateral_accel, braking, let_pass=behind)
         brake = extremal(p, speed, accel_now, -1.0, self.control_period)
@@ -504,18 +518,15 @@ class MPC(SafetyModel):
 
     def _later(self, ego: EgoObs, targets: list[TargetObs], lane: int, lateral_accel: F64,
                braking: F64, brake_rows: F64, accel_rows: F64
-               ) -> Callable[[int], tuple[_Options, dict[int, tuple[F64, B, B]],
-                                          dict[int, tuple[F64, B, B]]]]:
+               ) -> LaterRungs:
         """The later lane changes of this step (``lane_change_delays``), as option LATER:
         rung → (options, least slacks with margins, without), computed once per step and
         delay, vectorised, when first needed."""
         p = self.params
         n = brake_rows.shape[0]
-        cache: dict[int, tuple[_Options, dict[int, tuple[F64, B, B]],
-                               dict[int, tuple[F64, B, B]]]] = {}
+        cache: dict[int, tuple[_Options, Slacks, Slacks]] = {}
 
-        def rung(k: int) -> tuple[_Options, dict[int, tuple[F64, B, B]],
-                                  dict[int, tuple[F64, B, B]]]:
+        def rung(k: int) -> tuple[_Options, Slacks, Slacks]:
             if k not in cache:
                 o = self.options(ego, targets, n, lane, lateral_accel, braking,
                                  change_delay=p.lane_change_delays[k])
@@ -531,11 +542,9 @@ class MPC(SafetyModel):
 
         return rung
 
-    def _change_later(self, later: Callable[[int], tuple[_Options, dict[int, tuple[F64, B, B]],
-                                                         dict[int, tuple[F64, B, B]]]],
-                      qp: CachedQP, state: tuple[float, float, float], memory: dict[str, Any],
-                      s: int, previous: int
-                      ) -> tuple[tuple[int, float, F64, F64] | None, bool, float]:
+    def _change_later(self, later: LaterRungs, qp: CachedQP,
+                      state: tuple[float, float, float], memory: dict[str, Any], s: int,
+                      previous: int) -> tuple[tuple[int, float, F64, F64] | None, bool, float]:
         """Step 2b: where no option keeps the margins now, the earliest later lane change
         that keeps them, if any, whether a solve failed, and its delay (s).
 
@@ -543,22 +552,21 @@ class MPC(SafetyModel):
         change is requested once the chosen delay is 0 (or CHANGE is chosen).  Without
         it a lane change blocked for now by a faster vehicle approaching from behind was given
         up: the 14 crashes of cut_in_traffic's grid all had one, and the oracle avoids them
-        by letting it pass (its lane change starts 0.9 s later)."""
+        by letting it pass (its lane change starts 1.1-1.5 s later in 13 of them).  A solve
+        that fails at one delay does not end the search."""
+        failed = False
         for k, delay in enumerate(self.params.lane_change_delays):
             o, o_slack, _ = later(k)
-            decision, failed = self._feasible(qp, o, o_slack, [LATER], state, memory, s,
-                                              previous)
-            if decision is not None or failed:
-                return decision, failed, delay
-        return None, False, 0.0
+            decision, failed_k = self._feasible(qp, o, o_slack, [LATER], state, memory, s,
+                                                previous)
+            failed |= failed_k
+            if decision is not None:
+                return decision, False, delay
+        return None, failed, 0.0
 
     @staticmethod
-    def _with_later(later: Callable[[int], tuple[_Options, dict[int, tuple[F64, B, B]],
-                                                 dict[int, tuple[F64, B, B]]]],
-                    delays: list[float], opts: _Options, slack: dict[int, tuple[F64, B, B]],
-                    bare_slack: dict[int, tuple[F64, B, B]], s: int
-                    ) -> tuple[_Options, dict[int, tuple[F64, B, B]], dict[int, tuple[F64, B, B]],
-                               float]:
+    def _with_later(later: LaterRungs, delays: list[float], opts: _Options, slack: Slacks,
+                    bare_slack: Slacks, s: int) -> tuple[_Options, Slacks, Slacks, float]:
         """Step 3's options with LATER added: the later lane change with the least collision
         slack (closed form; a lane change is only taken if predicted collision-free), and
         its delay (s)."""

@@ -355,21 +355,23 @@ def test_mpc_runs_do_not_depend_on_earlier_runs_and_its_counterexample_replays(
 
 def test_the_prior_of_a_lane_changing_model_ranks_by_its_immediate_escape() -> None:
     """A lane-changing model is ranked by the margin of keeping the lane or changing it at
-    once.  The MPC's collision on cut_in_traffic with seed 2 is the prior's second point: a
-    cut-in at 11 km/h, 19 m ahead of the ego at 111 km/h, braking, and a slower car 5 m ahead
-    in the escape lane.  Changing lane at once keeps 1.9 m; the oracle brakes first and
-    changes lane 0.9 s later, behind that car, with 14.9 m, which the MPC does not plan (it
-    only considers a lane change started now)."""
+    once.  The MPC's collision on cut_in_traffic with seed 2 is the prior's third point: a
+    cut-in at 16 km/h, 37 m ahead of the ego at 128 km/h, braking, and a slower car (48 km/h)
+    32 m ahead in the escape lane.  Keeping the lane or changing it at once keeps 2.4 m; the
+    oracle passes both and changes lane 0.9 s later, in front of that car, with 18.3 m, which
+    the MPC does not plan (its lane changes go in behind the vehicles ahead in the target
+    lane).  The first two points are of the same kind; the MPC avoids them since it also
+    plans a lane change started later (one was its collision then)."""
     from mpc.oracle import OracleParams, oracle
     from verify.falsify import CaseSimulator, case_box
     from verify.run import get_case
 
     res = falsify("cut_in_traffic", "MPC", None, budget=4, seed=2)
-    assert res.falsified and res.first_falsification == 2
+    assert res.falsified and res.first_falsification == 3
     assert res.history.stages == ["prior"] * 4
     case = get_case("cut_in_traffic")
     sim = CaseSimulator(case, "MPC", "robustness", case_box(case, None))
-    world = sim.world(res.history.params[1][None, :])
+    world = sim.world(res.history.params[2][None, :])
     later = oracle(world, use_lp=False).margin[0]
     now = oracle(world, OracleParams(lane_change_latest=0.0), use_lp=False).margin[0]
     assert later > now + 1.0

@@ -271,7 +271,8 @@ def cmd_bench_mpc(args: Any) -> int:
         check_writable(out_dir, "--out")
     sets = None
     if args.sets is not None:
-        sets = [name.strip() for name in args.sets.split(",") if name.strip()]
+        sets = list(dict.fromkeys(name.strip() for name in args.sets.split(",")
+                                  if name.strip()))
         unknown = [name for name in sets if name not in SETS]
         if unknown or not sets:
             raise InputError(f"--sets: unknown set {', '.join(unknown) or repr(args.sets)} "
