@@ -154,6 +154,32 @@ class _Options:
     of the vehicles it keeps the ego behind (+inf: none)."""
 
 
+@dataclass
+class _Predicted:
+    """One other vehicle's observation and predicted motion, per scenario ((scenarios, 1) or
+    (scenarios, N) over the samples 1..N)."""
+
+    visible: B
+    gap: F64
+    """m, bumper gap now (negative: alongside or behind)."""
+    ahead: B
+    """Its centre ahead of the ego's."""
+    speed: F64
+    """m/s, now."""
+    lateral: F64
+    """m, lateral position now (scenarios,)."""
+    moved: F64
+    """m, its travel from now to t_k."""
+    v: F64
+    """m/s, its speed at t_k."""
+    path: F64
+    """m, its lateral position at t_k."""
+    side: float
+    """m, the lateral distance below which it and the ego overlap."""
+    half: float
+    """m, half the sum of the two lengths."""
+
+
 Slacks = dict[int, tuple[F64, B, B]]
 """Per option: its least slack, whether exact, whether full braking attains it (least_slack)."""
 LaterRungs = Callable[[int], tuple[_Options, Slacks, Slacks]]
@@ -240,18 +266,50 @@ class MPC(SafetyModel):
         under_way = lane * m.lateral_distance * progress(NUMPY, (e + t) / m.duration)
         return np.where(e >= 0, under_way, y_now)
 
+    def predict(self, ego: EgoObs, targets: list[TargetObs], n: int, lateral_accel: F64,
+                braking: F64, lateral_cap: float | None = None) -> list[_Predicted]:
+        """Every other vehicle's predicted motion (vectorised over scenarios); the observed
+        rates ``lateral_accel`` and ``braking`` (scenarios, vehicles), m/s²."""
+        t = self._times()[None, :]
+
+        def arr(x: Any) -> F64:
+            return np.broadcast_to(np.asarray(x, dtype=np.float64), (n,))
+
+        out = []
+        for i, tg in enumerate(targets):
+            g, cd, v_now = arr(tg.gap)[:, None], arr(tg.centre_distance), arr(tg.speed)[:, None]
+            # Longitudinally: an observed deceleration continues until standstill, else the
+            # speed is held.  (With constant speed only, a car braking at 9 m/s² was seen
+            # to stop ever later, the planner built up its braking over 1.3 s and hit it
+            # from 12 m; with its braking predicted, it brakes at once and stops d_min behind it.)
+            b_i = braking[:, i:i + 1]
+            t_stop = np.where(b_i > 0, v_now / np.maximum(b_i, 1e-9), np.inf)
+            tau = np.minimum(t, t_stop)
+            out.append(_Predicted(
+                visible=np.broadcast_to(np.asarray(tg.visible, dtype=bool), (n,)),
+                gap=g, ahead=(cd > 0)[:, None], speed=v_now, lateral=arr(tg.lateral),
+                moved=v_now * tau - b_i * tau * tau / 2,
+                v=np.maximum(v_now - b_i * t, 0.0),
+                path=self.other_lateral(arr(tg.lateral), arr(tg.lateral_speed),
+                                        lateral_accel[:, i], lateral_cap),
+                side=(ego.shape.width + tg.shape.width) / 2,
+                half=(ego.shape.length + tg.shape.length) / 2))
+        return out
+
     def options(self, ego: EgoObs, targets: list[TargetObs], n: int, lane: int,
                 lateral_accel: F64, braking: F64, lateral_cap: float | None = None,
-                change_delay: float | None = None, let_pass: B | None = None) -> _Options:
+                change_delay: float | None = None, let_pass: B | None = None,
+                predicted: list[_Predicted] | None = None) -> _Options:
         """Every option's gap-row bounds for every scenario (vectorised); ``lateral_accel``
         and ``braking`` (scenarios, vehicles) are the observed rates (m/s²).  With a
         ``change_delay`` (s), CHANGE is the lane change started that much later (0: now)
         behind the faster vehicles approaching from behind in the target lane (it lets them
         pass), and the other options are left out (no rows).  ``let_pass`` (scenarios): the
         lane change under way went in behind those vehicles, so KEEP and PASS let them pass
-        too."""
+        too.  ``predicted``: :meth:`predict`'s result for these arguments, if at hand."""
         p = self.params
-        t = self._times()[None, :]
+        if predicted is None:
+            predicted = self.predict(ego, targets, n, lateral_accel, braking, lateral_cap)
         N = p.steps
         V = len(targets)
         y_now = np.broadcast_to(np.asarray(ego.lateral, dtype=np.float64), (n,))
@@ -268,28 +326,11 @@ class MPC(SafetyModel):
         bare = {o: np.full((n, V, N, ROWS), -np.inf) for o in (KEEP, PASS, CHANGE)}
         passable = np.zeros(n, dtype=bool)
         lead = {o: np.full((n, N), np.inf) for o in (KEEP, PASS, CHANGE)}
-
-        def arr(x: Any) -> F64:
-            return np.broadcast_to(np.asarray(x, dtype=np.float64), (n,))
-
-        for i, tg in enumerate(targets):
-            visible = np.broadcast_to(np.asarray(tg.visible, dtype=bool), (n,))
-            g, cd, v_now = arr(tg.gap)[:, None], arr(tg.centre_distance), arr(tg.speed)[:, None]
-            # Longitudinally: an observed deceleration continues until standstill, else the
-            # speed is held.  (With constant speed only, a car braking at 9 m/s² was seen
-            # to stop ever later, the planner built up its braking over 1.3 s and hit it
-            # from 12 m; with its braking predicted, it brakes at once and stops d_min behind it.)
-            b_i = braking[:, i:i + 1]
-            t_stop = np.where(b_i > 0, v_now / np.maximum(b_i, 1e-9), np.inf)
-            tau = np.minimum(t, t_stop)
-            moved = v_now * tau - b_i * tau * tau / 2  # m, its travel from now to t_k
-            v_i = np.maximum(v_now - b_i * t, 0.0)  # m/s, its speed at t_k
-            path = self.other_lateral(arr(tg.lateral), arr(tg.lateral_speed),
-                                      lateral_accel[:, i], lateral_cap)
-            side = (ego.shape.width + tg.shape.width) / 2
-            half = (ego.shape.length + tg.shape.length) / 2
-            ahead = (cd > 0)[:, None]
-            in_lane_now = (np.abs(arr(tg.lateral) - y_now) < side + p.lateral_margin)[:, None]
+        for i, pr in enumerate(predicted):
+            visible, g, v_now, moved, v_i, path = (pr.visible, pr.gap, pr.speed, pr.moved, pr.v,
+                                                   pr.path)
+            side, half, ahead = pr.side, pr.half, pr.ahead
+            in_lane_now = (np.abs(pr.lateral - y_now) < side + p.lateral_margin)[:, None]
             lateral_keep = np.abs(path - y_keep)
             lateral_change = np.abs(path - y_change)
             over_keep = (lateral_keep < side + p.lateral_margin) & visible[:, None]
@@ -305,7 +346,7 @@ class MPC(SafetyModel):
             # A later lane change goes in behind a faster vehicle approaching from behind in
             # the target lane.
             from_behind = (~ahead & visible[:, None]
-                           & (np.abs(arr(tg.lateral) - target_y) < LANE_WIDTH / 2)[:, None])
+                           & (np.abs(pr.lateral - target_y) < LANE_WIDTH / 2)[:, None])
             overtaking = from_behind & (v_now > ego_speed)
             # (under way, whatever the speeds now: the ego may have slowed to its speed)
             behind_it = from_behind & under_way_behind
@@ -423,7 +464,10 @@ class MPC(SafetyModel):
         behind = memory.setdefault("behind", np.zeros(n, dtype=bool))
         behind &= under_way
 
-        opts = self.options(ego, targets, n, lane, lateral_accel, braking, let_pass=behind)
+        # Predicted once: shared by the options and the later lane changes (same cap).
+        predicted = self.predict(ego, targets, n, lateral_accel, braking)
+        opts = self.options(ego, targets, n, lane, lateral_accel, braking, let_pass=behind,
+                            predicted=predicted)
         brake = extremal(p, speed, accel_now, -1.0, self.control_period)
         accel_ext = extremal(p, speed, accel_now, +1.0, self.control_period)
         brake_rows, accel_rows = row_values(p, brake), row_values(p, accel_ext)
@@ -437,7 +481,8 @@ class MPC(SafetyModel):
         record = tel.record
         ladder: dict[int, tuple[_Options, dict[int, tuple[F64, B, B]],
                                 dict[int, tuple[F64, B, B]]]] = {}
-        later = self._later(ego, targets, lane, lateral_accel, braking, brake_rows, accel_rows)
+        later = self._later(ego, targets, lane, lateral_accel, braking, brake_rows, accel_rows,
+                            predicted)
         for s in range(n):
             t0 = time.perf_counter()
             if (not opts.active[s] and abs(speed[s] - plan[s]) < 1e-9
@@ -517,7 +562,7 @@ class MPC(SafetyModel):
         return accel, interacting, (request if lane else None), memory
 
     def _later(self, ego: EgoObs, targets: list[TargetObs], lane: int, lateral_accel: F64,
-               braking: F64, brake_rows: F64, accel_rows: F64
+               braking: F64, brake_rows: F64, accel_rows: F64, predicted: list[_Predicted]
                ) -> LaterRungs:
         """The later lane changes of this step (``lane_change_delays``), as option LATER:
         rung → (options, least slacks with margins, without), computed once per step and
@@ -529,7 +574,7 @@ class MPC(SafetyModel):
         def rung(k: int) -> tuple[_Options, Slacks, Slacks]:
             if k not in cache:
                 o = self.options(ego, targets, n, lane, lateral_accel, braking,
-                                 change_delay=p.lane_change_delays[k])
+                                 change_delay=p.lane_change_delays[k], predicted=predicted)
                 o = _Options(lower={LATER: o.lower[CHANGE]}, bare={LATER: o.bare[CHANGE]},
                              available={LATER: o.available[CHANGE]}, active=o.active,
                              lead_speed={LATER: o.lead_speed[CHANGE]})
