@@ -4,7 +4,8 @@ At every control step, for each option — keep the lane behind the vehicles ahe
 it passing ahead of the vehicles ahead that are not yet in it or that the ego is already
 alongside (PASS), and change lane (CHANGE, where the case has an escape lane and no lane
 change has started; LATER, the same started 0 to 2 s later, behind the faster vehicles
-approaching from behind in the target lane) — one QP (:mod:`mpc.qp`) plans jerk over a
+approaching from behind in the target lane, and either behind the vehicles ahead in it or
+ahead of the slower ones, passed first) — one QP (:mod:`mpc.qp`) plans jerk over a
 5 s horizon under speed, acceleration and jerk bounds, the TTC/distance rows and a
 time-headway row for every vehicle predicted to occupy the ego's (predicted) lane, and
 rows that keep vehicles behind the ego (those approaching from behind in the target lane)
@@ -26,7 +27,9 @@ Choice (``decide``):
    compared on their speed against the plan speed itself (what a lane change gains).
    2b. If none has, and a lane change can be started: the earliest LATER lane change whose
    s* is 0 (delays 0, 0.1, …, 2 s; a delay of 0 starts it now, behind the vehicles it lets
-   pass, which the rest of that lane change then keeps to).
+   pass, which the rest of that lane change then keeps to): first those that stay behind the
+   vehicles ahead in the target lane, then those that pass the slower ones first and move
+   over in front of them (``lane_change_ahead``).
 3. Otherwise every option violates the margins: the planner picks the option with the least
    *collision* slack (the same rows with d_min = 0, no TTC, no lateral margin — as the
    oracle judges; a lane change only if it is predicted collision-free) and follows that
@@ -129,7 +132,7 @@ class Telemetry:
     hedged: int = 0
     """Decisions taken on a lower lateral-speed cap (``MPCParams.hedge_lateral_speeds``)."""
     delayed: int = 0
-    """Decisions for option LATER (``MPCParams.lane_change_delays``): waiting for a later
+    """Decisions for option LATER (``MPCParams.later_lane_changes``): waiting for a later
     lane change, or starting one now behind the vehicles it lets pass."""
     closed_form: int = 0
     """Decisions whose plan is the closed-form least-slack plan (margins violated)."""
@@ -152,6 +155,9 @@ class _Options:
     """m/s, (scenarios, N): the cap of the option's speed reference at each predicted step,
     the lowest follow speed (speed plus ``close_up_rate`` times the gap beyond the headway)
     of the vehicles it keeps the ego behind (+inf: none)."""
+    overtaking: B
+    """(scenarios, vehicles): the faster vehicles approaching from behind in the target lane,
+    which a later lane change started now lets pass."""
 
 
 @dataclass
@@ -183,7 +189,7 @@ class _Predicted:
 Slacks = dict[int, tuple[F64, B, B]]
 """Per option: its least slack, whether exact, whether full braking attains it (least_slack)."""
 LaterRungs = Callable[[int], tuple[_Options, Slacks, Slacks]]
-"""Index into ``lane_change_delays`` → that later lane change (option LATER), its slacks with
+"""Index into ``later_lane_changes`` → that later lane change (option LATER), its slacks with
 margins and without (MPC._later)."""
 
 
@@ -299,14 +305,17 @@ class MPC(SafetyModel):
     def options(self, ego: EgoObs, targets: list[TargetObs], n: int, lane: int,
                 lateral_accel: F64, braking: F64, lateral_cap: float | None = None,
                 change_delay: float | None = None, let_pass: B | None = None,
-                predicted: list[_Predicted] | None = None) -> _Options:
+                predicted: list[_Predicted] | None = None, pass_slower: bool = False
+                ) -> _Options:
         """Every option's gap-row bounds for every scenario (vectorised); ``lateral_accel``
         and ``braking`` (scenarios, vehicles) are the observed rates (m/s²).  With a
         ``change_delay`` (s), CHANGE is the lane change started that much later (0: now)
         behind the faster vehicles approaching from behind in the target lane (it lets them
-        pass), and the other options are left out (no rows).  ``let_pass`` (scenarios): the
-        lane change under way went in behind those vehicles, so KEEP and PASS let them pass
-        too.  ``predicted``: :meth:`predict`'s result for these arguments, if at hand."""
+        pass), and the other options are left out (no rows); with ``pass_slower``, it goes in
+        ahead of the vehicles ahead that are slower than the ego (it passes them first), else
+        behind them.  ``let_pass`` (scenarios, vehicles): the vehicles the lane change under way
+        went in behind (it let them pass), which KEEP and PASS let pass too.  ``predicted``:
+        :meth:`predict`'s result for these arguments, if at hand."""
         p = self.params
         if predicted is None:
             predicted = self.predict(ego, targets, n, lateral_accel, braking, lateral_cap)
@@ -318,8 +327,8 @@ class MPC(SafetyModel):
         y_change = (self.ego_lateral(ego, n, lane, change=True, delay=change_delay or 0.0)
                     if lane else y_keep)
         target_y = lane * p.maneuver.lateral_distance
-        under_way_behind = (np.zeros((n, 1), dtype=bool) if let_pass is None
-                            else let_pass[:, None])
+        let_pass = np.zeros((n, V), dtype=bool) if let_pass is None else let_pass
+        overtaking_all = np.zeros((n, V), dtype=bool)
         ego_speed = np.broadcast_to(np.asarray(ego.speed, dtype=np.float64), (n,))[:, None]
         changing = np.broadcast_to(np.asarray(ego.changing_lane, dtype=bool), (n,))
         lower = {o: np.full((n, V, N, ROWS), -np.inf) for o in (KEEP, PASS, CHANGE)}
@@ -348,11 +357,18 @@ class MPC(SafetyModel):
             from_behind = (~ahead & visible[:, None]
                            & (np.abs(pr.lateral - target_y) < LANE_WIDTH / 2)[:, None])
             overtaking = from_behind & (v_now > ego_speed)
-            # (under way, whatever the speeds now: the ego may have slowed to its speed)
-            behind_it = from_behind & under_way_behind
+            overtaking_all[:, i] = overtaking[:, 0]
+            # (under way: those it let pass when it started, whatever the speeds now — the ego
+            # may have slowed to its speed — and no other: a slower car it passed first
+            # stays behind it)
+            behind_it = from_behind & let_pass[:, i:i + 1]
+            # A later lane change that passes the slower vehicles ahead first goes in ahead
+            # of them (a slow car in the target lane, a slow cut-in the ego is passing).
+            passed = ahead & (v_now < ego_speed) if pass_slower else np.zeros_like(ahead)
             kinds = ((KEEP, lateral_keep, ~ahead & ~behind_it),
                      (PASS, lateral_keep, (~ahead & ~behind_it) | passable_i),
-                     (CHANGE, lateral_change, ~ahead & ~(overtaking if later else behind_it)))
+                     (CHANGE, lateral_change,
+                      (~ahead & ~(overtaking if later else behind_it)) | passed))
             # (CHANGE has no rows without a lane to change to: it is not available there.)
             for opt, lat, be_ahead in (kinds[2:] if later else (kinds if lane else kinds[:2])):
                 for rows, d_min, margin, with_ttc in ((lower[opt], p.d_min, p.lateral_margin,
@@ -389,7 +405,7 @@ class MPC(SafetyModel):
                      CHANGE: (~changing if lane else np.zeros(n, dtype=bool))}
         active = np.isfinite(lower[KEEP]).any(axis=(1, 2, 3))
         return _Options(lower=lower, bare=bare, available=available, active=active,
-                        lead_speed=lead)
+                        lead_speed=lead, overtaking=overtaking_all)
 
     # -- decision -----------------------------------------------------------------------------
     @staticmethod
@@ -455,14 +471,14 @@ class MPC(SafetyModel):
         braking = np.clip(-self._observed_rate(memory, "vx_prev", targets, "speed", n),
                           0.0, p.other_max_decel)
         chosen = memory.setdefault("option", np.full(n, -1, dtype=np.int64))
-        # Lane changes under way that went in behind the vehicles approaching from behind
+        # The vehicles approaching from behind that the lane change under way went in behind
         # (``changing_lane`` stays set once the lane change has started: until it ends).
         elapsed = (np.full(n, -1.0) if ego.lane_change_elapsed is None else
                    np.broadcast_to(np.asarray(ego.lane_change_elapsed, dtype=np.float64), (n,)))
         under_way = (np.broadcast_to(np.asarray(ego.changing_lane, dtype=bool), (n,))
                      & (elapsed < p.maneuver.duration))
-        behind = memory.setdefault("behind", np.zeros(n, dtype=bool))
-        behind &= under_way
+        behind = memory.setdefault("behind", np.zeros((n, len(targets)), dtype=bool))
+        behind &= under_way[:, None]
 
         # Predicted once: shared by the options and the later lane changes (same cap).
         predicted = self.predict(ego, targets, n, lateral_accel, braking)
@@ -538,7 +554,7 @@ class MPC(SafetyModel):
                 o3, slack3, bare3, available3 = opts, slack, bare_slack, available
                 if CHANGE in available:  # a later lane change competes (if collision-free)
                     o3, slack3, bare3, delay = self._with_later(
-                        later, p.lane_change_delays, opts, slack, bare_slack, s)
+                        later, p.later_lane_changes, opts, slack, bare_slack, s)
                     available3 = [*available, LATER]
                 decision = self._least_slack_plan(qp, o3, bare3, available3, state,
                                                   memory, s, int(chosen[s]), brake,
@@ -552,7 +568,8 @@ class MPC(SafetyModel):
                 opt, accel[s], plan_x, plan_v = decision
                 # A later lane change due now is started (behind the vehicles it lets pass).
                 request[s] = opt == CHANGE or (opt == LATER and delay == 0.0)
-                behind[s] |= opt == LATER and delay == 0.0
+                if opt == LATER and delay == 0.0:
+                    behind[s] |= opts.overtaking[s]
                 tel.delayed += opt == LATER
                 chosen[s] = opt
             if record and s == 0:
@@ -564,7 +581,7 @@ class MPC(SafetyModel):
     def _later(self, ego: EgoObs, targets: list[TargetObs], lane: int, lateral_accel: F64,
                braking: F64, brake_rows: F64, accel_rows: F64, predicted: list[_Predicted]
                ) -> LaterRungs:
-        """The later lane changes of this step (``lane_change_delays``), as option LATER:
+        """The later lane changes of this step (``later_lane_changes``), as option LATER:
         rung → (options, least slacks with margins, without), computed once per step and
         delay, vectorised, when first needed."""
         p = self.params
@@ -573,11 +590,14 @@ class MPC(SafetyModel):
 
         def rung(k: int) -> tuple[_Options, Slacks, Slacks]:
             if k not in cache:
+                delay, pass_slower = p.later_lane_changes[k]
                 o = self.options(ego, targets, n, lane, lateral_accel, braking,
-                                 change_delay=p.lane_change_delays[k], predicted=predicted)
+                                 change_delay=delay, predicted=predicted,
+                                 pass_slower=pass_slower)
                 o = _Options(lower={LATER: o.lower[CHANGE]}, bare={LATER: o.bare[CHANGE]},
                              available={LATER: o.available[CHANGE]}, active=o.active,
-                             lead_speed={LATER: o.lead_speed[CHANGE]})
+                             lead_speed={LATER: o.lead_speed[CHANGE]},
+                             overtaking=o.overtaking)
                 tol = p.slack_tolerance
                 cache[k] = (o, {LATER: self.least_slack(o.lower[LATER], brake_rows, accel_rows,
                                                         tol)},
@@ -600,7 +620,7 @@ class MPC(SafetyModel):
         by letting it pass (its lane change starts 1.1-1.5 s later in 13 of them).  A solve
         that fails at one delay does not end the search."""
         failed = False
-        for k, delay in enumerate(self.params.lane_change_delays):
+        for k, (delay, _) in enumerate(self.params.later_lane_changes):
             o, o_slack, _ = later(k)
             decision, failed_k = self._feasible(qp, o, o_slack, [LATER], state, memory, s,
                                                 previous)
@@ -610,17 +630,19 @@ class MPC(SafetyModel):
         return None, failed, 0.0
 
     @staticmethod
-    def _with_later(later: LaterRungs, delays: list[float], opts: _Options, slack: Slacks,
+    def _with_later(later: LaterRungs, rungs: list[tuple[float, bool]], opts: _Options,
+                    slack: Slacks,
                     bare_slack: Slacks, s: int) -> tuple[_Options, Slacks, Slacks, float]:
         """Step 3's options with LATER added: the later lane change with the least collision
         slack (closed form; a lane change is only taken if predicted collision-free), and
         its delay (s)."""
-        best = min(range(len(delays)), key=lambda k: float(later(k)[2][LATER][0][s]))
+        best = min(range(len(rungs)), key=lambda k: float(later(k)[2][LATER][0][s]))
         o, o_slack, o_bare = later(best)
         merged = _Options(lower={**opts.lower, **o.lower}, bare={**opts.bare, **o.bare},
                           available={**opts.available, **o.available}, active=opts.active,
-                          lead_speed={**opts.lead_speed, **o.lead_speed})
-        return merged, {**slack, **o_slack}, {**bare_slack, **o_bare}, delays[best]
+                          lead_speed={**opts.lead_speed, **o.lead_speed},
+                          overtaking=opts.overtaking)
+        return merged, {**slack, **o_slack}, {**bare_slack, **o_bare}, rungs[best][0]
 
     def _record(self, opt: int, x: F64 | None, v: F64 | None, speed: float) -> None:
         times = np.concatenate([[0.0], self._times()])

@@ -5,6 +5,7 @@ fast path against its LP and against a hand-worked case, and the planner's behav
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 import pytest
@@ -335,6 +336,32 @@ def test_mpc_lets_a_faster_car_pass_and_changes_lane_behind_it() -> None:
     assert out["lane_change"].all() and not out["lane_change_crash"].any()
     assert np.all(out["lane_change_time"] > 0.0)  # it waited
     assert mpc.telemetry.delayed > 0
+
+
+def test_mpc_passes_a_slow_car_in_the_escape_lane_and_moves_over_in_front_of_it() -> None:
+    # cut_in_traffic, a 10 km/h cut-in and a 40-50 km/h car 20-35 m ahead in the escape lane,
+    # the ego at 110 or 130 km/h: braking cannot keep 0.5 m, nor can a lane change behind the
+    # slow car; the oracle (one step late, too) passes both and changes lane in front of the
+    # slow car.  So must the MPC.  Without that lane change (lane_change_ahead=False) it
+    # crashed in most of them: the falsifier's two cut_in_traffic counterexamples were such.
+    names = ("v_ego", "v_cut", "dx0", "v_lat", "dx_adj", "v_adj", "a_brake", "t_brake")
+    grid = list(itertools.product((110.0, 130.0), (10.0,), (15.0, 25.0), (1.5, 2.0),
+                                  (20.0, 35.0), (40.0, 50.0), (0.0,), (0.0,)))
+    pts = {k: np.array([g[i] for g in grid]) for i, k in enumerate(names)}
+    world = _world("cut_in_traffic", pts, horizon=CASES["cut_in_traffic"].horizon)
+    best, late = oracle(world), oracle(world, OracleParams(blind_time=0.1))
+    ahead_of_it = (best.side & 2) > 0  # bit 1: the escape-lane car, passed
+    need = np.flatnonzero((best.keep_margin < 0.5) & (late.margin >= 0.5) & ahead_of_it
+                          & (best.option == 1))
+    assert len(need) >= 15
+    sub = {k: v[need] for k, v in pts.items()}
+    mpc = MPC()
+    out = simulate("cut_in_traffic", mpc, sub).measures
+    assert not out["contact"].any()
+    assert out["lane_change"].all() and not out["lane_change_crash"].any()
+    assert mpc.telemetry.delayed > 0
+    behind_only = MPC(params=dataclasses.replace(MPCParams(), lane_change_ahead=False))
+    assert simulate("cut_in_traffic", behind_only, sub).measures["contact"].sum() > len(need) / 2
 
 
 def test_mpc_hedge_keeps_passing_ahead_possible() -> None:
