@@ -4,8 +4,8 @@ At every control step, for each option — keep the lane behind the vehicles ahe
 it passing ahead of the vehicles ahead that are not yet in it or that the ego is already
 alongside (PASS), and change lane (CHANGE, where the case has an escape lane and no lane
 change has started; LATER, the same started 0 to 2 s later, behind the faster vehicles
-approaching from behind in the target lane, and either behind the vehicles ahead in it or
-ahead of the slower ones, passed first) — one QP (:mod:`mpc.qp`) plans jerk over a
+approaching from behind in the target lane, and either behind the vehicles ahead or ahead
+of the slower ones not in the ego's lane, passed first) — one QP (:mod:`mpc.qp`) plans jerk over a
 5 s horizon under speed, acceleration and jerk bounds, the TTC/distance rows and a
 time-headway row for every vehicle predicted to occupy the ego's (predicted) lane, and
 rows that keep vehicles behind the ego (those approaching from behind in the target lane)
@@ -363,8 +363,12 @@ class MPC(SafetyModel):
             # stays behind it)
             behind_it = from_behind & let_pass[:, i:i + 1]
             # A later lane change that passes the slower vehicles ahead first goes in ahead
-            # of them (a slow car in the target lane, a slow cut-in the ego is passing).
-            passed = ahead & (v_now < ego_speed) if pass_slower else np.zeros_like(ahead)
+            # of them: those not in the ego's lane now (a slow car in the target lane, a slow
+            # cut-in still moving in).  A slower car ahead in the ego's lane stays ahead: the
+            # ego overlaps it until it has left its lane, and rows to be ahead of it then
+            # blocked every such lane change.
+            passed = (ahead & ~in_lane_now & (v_now < ego_speed) if pass_slower
+                      else np.zeros_like(ahead))
             kinds = ((KEEP, lateral_keep, ~ahead & ~behind_it),
                      (PASS, lateral_keep, (~ahead & ~behind_it) | passable_i),
                      (CHANGE, lateral_change,
@@ -610,8 +614,10 @@ class MPC(SafetyModel):
     def _change_later(self, later: LaterRungs, qp: CachedQP,
                       state: tuple[float, float, float], memory: dict[str, Any], s: int,
                       previous: int) -> tuple[tuple[int, float, F64, F64] | None, bool, float]:
-        """Step 2b: where no option keeps the margins now, the earliest later lane change
-        that keeps them, if any, whether a solve failed, and its delay (s).
+        """Step 2b: where no option keeps the margins now, the first later lane change in
+        ``later_lane_changes`` order that keeps them (the earliest behind the vehicles ahead
+        in the target lane, else the earliest passing the slower ones first), if any, whether
+        a solve failed, and its delay (s).
 
         Its first step keeps the lane; the decision is renewed at every step, and the lane
         change is requested once the chosen delay is 0 (or CHANGE is chosen).  Without

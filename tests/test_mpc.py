@@ -12,12 +12,12 @@ import pytest
 
 from cases import CASES
 from models import MODELS, kinematics
-from models.base import GRAVITY
+from models.base import GRAVITY, LANE_WIDTH, EgoObs, TargetObs, VehicleShape
 from models.ops import NUMPY
 from models.profile import DEFAULT
 from mpc.oracle import OracleParams, lp_margin, oracle
 from mpc.params import MPCParams
-from mpc.planner import MPC
+from mpc.planner import LATER, MPC
 from mpc.qp import (
     FEASIBILITY_WEIGHT,
     ROWS,
@@ -336,6 +336,39 @@ def test_mpc_lets_a_faster_car_pass_and_changes_lane_behind_it() -> None:
     assert out["lane_change"].all() and not out["lane_change_crash"].any()
     assert np.all(out["lane_change_time"] > 0.0)  # it waited
     assert mpc.telemetry.delayed > 0
+
+
+def test_a_lane_change_ahead_of_a_slow_car_is_not_blocked_by_a_car_ahead_in_the_own_lane(
+        ) -> None:
+    # The ego at 30 m/s, a 12 m/s car 20 m ahead in the escape lane: a lane change behind it
+    # cannot keep the margins, one that passes it first can.  A slower car far ahead in the
+    # ego's own lane (22 m/s, 70 m) must not block it: the ego overlaps that car until it has
+    # left its lane, so it stays behind it.  (Rows to pass every slower car ahead made every
+    # such lane change infeasible: its slack jumped from -11 m to +80 m.)
+    shape = VehicleShape()
+
+    def car(gap: float, speed: float, lateral: float) -> TargetObs:
+        return TargetObs(gap=gap, centre_distance=gap + shape.length, lon_sep=gap,
+                         lat_gap=abs(lateral) - shape.width, speed=speed, lat_speed_toward=0.0,
+                         ego_ahead=False, lateral=lateral, visible=True, shape=shape)
+
+    mpc = MPC()
+    p = mpc.params
+    ego = EgoObs(speed=np.array([30.0]), accel=0.0, speed_error=0.0, shape=shape,
+                 plan_speed=30.0, escape_lanes=(-1,), changing_lane=False,
+                 lane_change_elapsed=-1.0)
+    brake = row_values(p, extremal(p, np.array([30.0]), np.array([0.0]), -1.0, 0.1))
+    accel = row_values(p, extremal(p, np.array([30.0]), np.array([0.0]), 1.0, 0.1))
+    slow = car(20.0, 12.0, -LANE_WIDTH)
+    for targets in ([slow], [car(70.0, 22.0, 0.0), slow]):
+        rates = np.zeros((1, len(targets)))
+        later = mpc._later(ego, targets, -1, rates, rates, brake, accel,
+                           mpc.predict(ego, targets, 1, rates, rates))
+        least = {passing: min(float(later(k)[1][LATER][0][0])
+                              for k, (_, ps) in enumerate(p.later_lane_changes)
+                              if ps == passing) for passing in (False, True)}
+        assert least[False] > p.slack_tolerance  # behind the slow car: no
+        assert least[True] < -5.0  # passing it first: yes, with metres to spare
 
 
 def test_mpc_passes_a_slow_car_in_the_escape_lane_and_moves_over_in_front_of_it() -> None:
