@@ -112,11 +112,12 @@ class MPCParams:
     change 1.1-1.5 s later in 13 of cut_in_traffic's 14 grid crashes of the planner without
     it; beyond 2 s, with the 2.76 s lane change, the 5 s horizon no longer sees it end)."""
     lane_change_ahead: bool = True
-    """Whether a later lane change may also pass the slower vehicles ahead first and go in
-    ahead of them (a slow car in the target lane), where no lane change behind them keeps the
-    margins (ours: both cut_in_traffic counterexamples of the planner without it were a 10
-    km/h cut-in with a 43-44 km/h car 24-34 m ahead in the escape lane, where the oracle
-    passes both and moves over in front of the slow car, 21-30 m to spare)."""
+    """Whether a later lane change may also pass the slower vehicles ahead that are not in
+    the ego's lane first and go in ahead of them (a slow car in the target lane), where no
+    lane change behind them keeps the margins (ours: both cut_in_traffic counterexamples of
+    the planner without it were a 10 km/h cut-in with a 43-44 km/h car 24-34 m ahead in the
+    escape lane, where the oracle passes both and moves over in front of the slow car, 21-30 m
+    to spare)."""
     eps: float = 1.0e-4
     """OSQP absolute and relative tolerances."""
     max_iter: int = 2000
@@ -143,11 +144,11 @@ class MPCParams:
 
     @property
     def later_lane_changes(self) -> list[tuple[float, bool]]:
-        """(delay in s, whether it passes the slower vehicles ahead first) of every later lane
-        change, in the order they are tried: all that go in behind the vehicles ahead in the
-        target lane, earliest first, then all that pass them first.  (Staying behind is the
-        default; passing a slower car to move over in front of it is for where no lane change
-        behind it keeps the margins.)"""
+        """(delay in s, whether it passes the slower vehicles ahead outside the ego's lane
+        first) of every later lane change, in the order they are tried: all that go in behind
+        the vehicles ahead in the target lane, earliest first, then all that pass them first.
+        (Staying behind is the default; passing a slower car to move over in front of it is
+        for where no lane change behind it keeps the margins.)"""
         return ([(d, False) for d in self.lane_change_delays]
                 + [(d, True) for d in self.lane_change_delays if self.lane_change_ahead])
 

@@ -312,10 +312,11 @@ class MPC(SafetyModel):
         ``change_delay`` (s), CHANGE is the lane change started that much later (0: now)
         behind the faster vehicles approaching from behind in the target lane (it lets them
         pass), and the other options are left out (no rows); with ``pass_slower``, it goes in
-        ahead of the vehicles ahead that are slower than the ego (it passes them first), else
-        behind them.  ``let_pass`` (scenarios, vehicles): the vehicles the lane change under way
-        went in behind (it let them pass), which KEEP and PASS let pass too.  ``predicted``:
-        :meth:`predict`'s result for these arguments, if at hand."""
+        ahead of the vehicles ahead that are slower than the ego and not in its lane (it
+        passes them first), else behind them.  ``let_pass`` (scenarios, vehicles): the
+        vehicles the lane change under way went in behind (it let them pass), which KEEP and
+        PASS let pass too.  ``predicted``: :meth:`predict`'s result for these arguments, if at
+        hand."""
         p = self.params
         if predicted is None:
             predicted = self.predict(ego, targets, n, lateral_accel, braking, lateral_cap)
