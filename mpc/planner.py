@@ -433,13 +433,13 @@ class MPC(SafetyModel):
         return slack, exact, brake
 
     def _slacks(self, opts: _Options, brake_rows: F64, accel_rows: F64
-                ) -> tuple[dict[int, tuple[F64, B, B]], dict[int, tuple[F64, B, B]]]:
+                ) -> tuple[Slacks, Slacks]:
         """Every option's least slack with its margins (``lower``) and without (``bare``)."""
         tol = self.params.slack_tolerance
-        return ({o: self.least_slack(opts.lower[o], brake_rows, accel_rows, tol)
-                 for o in (KEEP, PASS, CHANGE)},
-                {o: self.least_slack(opts.bare[o], brake_rows, accel_rows, tol)
-                 for o in (KEEP, PASS, CHANGE)})
+        return ({o: self.least_slack(rows, brake_rows, accel_rows, tol)
+                 for o, rows in opts.lower.items()},
+                {o: self.least_slack(rows, brake_rows, accel_rows, tol)
+                 for o, rows in opts.bare.items()})
 
     def decide(self, ops: Ops, profile: Profile, ego: EgoObs, targets: list[TargetObs],
                memory: dict[str, Any] | None) -> tuple[Value, Bool, Bool | None,
@@ -500,8 +500,7 @@ class MPC(SafetyModel):
                                      & np.isfinite(opts.lower[CHANGE]).any(axis=(1, 2, 3)))
         request = np.zeros(n, dtype=bool)
         record = tel.record
-        ladder: dict[int, tuple[_Options, dict[int, tuple[F64, B, B]],
-                                dict[int, tuple[F64, B, B]]]] = {}
+        ladder: dict[int, tuple[_Options, Slacks, Slacks]] = {}
         later = self._later(ego, targets, lane, lateral_accel, braking, brake_rows, accel_rows,
                             predicted)
         for s in range(n):
@@ -603,11 +602,7 @@ class MPC(SafetyModel):
                              available={LATER: o.available[CHANGE]}, active=o.active,
                              lead_speed={LATER: o.lead_speed[CHANGE]},
                              overtaking=o.overtaking)
-                tol = p.slack_tolerance
-                cache[k] = (o, {LATER: self.least_slack(o.lower[LATER], brake_rows, accel_rows,
-                                                        tol)},
-                            {LATER: self.least_slack(o.bare[LATER], brake_rows, accel_rows,
-                                                     tol)})
+                cache[k] = (o, *self._slacks(o, brake_rows, accel_rows))
             return cache[k]
 
         return rung
@@ -638,8 +633,8 @@ class MPC(SafetyModel):
 
     @staticmethod
     def _with_later(later: LaterRungs, rungs: list[tuple[float, bool]], opts: _Options,
-                    slack: Slacks,
-                    bare_slack: Slacks, s: int) -> tuple[_Options, Slacks, Slacks, float]:
+                    slack: Slacks, bare_slack: Slacks, s: int
+                    ) -> tuple[_Options, Slacks, Slacks, float]:
         """Step 3's options with LATER added: the later lane change with the least collision
         slack (closed form; a lane change is only taken if predicted collision-free), and
         its delay (s)."""
@@ -719,7 +714,7 @@ class MPC(SafetyModel):
                               p.max_accel))
         return accel, res.x[lay.x(0): lay.x(lay.steps) + 1], res.x[lay.v(0): lay.v(lay.steps) + 1]
 
-    def _feasible(self, qp: CachedQP, opts: _Options, slack: dict[int, tuple[F64, B, B]],
+    def _feasible(self, qp: CachedQP, opts: _Options, slack: Slacks,
                   available: list[int], state: tuple[float, float, float],
                   memory: dict[str, Any], s: int, previous: int
                   ) -> tuple[tuple[int, float, F64, F64] | None, bool]:
@@ -771,10 +766,10 @@ class MPC(SafetyModel):
                 bool(np.isfinite(lower[..., list(AHEAD_ROWS)]).any()))
 
     def _least_slack_plan(self, qp: CachedQP, opts: _Options,
-                          bare_slack: dict[int, tuple[F64, B, B]], available: list[int],
+                          bare_slack: Slacks, available: list[int],
                           state: tuple[float, float, float], memory: dict[str, Any], s: int,
                           previous: int, brake: Extremal, accel_ext: Extremal,
-                          slack: dict[int, tuple[F64, B, B]]) -> tuple[int, float, F64, F64] | None:
+                          slack: Slacks) -> tuple[int, float, F64, F64] | None:
         """Step 3: the option with the least collision slack, and its least-slack plan."""
         p = self.params
         scored: list[tuple[float, int]] = []

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from cases import InputError
+from verify.inputs import name_list
 
 CASES = ("cut_in", "cut_in_brake", "cut_in_traffic")
 METHODS = ("auto", "random")
@@ -132,13 +133,7 @@ def _models(spec: str) -> list[str]:
 
     if spec == "all":
         return [*MODELS, *PLANNERS]
-    names = [s.strip() for s in spec.split(",") if s.strip()]
-    known = {**MODELS, **PLANNERS}
-    for n in names:
-        if n not in known:
-            raise InputError(f"--models: unknown model {n!r}; expected one of "
-                             f"{', '.join(known)}")
-    return names
+    return name_list(spec, {**MODELS, **PLANNERS}, "--models", "model")
 
 
 def _positive_ints(text: str, what: str) -> list[int]:

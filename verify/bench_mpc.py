@@ -31,6 +31,7 @@ import numpy as np
 from cases import CASES, InputError
 from models.profile import DEFAULT
 from verify import run as api
+from verify.inputs import name_list
 from verify.io import check_writable, json_ready, staged, write_json
 
 SETS: dict[str, tuple[str, tuple[str, ...]]] = {
@@ -269,14 +270,7 @@ def cmd_bench_mpc(args: Any) -> int:
             raise InputError("--out: empty folder name")
         out_dir = Path(args.out)
         check_writable(out_dir, "--out")
-    sets = None
-    if args.sets is not None:
-        sets = list(dict.fromkeys(name.strip() for name in args.sets.split(",")
-                                  if name.strip()))
-        unknown = [name for name in sets if name not in SETS]
-        if unknown or not sets:
-            raise InputError(f"--sets: unknown set {', '.join(unknown) or repr(args.sets)} "
-                             f"(sets: {', '.join(SETS)})")
+    sets = None if args.sets is None else name_list(args.sets, SETS, "--sets", "set")
     timing = time_decisions(args.timing, sets)
     sample = None if args.full else (args.sample or DEFAULT_SAMPLE)
     comparison = compare(sample, args.seed, args.processes, sets=sets)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +41,18 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
+
+
+def name_list(spec: str, known: Iterable[str], flag: str, what: str) -> list[str]:
+    """A comma-separated list of names (blanks and repeats dropped), each one of ``known``;
+    ``flag`` and ``what`` name the option and the kind of name in the error."""
+    names = list(dict.fromkeys(s.strip() for s in spec.split(",") if s.strip()))
+    choices = list(known)
+    unknown = [name for name in names if name not in choices]
+    if unknown or not names:
+        raise InputError(f"{flag}: unknown {what} {', '.join(unknown) or repr(spec)} "
+                         f"(expected one of {', '.join(choices)})")
+    return names
 
 
 def inclusive_range(start: float, stop: float, step: float, where: str) -> list[float]:
