@@ -118,6 +118,13 @@ class MPCParams:
     the planner without it were a 10 km/h cut-in with a 43-44 km/h car 24-34 m ahead in the
     escape lane, where the oracle passes both and moves over in front of the slow car, 21-30 m
     to spare)."""
+    pass_held_between_samples: bool = True
+    """Whether passing a cut-in, where a lane change keeps its margins too and passing is
+    the cheaper plan, must keep its margins at the samples on either side of every overlap,
+    as the lane change always does, or yield to the lane change (ours: the sampled rows let a
+    pass through whose overlap began between two 0.25 s samples; the avoidable cut_in_traffic
+    counterexample was such a pass, a graze where a controller one step late keeps 8 m; held for
+    every option and case, these rows cost one crash on jrc-high, which has no lane change)."""
     eps: float = 1.0e-4
     """OSQP absolute and relative tolerances."""
     max_iter: int = 2000

@@ -305,8 +305,8 @@ class MPC(SafetyModel):
     def options(self, ego: EgoObs, targets: list[TargetObs], n: int, lane: int,
                 lateral_accel: F64, braking: F64, lateral_cap: float | None = None,
                 change_delay: float | None = None, let_pass: B | None = None,
-                predicted: list[_Predicted] | None = None, pass_slower: bool = False
-                ) -> _Options:
+                predicted: list[_Predicted] | None = None, pass_slower: bool = False,
+                pass_between_samples: bool = False) -> _Options:
         """Every option's gap-row bounds for every scenario (vectorised); ``lateral_accel``
         and ``braking`` (scenarios, vehicles) are the observed rates (m/s²).  With a
         ``change_delay`` (s), CHANGE is the lane change started that much later (0: now)
@@ -316,7 +316,8 @@ class MPC(SafetyModel):
         passes them first), else behind them.  ``let_pass`` (scenarios, vehicles): the
         vehicles the lane change under way went in behind (it let them pass), which KEEP and
         PASS let pass too.  ``predicted``: :meth:`predict`'s result for these arguments, if at
-        hand."""
+        hand.  With ``pass_between_samples``, PASS's rows hold at the samples on either side
+        of an overlap too, as CHANGE's always do (see :meth:`_feasible`)."""
         p = self.params
         if predicted is None:
             predicted = self.predict(ego, targets, n, lateral_accel, braking, lateral_cap)
@@ -380,11 +381,13 @@ class MPC(SafetyModel):
                                                        True),
                                                       (bare[opt], 0.0, 0.0, False)):
                     over = (lat < side + margin) & visible[:, None]
-                    if opt == CHANGE:
+                    if opt == CHANGE or (pass_between_samples and opt == PASS):
                         # The ego enters (and leaves) the other lane between two samples:
                         # the rows hold at the samples on either side too.  (A car passing
                         # the ego was clear of it at the samples, 0.25 s apart, while the
-                        # ego was already beside it in between: a side impact.)
+                        # ego was already beside it in between: a side impact.)  PASS
+                        # too where it competes with a lane change: a cut-in moves in
+                        # between two samples as well (see _feasible).
                         sampled = over
                         over = sampled.copy()
                         over[:, :-1] |= sampled[:, 1:]
@@ -503,6 +506,18 @@ class MPC(SafetyModel):
         ladder: dict[int, tuple[_Options, Slacks, Slacks]] = {}
         later = self._later(ego, targets, lane, lateral_accel, braking, brake_rows, accel_rows,
                             predicted)
+        hold_pass = bool(lane) and p.pass_held_between_samples
+        held: list[_Options] = []
+        let_pass_now = behind.copy()  # (the loop below updates it per scenario)
+
+        def fair() -> _Options:
+            # PASS held at the neighbouring samples too (step 2), once per step when needed.
+            if not held:
+                held.append(self.options(ego, targets, n, lane, lateral_accel, braking,
+                                         let_pass=let_pass_now, predicted=predicted,
+                                         pass_between_samples=True))
+            return held[0]
+
         for s in range(n):
             t0 = time.perf_counter()
             if (not opts.active[s] and abs(speed[s] - plan[s]) < 1e-9
@@ -516,7 +531,7 @@ class MPC(SafetyModel):
             state = (float(speed[s]), float(accel_now[s]), float(plan[s]))
             available = [o for o in (KEEP, PASS, CHANGE) if opts.available[o][s]]
             decision, failed = self._feasible(qp, opts, slack, available, state, memory, s,
-                                              int(chosen[s]))
+                                              int(chosen[s]), fair if hold_pass else None)
             delay = 0.0  # s, the chosen later lane change's delay (LATER)
             if decision is None and not failed and CHANGE in available:
                 decision, failed, delay = self._change_later(later, qp, state, memory, s,
@@ -716,13 +731,23 @@ class MPC(SafetyModel):
 
     def _feasible(self, qp: CachedQP, opts: _Options, slack: Slacks,
                   available: list[int], state: tuple[float, float, float],
-                  memory: dict[str, Any], s: int, previous: int
+                  memory: dict[str, Any], s: int, previous: int,
+                  fair: Callable[[], _Options] | None = None
                   ) -> tuple[tuple[int, float, F64, F64] | None, bool]:
         """Step 2: the cheapest plan among the options with zero least slack (None if none),
         and whether a solve failed on the way; a failure with no plan left is a fallback, not
-        a reason to treat the margins as violated."""
+        a reason to treat the margins as violated.
+
+        ``fair``: the options with PASS's rows held at the neighbouring samples too
+        (``pass_between_samples``).  Where passing the cut-in is the cheapest plan and a
+        lane change keeps its margins as well, PASS must keep them under those rows, as the
+        lane change does under its own, or yield to it: the sampled rows alone let a pass
+        through whose overlap began between two 0.25 s samples (the avoidable cut_in_traffic
+        counterexample: a 12 km/h cut-in 2.3 m ahead of an ego at 129 km/h, passed rather
+        than escaped by a lane change; a graze at 1.5 s, where a controller one step late
+        keeps 8 m)."""
         p = self.params
-        best: tuple[float, int, Any] | None = None
+        plans: dict[int, tuple[float, Any]] = {}
         failed = False
         for opt in available:
             least, exact, _ = (a[s] for a in slack[opt])
@@ -743,21 +768,36 @@ class MPC(SafetyModel):
                 # only counts where the margins were known to be satisfiable.
                 failed |= least <= p.slack_tolerance
                 continue
-            # Options are compared on their speed against the plan speed, not against their
-            # own capped reference: a lane change is worth what it saves in progress (with
-            # the cap, keeping the lane behind a slower car looked costly wherever the ego
-            # was faster, and the ego changed lane to pass it on the right).
-            speeds = res.x[qp.layout.v(1): qp.layout.v(qp.layout.steps) + 1]
-            cost = (float(res.info.obj_val) - 2 * p.w_speed * float(
-                        speeds @ (state[2] - self._speed_ref(opts, opt, s, state)))
-                    + (p.lane_change_cost if opt == CHANGE else 0.0))
-            if opt != previous and previous >= 0:
-                cost += p.switch_cost  # commit: no dithering between behind and ahead
-            if best is None or cost < best[0]:
-                best = (cost, opt, res)
-        if best is None:
+            plans[opt] = (self._plan_cost(qp, opts, opt, res, state, s, previous), res)
+        if (fair is not None and CHANGE in plans and PASS in plans
+                and min(plans, key=lambda o: plans[o][0]) == PASS):
+            held = fair()
+            res = self._solve(qp, held, state, memory, s, PASS, feasibility=False,
+                              slack_max=p.slack_tolerance)
+            if res is None:  # (infeasible there, or not solved: the lane change is safe)
+                del plans[PASS]
+            else:
+                plans[PASS] = (self._plan_cost(qp, held, PASS, res, state, s, previous), res)
+        if not plans:
             return None, failed
-        return (best[1], *self._plan_of(qp, best[2], state[1])), failed
+        best = min(plans, key=lambda o: plans[o][0])
+        return (best, *self._plan_of(qp, plans[best][1], state[1])), failed
+
+    def _plan_cost(self, qp: CachedQP, opts: _Options, opt: int, res: Any,
+                   state: tuple[float, float, float], s: int, previous: int) -> float:
+        """The cost step 2 compares options on (comfort QP optimum ``res`` of ``opt``)."""
+        p = self.params
+        # Options are compared on their speed against the plan speed, not against their
+        # own capped reference: a lane change is worth what it saves in progress (with
+        # the cap, keeping the lane behind a slower car looked costly wherever the ego
+        # was faster, and the ego changed lane to pass it on the right).
+        speeds = res.x[qp.layout.v(1): qp.layout.v(qp.layout.steps) + 1]
+        cost = (float(res.info.obj_val) - 2 * p.w_speed * float(
+                    speeds @ (state[2] - self._speed_ref(opts, opt, s, state)))
+                + (p.lane_change_cost if opt == CHANGE else 0.0))
+        if opt != previous and previous >= 0:
+            cost += p.switch_cost  # commit: no dithering between behind and ahead
+        return cost
 
     @staticmethod
     def _sides(lower: F64) -> tuple[bool, bool]:

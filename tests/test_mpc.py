@@ -397,6 +397,27 @@ def test_mpc_passes_a_slow_car_in_the_escape_lane_and_moves_over_in_front_of_it(
     assert simulate("cut_in_traffic", behind_only, sub).measures["contact"].sum() > len(need) / 2
 
 
+def test_mpc_does_not_pass_a_cut_in_on_sampled_rows_where_a_lane_change_is_safe() -> None:
+    # The avoidable cut_in_traffic counterexample of the planner before: a cut-in 2.3 m ahead
+    # of the ego at 129 km/h (lateral speed 1.9 m/s, braking at 9 m/s² from 1.22 s) and a
+    # 41 km/h car 51 m ahead in the escape lane.  Passing the cut-in kept the margins at the
+    # 0.25 s samples and was cheaper than the lane change, which kept them at the samples
+    # around its overlaps too; the cut-in's overlap began between two samples: a graze.  A
+    # controller one step late escapes it with metres to spare.
+    names = ("v_ego", "v_cut", "dx0", "v_lat", "dx_adj", "v_adj", "a_brake", "t_brake")
+    pts = {k: np.full(3, v) for k, v in zip(names, (129.0, 0.0, 2.3, 1.9, 50.8, 40.9, 9.0,
+                                                     1.22))}
+    pts["v_cut"] = np.array([8.0, 11.6, 15.0])
+    late = oracle(_world("cut_in_traffic", pts, horizon=CASES["cut_in_traffic"].horizon),
+                  OracleParams(blind_time=0.1))
+    assert np.all(late.margin > 5.0)
+    out = simulate("cut_in_traffic", "MPC", pts).measures
+    assert not out["contact"].any()
+    assert out["lane_change"].all() and not out["lane_change_crash"].any()
+    sampled = MPC(params=dataclasses.replace(MPCParams(), pass_held_between_samples=False))
+    assert simulate("cut_in_traffic", sampled, pts).measures["contact"].all()
+
+
 def test_mpc_hedge_keeps_passing_ahead_possible() -> None:
     # A slow cut-in (10 km/h) 37 m ahead of the ego at 110 km/h, lateral speed settling at
     # 0.8 m/s: only passing ahead avoids it (the oracle's margin is 11 m, 10.7 m for a
