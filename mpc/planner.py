@@ -774,7 +774,7 @@ class MPC(SafetyModel):
             held = fair()
             res = self._solve(qp, held, state, memory, s, PASS, feasibility=False,
                               slack_max=p.slack_tolerance)
-            if res is None:  # (infeasible there, or not solved: the lane change is safe)
+            if res is None:  # (infeasible there, or not solved: another plan keeps the margins)
                 del plans[PASS]
             else:
                 plans[PASS] = (self._plan_cost(qp, held, PASS, res, state, s, previous), res)
