@@ -52,9 +52,9 @@ def test_extra_displacement_is_monotone_and_enclosed(v1: float, v2: float, a1: f
                                                        dt)[0])
 
     # The definition, and the signs of the monotonicity (a float tolerance for the rounding).
-    assert extra(v_lo, a_lo) == pytest.approx(
-        float(kinematics.displacement(NUMPY, np.array([v_lo]), np.array([a_lo]), dt)[0])
-        - v_lo * dt, abs=1e-12)
+    with np.errstate(all="ignore"):  # (a subnormal deceleration overflows the dropped branch)
+        moved = float(kinematics.displacement(NUMPY, np.array([v_lo]), np.array([a_lo]), dt)[0])
+    assert extra(v_lo, a_lo) == pytest.approx(moved - v_lo * dt, abs=1e-12)
     assert extra(v_hi, a_lo) <= extra(v_lo, a_lo) + 1e-12
     assert extra(v_lo, a_lo) <= extra(v_lo, a_hi) + 1e-12
     with np.errstate(all="ignore"):
