@@ -25,6 +25,9 @@ Choice (``decide``):
    predicted path, and reached at ``comfort_decel``, so that it settles at the headway
    behind a slower car and slows early, gently, for a car drifting in; the options are
    compared on their speed against the plan speed itself (what a lane change gains).
+   Where passing is the cheapest and a lane change keeps its margins too, the pass must
+   also keep them with its rows held at the samples around every overlap, as the lane
+   change's always are, or it yields (``pass_held_between_samples``).
    2b. If none has, and a lane change can be started: the earliest LATER lane change whose
    s* is 0 (delays 0, 0.1, …, 2 s; a delay of 0 starts it now, behind the vehicles it lets
    pass, which the rest of that lane change then keeps to): first those that stay behind the
@@ -506,15 +509,14 @@ class MPC(SafetyModel):
         ladder: dict[int, tuple[_Options, Slacks, Slacks]] = {}
         later = self._later(ego, targets, lane, lateral_accel, braking, brake_rows, accel_rows,
                             predicted)
-        hold_pass = bool(lane) and p.pass_held_between_samples
         held: list[_Options] = []
-        let_pass_now = behind.copy()  # (the loop below updates it per scenario)
 
-        def fair() -> _Options:
+        def held_pass() -> _Options:
             # PASS held at the neighbouring samples too (step 2), once per step when needed.
+            # (Row s of ``behind`` changes only after scenario s's decision: as for opts.)
             if not held:
                 held.append(self.options(ego, targets, n, lane, lateral_accel, braking,
-                                         let_pass=let_pass_now, predicted=predicted,
+                                         let_pass=behind, predicted=predicted,
                                          pass_between_samples=True))
             return held[0]
 
@@ -531,7 +533,9 @@ class MPC(SafetyModel):
             state = (float(speed[s]), float(accel_now[s]), float(plan[s]))
             available = [o for o in (KEEP, PASS, CHANGE) if opts.available[o][s]]
             decision, failed = self._feasible(qp, opts, slack, available, state, memory, s,
-                                              int(chosen[s]), fair if hold_pass else None)
+                                              int(chosen[s]),
+                                              held_pass if lane and p.pass_held_between_samples
+                                              else None)
             delay = 0.0  # s, the chosen later lane change's delay (LATER)
             if decision is None and not failed and CHANGE in available:
                 decision, failed, delay = self._change_later(later, qp, state, memory, s,
@@ -732,13 +736,13 @@ class MPC(SafetyModel):
     def _feasible(self, qp: CachedQP, opts: _Options, slack: Slacks,
                   available: list[int], state: tuple[float, float, float],
                   memory: dict[str, Any], s: int, previous: int,
-                  fair: Callable[[], _Options] | None = None
+                  held_pass: Callable[[], _Options] | None = None
                   ) -> tuple[tuple[int, float, F64, F64] | None, bool]:
         """Step 2: the cheapest plan among the options with zero least slack (None if none),
         and whether a solve failed on the way; a failure with no plan left is a fallback, not
         a reason to treat the margins as violated.
 
-        ``fair``: the options with PASS's rows held at the neighbouring samples too
+        ``held_pass``: the options with PASS's rows held at the neighbouring samples too
         (``pass_between_samples``).  Where passing the cut-in is the cheapest plan and a
         lane change keeps its margins as well, PASS must keep them under those rows, as the
         lane change does under its own, or yield to it: the sampled rows alone let a pass
@@ -769,9 +773,9 @@ class MPC(SafetyModel):
                 failed |= least <= p.slack_tolerance
                 continue
             plans[opt] = (self._plan_cost(qp, opts, opt, res, state, s, previous), res)
-        if (fair is not None and CHANGE in plans and PASS in plans
+        if (held_pass is not None and CHANGE in plans and PASS in plans
                 and min(plans, key=lambda o: plans[o][0]) == PASS):
-            held = fair()
+            held = held_pass()
             res = self._solve(qp, held, state, memory, s, PASS, feasibility=False,
                               slack_max=p.slack_tolerance)
             if res is None:  # (infeasible there, or not solved: another plan keeps the margins)
