@@ -21,8 +21,11 @@ lint: $(STAMP)
 	$(BIN)/ruff check models cases verify mpc tests
 	$(BIN)/mypy
 
+# Test processes (pytest-xdist); 0 runs the suite in this process.
+TEST_WORKERS ?= 2
+
 test: $(STAMP) lint
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS)
 
 clean:
 	rm -rf $(VENV) results
