@@ -319,6 +319,45 @@ def test_bench_falsify_rows(capsys: pytest.CaptureFixture[str], tmp_path: Path) 
     assert by[("auto", 40)]["dense_min"] == float(dense.min()) < 0
 
 
+def test_bench_falsify_resumes_from_the_runs_it_saved(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    argv = ["bench", "falsify", "--models", "TTC_rule", "--cases", "cut_in", "--seeds", "2",
+            "--budgets", "20,40", "--dense", "1024", "--processes", "1", "--json",
+            "--out", str(tmp_path)]
+    assert main(argv) == 0
+    first = json.loads(capsys.readouterr().out)["rows"]
+    runs = tmp_path / "runs"
+    saved = sorted(runs.glob("run_*.json"))
+    assert len(saved) == 4 and len(list(runs.glob("dense_*.json"))) == 1
+    # One run is lost, one was made by other code, one is altered: a resumed bench computes
+    # the first two again and reads the third as saved (its best value is now ours).
+    saved[0].unlink()
+    stale = json.loads(saved[1].read_text())
+    saved[1].write_text(json.dumps({**stale, "source_digest": "other code"}))
+    altered = json.loads(saved[2].read_text())
+    altered["values_hex"][5] = (-7.25).hex()
+    saved[2].write_text(json.dumps(altered))
+    assert main([*argv, "--resume"]) == 0
+    out, err = capsys.readouterr()
+    assert "2 of 4 reused" in err and "1 of 1 reused" in err
+    resumed = {(r["method"], r["budget"]): r for r in json.loads(out)["rows"]}
+    for row in first:
+        again = resumed[(row["method"], row["budget"])]
+        if altered["task"][3] == row["method"]:
+            assert again["best"] == -7.25
+        else:  # (its ratio to the altered method's median may differ)
+            ratio = "median_sims_ratio_vs_random"
+            assert {k: v for k, v in again.items() if k != ratio} == \
+                {k: v for k, v in row.items() if k != ratio}
+    # Once more without alteration: every figure is read back exactly.
+    assert main([*argv, "--resume"]) == 0
+    out, err = capsys.readouterr()
+    assert "4 of 4 reused" in err
+    assert json.loads(out)["rows"] == list(resumed.values())
+    assert main(["bench", "falsify", "--models", "TTC_rule", "--resume"]) == 2
+    assert "--resume: needs --out" in capsys.readouterr().err
+
+
 def test_avoidable_objective_uses_the_sweeps_oracle_margin() -> None:
     from verify.falsify import CaseSimulator, case_box
     from verify.inputs import sample_box

@@ -7,11 +7,19 @@ figures are those of the runs' first ``budget`` simulations — every method's f
 evaluations do not depend on the budget (tested), so a run at 1,500 contains the run at 300.
 The dense reference simulates ``dense`` scrambled-Sobol points of the box with the vectorised
 simulator and keeps the minimum.
+
+With ``--out``, every run and dense reference is saved the moment it finishes (``DIR/runs/``),
+so a long bench (the MPC's 20 seeds take hours) survives an interruption: ``--resume`` reuses
+the saved ones and computes only the rest. A saved result carries a digest of the source of
+the models, cases, planner and verifier; one made by other code is computed again, never
+mixed into the rows.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
+import hashlib
 import json
 import os
 import sys
@@ -50,11 +58,77 @@ def add_arguments(bf: argparse.ArgumentParser) -> None:
     bf.add_argument("--mpc-dense", type=int, default=MPC_DENSE,
                     help=f"dense points for the MPC (default {MPC_DENSE:,})")
     bf.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
-    bf.add_argument("--out", help="folder for the rows, the counterexamples and a plot")
+    bf.add_argument("--out", help="folder for the rows, the counterexamples and a plot; "
+                                  "each run is saved there as it finishes (DIR/runs/)")
+    bf.add_argument("--resume", action="store_true",
+                    help="reuse the runs saved in --out by the same code; compute the rest")
     bf.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def _run(task: tuple[str, str, str, str, int, int]) -> dict[str, Any]:
+RunTask = tuple[str, str, str, str, int, int]
+"""(case, model, objective, method, budget, seed)."""
+DenseTask = tuple[str, str, str, int]
+"""(case, model, objective, points)."""
+
+
+def source_digest() -> str:
+    """SHA-256 of the source files of the packages a run's values depend on (models, cases,
+    the planner, the verifier): saved runs are reused only under the code that made them."""
+    import cases
+    import models
+    import mpc
+    import verify
+
+    h = hashlib.sha256()
+    for pkg in (cases, models, mpc, verify):
+        root = Path(next(iter(pkg.__path__)))
+        for f in sorted(root.rglob("*.py")):
+            h.update(f.relative_to(root.parent).as_posix().encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+class RunStore:
+    """One JSON file per finished run or dense reference under ``folder``, written atomically;
+    floats as their exact hex form (values may be infinite, which JSON cannot hold)."""
+
+    def __init__(self, folder: Path, digest: str) -> None:
+        self.folder, self.digest = folder, digest
+
+    def _path(self, task: tuple[Any, ...]) -> Path:
+        kind = "run" if len(task) == 6 else "dense"
+        return self.folder / ("_".join([kind, *map(str, task)]) + ".json")
+
+    def save(self, task: tuple[Any, ...], result: dict[str, Any]) -> None:
+        from verify.io import write_json
+
+        doc = {"task": list(task), "source_digest": self.digest,
+               **{k: v for k, v in result.items() if k not in ("task", "values")}}
+        if "values" in result:
+            doc["values_hex"] = [float(v).hex() for v in result["values"]]
+        if "min" in result:
+            doc["min"] = float(result["min"]).hex()
+        self.folder.mkdir(parents=True, exist_ok=True)
+        write_json(self._path(task), doc)
+
+    def load(self, task: tuple[Any, ...]) -> dict[str, Any] | None:
+        """The saved result of ``task`` if the same code made it, else None."""
+        path = self._path(task)
+        try:
+            doc = json.loads(path.read_text())
+        except (OSError, ValueError):
+            return None
+        if doc.get("source_digest") != self.digest or doc.get("task") != list(task):
+            return None
+        doc["task"] = task
+        if "values_hex" in doc:
+            doc["values"] = np.array([float.fromhex(v) for v in doc.pop("values_hex")])
+        if "min" in doc:
+            doc["min"] = float.fromhex(doc["min"])
+        return doc
+
+
+def _run(task: RunTask, store: RunStore | None = None) -> dict[str, Any]:
     from verify import counterexample as cx
     from verify.falsify import falsify
 
@@ -62,12 +136,15 @@ def _run(task: tuple[str, str, str, str, int, int]) -> dict[str, Any]:
     t0 = time.perf_counter()
     r = falsify(case, model, None, objective, budget, seed, method, replay=False)
     # The run's best point is already replayed (without a trace): its counterexample file.
-    return {"task": task, "values": np.asarray(r.history.values),
-            "best_params": r.best_params, "seconds": time.perf_counter() - t0,
-            "threshold": r.threshold, "counterexample": cx.document(r)}
+    out = {"task": task, "values": np.asarray(r.history.values),
+           "seconds": time.perf_counter() - t0,
+           "threshold": r.threshold, "counterexample": cx.document(r)}
+    if store is not None:
+        store.save(task, out)
+    return out
 
 
-def _dense(task: tuple[str, str, str, int]) -> dict[str, Any]:
+def _dense(task: DenseTask, store: RunStore | None = None) -> dict[str, Any]:
     from verify import run as api
     from verify.falsify import CaseSimulator, case_box
     from verify.inputs import sample_box
@@ -82,9 +159,12 @@ def _dense(task: tuple[str, str, str, int]) -> dict[str, Any]:
     t0 = time.perf_counter()
     values = np.concatenate([sim(x[i:i + 65536]) for i in range(0, n, 65536)])
     i = int(np.argmin(values))
-    return {"task": task, "min": float(values[i]), "argmin": x[i].tolist(),
-            "fraction": float(np.mean(values < sim.objective.threshold)),
-            "seconds": time.perf_counter() - t0}
+    out = {"task": task, "min": float(values[i]), "argmin": x[i].tolist(),
+           "fraction": float(np.mean(values < sim.objective.threshold)),
+           "seconds": time.perf_counter() - t0}
+    if store is not None:
+        store.save(task, out)
+    return out
 
 
 def _rows(runs: list[dict[str, Any]], dense: dict[tuple[str, str, str], dict[str, Any]],
@@ -146,21 +226,41 @@ def _positive_ints(text: str, what: str) -> list[int]:
     return vals
 
 
-def _map(fn: Any, tasks: list[Any], processes: int, label: str) -> Iterable[Any]:
-    if processes == 1:
+def _map(fn: Any, tasks: list[Any], processes: int, label: str,
+         store: RunStore | None, resume: bool) -> Iterable[Any]:
+    """``fn`` over ``tasks`` in order; with ``resume``, a task whose result ``store`` holds is
+    read back instead of computed. Each computed result is saved by the worker itself, as it
+    finishes."""
+    saved = {}
+    if store is not None and resume:
+        saved = {t: r for t in tasks if (r := store.load(t)) is not None}
+        print(f"  {label}: {len(saved)} of {len(tasks)} reused from {store.folder}",
+              file=sys.stderr, flush=True)
+    todo = [t for t in tasks if t not in saved]
+    work = functools.partial(fn, store=store)
+    if processes == 1 or len(todo) <= 1:
+        computed: Iterable[Any] = map(work, todo)
+        pool = None
+    else:
+        pool = ProcessPoolExecutor(processes)
+        computed = pool.map(work, todo)
+    try:
+        done = iter(computed)
         for i, t in enumerate(tasks):
-            yield fn(t)
-            print(f"  {label}: {i + 1}/{len(tasks)}", file=sys.stderr, flush=True)
-        return
-    with ProcessPoolExecutor(processes) as pool:
-        for i, r in enumerate(pool.map(fn, tasks)):
+            r = saved.get(t)
+            if r is None:
+                r = next(done)
+                print(f"  {label}: {i + 1}/{len(tasks)}", file=sys.stderr, flush=True)
             yield r
-            print(f"  {label}: {i + 1}/{len(tasks)}", file=sys.stderr, flush=True)
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
 
 
 def bench(models: list[str], cases: list[str], objectives: list[str], seeds: int,
           budgets: list[int], dense: int, mpc_seeds: int, mpc_dense: int,
-          processes: int) -> dict[str, Any]:
+          processes: int, store: RunStore | None = None, resume: bool = False
+          ) -> dict[str, Any]:
     from verify import run as api
     from verify.falsify import get_objective
 
@@ -183,9 +283,9 @@ def bench(models: list[str], cases: list[str], objectives: list[str], seeds: int
     # The MPC's tasks are the long ones: start them first so the pool stays busy.
     run_tasks.sort(key=lambda t: t[1] != "MPC")
     dense_tasks.sort(key=lambda t: t[1] != "MPC")
-    runs = list(_map(_run, run_tasks, processes, "falsification runs"))
+    runs = list(_map(_run, run_tasks, processes, "falsification runs", store, resume))
     dense_out = {}
-    for d in _map(_dense, dense_tasks, processes, "dense references"):
+    for d in _map(_dense, dense_tasks, processes, "dense references", store, resume):
         case, model, objective, n = d["task"]
         dense_out[(case, model, objective)] = {"min": d["min"], "points": n,
                                                "argmin": d["argmin"],
@@ -209,10 +309,14 @@ def cmd_bench_falsify(args: argparse.Namespace) -> int:
         if v < 1:
             raise InputError(f"{name}: {v} must be at least 1")
     out = _out_path(args.out, "--out") if args.out else None
+    if args.resume and out is None:
+        raise InputError("--resume: needs --out (the folder whose runs/ it reuses)")
     if out is not None:
         check_writable(out, "--out")
+    store = RunStore(out / "runs", source_digest()) if out is not None else None
     result = bench(models, cases, objectives, args.seeds, budgets, args.dense,
-                   args.mpc_seeds, args.mpc_dense, min(args.processes, os.cpu_count() or 1))
+                   args.mpc_seeds, args.mpc_dense, min(args.processes, os.cpu_count() or 1),
+                   store, args.resume)
     rows = result["rows"]
     summary = {"rows": rows, "seconds": result["seconds"], "seeds": args.seeds,
                "mpc_seeds": args.mpc_seeds, "budgets": budgets}
