@@ -128,8 +128,15 @@ def _extremal_lags(v0: F64, plan: F64, n_steps: int, freq: float, p: OracleParam
     return out
 
 
-def oracle(world: Any, p: OracleParams | None = None, use_lp: bool = True) -> OracleResult:
-    """The oracle for every scenario of a default-profile world (numeric backend)."""
+def oracle(world: Any, p: OracleParams | None = None, use_lp: bool = True,
+           enough: F64 | None = None) -> OracleResult:
+    """The oracle for every scenario of a default-profile world (numeric backend).
+
+    ``enough`` (m, per scenario): a caller that only needs to know whether the margin reaches
+    a value skips a scenario's remaining LPs once a plan reaches it.  Where the returned margin
+    is below ``enough`` it is exact, as without it; elsewhere it is the margin of a plan found,
+    at least ``enough`` (and ``keep_margin`` likewise may be below the best in-lane margin).
+    """
     p = p or OracleParams()
     freq, n_steps = world.freq, world.n_steps
     v0 = np.asarray(world.ego_speed0, dtype=np.float64)
@@ -145,6 +152,7 @@ def oracle(world: Any, p: OracleParams | None = None, use_lp: bool = True) -> Or
         first = round(p.blind_time * freq)
         starts += list(range(first, int(p.lane_change_latest * freq) + 1, step))
     n_opt = len(starts)
+    start_samples = np.array(starts, dtype=np.float64)
     inf = np.inf
     # Per option and vehicle: margins of "behind" (full braking) and "ahead" (full accel).
     behind = np.full((n_opt, len(others), n), inf)
@@ -160,21 +168,21 @@ def oracle(world: Any, p: OracleParams | None = None, use_lp: bool = True) -> Or
         if keep_paths:
             fronts.append(front_k)
             lats.append(lat_k)
-        for j, start in enumerate(starts):
-            if start >= NEVER:
-                y_ego: Any = 0.0
-            else:
-                y_ego = world.lateral_after(NUMPY, np.float64(start), k, lanes[0])[0]
-            for i, o in enumerate(others):
-                side = (shape_e.width + o.shape.width) / 2
-                over = np.abs(lat_k[i] - y_ego) - side < 0
-                half = (shape_e.length + o.shape.length) / 2
-                gap_b = front_k[i] + ext.lag_brake[k]
-                gap_a = front_k[i] + ext.lag_accel[k]
-                behind[j, i] = np.where(over, np.minimum(behind[j, i], gap_b), behind[j, i])
-                ahead[j, i] = np.where(over, np.minimum(ahead[j, i], -gap_a - 2 * half),
-                                       ahead[j, i])
-                overlap_any[j, i] |= over
+        # The ego's lateral position per option, all options at once (axis 0; NEVER keeps
+        # the lane: no progress, y = 0): one pass per sample and vehicle, not per option too.
+        y_ego: Any = 0.0
+        if lanes:
+            y_ego = world.lateral_after(NUMPY, start_samples, k, lanes[0])[0][:, None]
+        for i, o in enumerate(others):
+            side = (shape_e.width + o.shape.width) / 2
+            over = np.abs(lat_k[i] - y_ego) - side < 0
+            half = (shape_e.length + o.shape.length) / 2
+            gap_b = front_k[i] + ext.lag_brake[k]
+            gap_a = front_k[i] + ext.lag_accel[k]
+            behind[:, i] = np.where(over, np.minimum(behind[:, i], gap_b), behind[:, i])
+            ahead[:, i] = np.where(over, np.minimum(ahead[:, i], -gap_a - 2 * half),
+                                   ahead[:, i])
+            overlap_any[:, i] |= over
     # Uniform choices: behind every vehicle, or ahead of every vehicle.
     best = np.full(n, -inf)
     best_opt = np.full(n, -1, dtype=np.int16)
@@ -200,7 +208,10 @@ def oracle(world: Any, p: OracleParams | None = None, use_lp: bool = True) -> Or
                                 for i, s in enumerate(sides)], axis=0)
                 # (without a lane change, against the best in-lane margin: keep_margin is
                 # exact too)
-                todo = np.flatnonzero(bound > (keep if start >= NEVER else best))
+                todo = bound > (keep if start >= NEVER else best)
+                if enough is not None:
+                    todo &= best < enough
+                todo = np.flatnonzero(todo)
                 for s_idx in todo:
                     m = mixed_lp(world, int(s_idx), start, sides, fronts, lats, v0[s_idx],
                                  plan[s_idx], p)

@@ -373,6 +373,46 @@ def test_avoidable_objective_uses_the_sweeps_oracle_margin() -> None:
     assert np.isfinite(mine).any() and (mine < 0.5).any() and (mine > 0.5).any()
 
 
+def test_the_oracle_stops_where_the_avoidable_value_is_decided(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The objective asks the oracle only whether its margin reaches m − robustness: the
+    oracle skips LPs there, and the objective's values stay those of the exact margin."""
+    from mpc import oracle as om
+    from verify.falsify import CaseSimulator, case_box
+    from verify.inputs import sample_box
+    from verify.run import get_case
+
+    case = get_case("cut_in_traffic")
+    box = case_box(case, None)
+    pts = sample_box(dict(zip(box.names, zip(box.lo, box.hi))), 64, seed=2)
+    x = np.stack([pts[k] for k in box.names], axis=1)
+    sim = CaseSimulator(case, "RBA", "avoidable", box)
+    world = sim.world(x)
+    res = sim.measures(x)
+    lp_calls: list[int] = []
+    real_lp = om.mixed_lp
+
+    def counted(*args: object) -> float:
+        lp_calls.append(1)
+        return real_lp(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(om, "mixed_lp", counted)
+    exact = om.oracle(world).margin
+    n_exact = len(lp_calls)
+    enough = sim.margin - res.measures["robustness"]
+    lp_calls.clear()
+    assert np.array_equal(sim.values_of(res, x),
+                          objective_values("avoidable", res.measures, exact, sim.margin))
+    assert n_exact > 0 and len(lp_calls) < n_exact
+    # Exact below the value asked for, a plan's margin that reaches it elsewhere.
+    for level in (enough, np.full(64, np.median(exact))):
+        capped = om.oracle(world, enough=level).margin
+        below = exact < level
+        assert below.any() or level is enough
+        assert np.array_equal(capped[below], exact[below])
+        assert np.all((capped[~below] >= level[~below]) & (capped[~below] <= exact[~below]))
+
+
 def test_mpc_runs_do_not_depend_on_earlier_runs_and_its_counterexample_replays(
         tmp_path: Path) -> None:
     """OSQP keeps its adaptive rho and last iterate between solves: the planner starts every

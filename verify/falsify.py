@@ -223,15 +223,22 @@ class CaseSimulator:
         return self.case.build(NUMPY, self.profile, self.model, self.case.space.to_si(pts),
                                pts, self.freq, self.n_steps)
 
-    def oracle_margin(self, x: F64) -> F64:
+    def oracle_margin(self, x: F64, enough: F64 | None = None) -> F64:
         """m, the avoidability oracle's margin at the points (the sweeps' ``oracle_margin``:
-        the same world and oracle, without the causal variant the objective does not use)."""
+        the same world and oracle, without the causal variant the objective does not use);
+        with ``enough``, exact only where below it (see :func:`mpc.oracle.oracle`)."""
         from mpc.oracle import oracle
 
-        return np.asarray(oracle(self.world(x)).margin, dtype=np.float64)
+        return np.asarray(oracle(self.world(x), enough=enough).margin, dtype=np.float64)
 
     def values_of(self, res: Any, x: F64) -> F64:
-        margin = self.oracle_margin(x) if self.objective.name == "avoidable" else None
+        margin = None
+        if self.objective.name == "avoidable":
+            # max(robustness, m − margin) is the robustness wherever the margin reaches
+            # m − robustness: the oracle stops searching there (its LPs are most of the
+            # objective's time; the value is the same, tested).
+            rob = np.asarray(res.measures["robustness"], dtype=np.float64)
+            margin = self.oracle_margin(x, enough=self.margin - rob)
         return objective_values(self.objective.name, res.measures, margin, self.margin)
 
     def __call__(self, x: F64) -> F64:
