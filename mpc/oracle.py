@@ -234,8 +234,6 @@ def mixed_lp(world: Any, s_idx: int, start: float, sides: list[int], fronts: lis
              lats: list[list[F64]], v0: float, plan: float, p: OracleParams) -> float:
     """max m s.t. the ego stays behind (side 0) or ahead (side 1) of each vehicle by m on every
     sample where they overlap laterally; piecewise-constant accelerations, v >= 0."""
-    from scipy.optimize import linprog
-
     freq = world.freq
     dt = 1.0 / freq
     shape_e = world.ego_shape
@@ -253,10 +251,10 @@ def mixed_lp(world: Any, s_idx: int, start: float, sides: list[int], fronts: lis
                 continue
             half = (shape_e.length + o.shape.length) / 2
             front = float(fronts[k][i][s_idx])
-            # gap = front + lag, lag = plan·t − X;  X = v0·t + Σ_j c_kj a_j.
-            # behind: gap >= m  ⇔  X − plan·t + m <= front;
-            # ahead: −gap − 2h >= m  ⇔  −X + plan·t + m <= −front − 2 half.
-            offset = (plan - v0) * k * dt
+            # gap = front + lag, lag = plan·t − X (X: the ego's travelled distance).
+            # behind: gap >= m  ⇔  X + m <= front + plan·t;
+            # ahead: −gap − 2h >= m  ⇔  −X + m <= −front − 2 half − plan·t.
+            offset = plan * k * dt
             if sides[i] == 0:
                 rows.append((k, +1, front + offset))
             else:
@@ -264,39 +262,81 @@ def mixed_lp(world: Any, s_idx: int, start: float, sides: list[int], fronts: lis
             last = max(last, k)
     if not rows:
         return np.inf
-    n_a = max(last, 1)
-    # c_kj = dt² (k − j − 1/2) for j < k: the position's dependence on the accelerations.
-    kk = np.arange(n_a + 1)[:, None]
-    jj = np.arange(n_a)[None, :]
-    c = np.where(jj < kk, dt * dt * (kk - jj - 0.5), 0.0)
-    a_ub: list[F64] = []
+    return _solve_lp(rows, max(last, 1), dt, v0, p, round(p.blind_time * freq))
+
+
+def _solve_lp(rows: list[tuple[int, int, float]], n_a: int, dt: float, v0: float,
+              p: OracleParams, blind: int) -> float:
+    """The LP of :func:`mixed_lp` in state form: variables a_0..a_{n-1}, then v_1..v_n,
+    X_1..X_n (speed and travelled distance at the samples), then m.  Every row has at most
+    three entries (a position is v0·t plus a dense sum of the accelerations; with the states
+    as variables HiGHS solves in milliseconds what took it 0.4 s).
+        v_{k+1} = v_k + a_k dt,   X_{k+1} = X_k + v_k dt + a_k dt²/2   (v_0 = v0, X_0 = 0),
+    which is X_k = v0·k·dt + Σ_{j<k} dt² (k − j − 1/2) a_j, the simulator's piecewise-constant
+    accelerations."""
+    from scipy.optimize import linprog
+    from scipy.sparse import coo_matrix
+
+    n = n_a
+    ia, iv, ix, im = 0, n, 2 * n, 3 * n  # column offsets (v_k at iv + k - 1, X_k at ix + k - 1)
+    n_var = 3 * n + 1
+    # Dynamics (equalities), row r for step k = r: v_{k+1} − v_k − a_k dt = 0 (v_0 = v0 moves
+    # to the right-hand side), X_{k+1} − X_k − v_k dt − a_k dt²/2 = 0.
+    er: list[int] = []
+    ec: list[int] = []
+    ev: list[float] = []
+    b_eq = np.zeros(2 * n)
+    for k in range(n):
+        er += [k, k]
+        ec += [iv + k, ia + k]
+        ev += [1.0, -dt]
+        r = n + k
+        er += [r, r]
+        ec += [ix + k, ia + k]
+        ev += [1.0, -dt * dt / 2]
+        if k == 0:
+            b_eq[k] = v0
+            b_eq[r] = v0 * dt
+        else:
+            er += [k, r, r]
+            ec += [iv + k - 1, ix + k - 1, iv + k - 1]
+            ev += [-1.0, -1.0, -dt]
+    # Margin rows: sign·X_k + m <= rhs (X_0 = 0: a row at sample 0 bounds m alone).
+    ur: list[int] = []
+    uc: list[int] = []
+    uv: list[float] = []
     b_ub: list[float] = []
-    for k, sign, rhs in rows:
-        a_ub.append(np.concatenate([sign * c[k], [1.0]]))
+    for r, (k, sign, rhs) in enumerate(rows):
+        if k > 0:
+            ur.append(r)
+            uc.append(ix + k - 1)
+            uv.append(float(sign))
+        ur.append(r)
+        uc.append(im)
+        uv.append(1.0)
         b_ub.append(rhs)
-    # v_k >= 0:  −Σ_{j<k} a_j dt <= v0.
-    speed = np.where(jj < kk, dt, 0.0)[1:]
-    a_ub.extend(np.concatenate([-speed, np.zeros((n_a, 1))], axis=1))
-    b_ub.extend([v0] * n_a)
-    # Speed cap while accelerating: v0 + Σ a_j dt <= max_speed.
-    a_ub.extend(np.concatenate([speed, np.zeros((n_a, 1))], axis=1))
-    b_ub.extend([p.max_speed - v0] * n_a)
     if p.max_jerk is not None:
-        diff = np.zeros((n_a, n_a + 1))
-        for j in range(n_a):
-            diff[j, j] = 1.0
-            if j > 0:
-                diff[j, j - 1] = -1.0
+        # |a_j − a_{j−1}| <= max_jerk·dt, a_{−1} = 0 (the ego starts unaccelerated).
         for direction in (+1.0, -1.0):
-            a_ub.extend(direction * diff)
-            b_ub.extend([p.max_jerk * dt] * n_a)
-    cost = np.zeros(n_a + 1)
-    cost[-1] = -1.0
-    blind = round(p.blind_time * freq)
-    bounds = ([(0.0, 0.0)] * min(blind, n_a) + [(-p.max_decel, p.max_accel)] * (n_a - blind)
-              + [(None, None)])
-    res = linprog(cost, A_ub=np.asarray(a_ub), b_ub=np.asarray(b_ub), bounds=bounds,
-                  method="highs")
+            for j in range(n):
+                r = len(b_ub)
+                ur.append(r)
+                uc.append(ia + j)
+                uv.append(direction)
+                if j > 0:
+                    ur.append(r)
+                    uc.append(ia + j - 1)
+                    uv.append(-direction)
+                b_ub.append(p.max_jerk * dt)
+    a_eq = coo_matrix((ev, (er, ec)), shape=(2 * n, n_var)).tocsr()
+    a_ub = coo_matrix((uv, (ur, uc)), shape=(len(b_ub), n_var)).tocsr()
+    cost = np.zeros(n_var)
+    cost[im] = -1.0
+    # Accelerations within [−b_max, a_max] (0 while blind), 0 <= v <= the speed cap.
+    bounds = ([(0.0, 0.0)] * min(blind, n) + [(-p.max_decel, p.max_accel)] * (n - blind)
+              + [(0.0, p.max_speed)] * n + [(None, None)] * n + [(None, None)])
+    res = linprog(cost, A_ub=a_ub, b_ub=np.asarray(b_ub), A_eq=a_eq, b_eq=b_eq,
+                  bounds=bounds, method="highs")
     if res.status == 2:  # infeasible: no control keeps both sides (margin unbounded below)
         return -np.inf
     if res.status != 0:
