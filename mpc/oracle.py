@@ -135,7 +135,8 @@ def oracle(world: Any, p: OracleParams | None = None, use_lp: bool = True,
     ``enough`` (m, per scenario): a caller that only needs to know whether the margin reaches
     a value skips a scenario's remaining LPs once a plan reaches it.  Where the returned margin
     is below ``enough`` it is exact, as without it; elsewhere it is the margin of a plan found,
-    at least ``enough`` (and ``keep_margin`` likewise may be below the best in-lane margin).
+    at least ``enough``, and ``option``, ``side``, ``lane_change_time`` are that plan's
+    (``keep_margin`` likewise may be below the best in-lane margin).
     """
     p = p or OracleParams()
     freq, n_steps = world.freq, world.n_steps
@@ -269,7 +270,7 @@ def _solve_lp(rows: list[tuple[int, int, float]], n_a: int, dt: float, v0: float
               p: OracleParams, blind: int) -> float:
     """The LP of :func:`mixed_lp` in state form: variables a_0..a_{n-1}, then v_1..v_n,
     X_1..X_n (speed and travelled distance at the samples), then m.  Every row has at most
-    three entries (a position is v0·t plus a dense sum of the accelerations; with the states
+    four entries (a position is v0·t plus a dense sum of the accelerations; with the states
     as variables HiGHS solves in milliseconds what took it 0.4 s).
         v_{k+1} = v_k + a_k dt,   X_{k+1} = X_k + v_k dt + a_k dt²/2   (v_0 = v0, X_0 = 0),
     which is X_k = v0·k·dt + Σ_{j<k} dt² (k − j − 1/2) a_j, the simulator's piecewise-constant

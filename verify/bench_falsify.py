@@ -71,15 +71,27 @@ DenseTask = tuple[str, str, str, int]
 """(case, model, objective, points)."""
 
 
+NUMERIC_PACKAGES = ("numpy", "scipy", "osqp", "casadi", "cma")
+"""Installed packages whose versions a run's values depend on (solvers, samplers)."""
+
+
 def source_digest() -> str:
     """SHA-256 of the source files of the packages a run's values depend on (models, cases,
-    the planner, the verifier): saved runs are reused only under the code that made them."""
+    the planner, the verifier) and of the numeric packages' versions: saved runs are reused
+    only under the code that made them."""
+    from importlib import metadata
+
     import cases
     import models
     import mpc
     import verify
 
     h = hashlib.sha256()
+    for name in NUMERIC_PACKAGES:
+        try:
+            h.update(f"{name}=={metadata.version(name)};".encode())
+        except metadata.PackageNotFoundError:
+            h.update(f"{name} absent;".encode())
     for pkg in (cases, models, mpc, verify):
         root = Path(next(iter(pkg.__path__)))
         for f in sorted(root.rglob("*.py")):
@@ -90,7 +102,8 @@ def source_digest() -> str:
 
 class RunStore:
     """One JSON file per finished run or dense reference under ``folder``, written atomically;
-    floats as their exact hex form (values may be infinite, which JSON cannot hold)."""
+    the values and the dense minimum as exact hex floats (they may be infinite, which JSON
+    cannot hold)."""
 
     def __init__(self, folder: Path, digest: str) -> None:
         self.folder, self.digest = folder, digest
@@ -100,8 +113,14 @@ class RunStore:
         return self.folder / ("_".join([kind, *map(str, task)]) + ".json")
 
     def save(self, task: tuple[Any, ...], result: dict[str, Any]) -> None:
+        """Saves ``result`` unless the source changed since the bench began (a worker imports
+        modules as it needs them: its result may come from either version)."""
         from verify.io import write_json
 
+        if source_digest() != self.digest:
+            print(f"  not saved (the source changed during the bench): {task}",
+                  file=sys.stderr, flush=True)
+            return
         doc = {"task": list(task), "source_digest": self.digest,
                **{k: v for k, v in result.items() if k not in ("task", "values")}}
         if "values" in result:
@@ -116,15 +135,15 @@ class RunStore:
         path = self._path(task)
         try:
             doc = json.loads(path.read_text())
-        except (OSError, ValueError):
-            return None
-        if doc.get("source_digest") != self.digest or doc.get("task") != list(task):
-            return None
-        doc["task"] = task
-        if "values_hex" in doc:
-            doc["values"] = np.array([float.fromhex(v) for v in doc.pop("values_hex")])
-        if "min" in doc:
-            doc["min"] = float.fromhex(doc["min"])
+            if doc.get("source_digest") != self.digest or doc.get("task") != list(task):
+                return None
+            doc["task"] = task
+            if "values_hex" in doc:
+                doc["values"] = np.array([float.fromhex(v) for v in doc.pop("values_hex")])
+            if "min" in doc:
+                doc["min"] = float.fromhex(doc["min"])
+        except (OSError, ValueError, TypeError, AttributeError):
+            return None  # unreadable: computed again
         return doc
 
 

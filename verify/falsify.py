@@ -236,9 +236,16 @@ class CaseSimulator:
         if self.objective.name == "avoidable":
             # max(robustness, m − margin) is the robustness wherever the margin reaches
             # m − robustness: the oracle stops searching there (its LPs are most of the
-            # objective's time; the value is the same, tested).
+            # objective's time).  Its margin is then a lower bound, exact below that level.
+            # In floating point m − (m − robustness) may exceed the robustness by an ulp:
+            # where the bound does not settle the value, the margin is computed exactly, so
+            # the value is the exact margin's (tested).
             rob = np.asarray(res.measures["robustness"], dtype=np.float64)
-            margin = self.oracle_margin(x, enough=self.margin - rob)
+            enough = self.margin - rob
+            margin = self.oracle_margin(x, enough=enough)
+            redo = (margin >= enough) & (self.margin - margin > rob)
+            if redo.any():
+                margin[redo] = self.oracle_margin(x[redo])
         return objective_values(self.objective.name, res.measures, margin, self.margin)
 
     def __call__(self, x: F64) -> F64:
