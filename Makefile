@@ -1,17 +1,23 @@
-# Two commands do all the set-up on a fresh machine (Python >= 3.10 and pip only).
+# Two commands do all the set-up on a fresh machine (Python >= 3.10 and pip only). Every
+# package comes from requirements.lock (exact versions and hashes, every supported Python), so
+# a fresh machine installs what was tested; `make lock` regenerates it, and only on purpose.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+LOCK := requirements.lock
+PIP := $(BIN)/python -m pip --disable-pip-version-check --quiet
 
-.PHONY: run test lint clean
+.PHONY: run test lint lock clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
 
-$(STAMP): $(BIN)/python pyproject.toml
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+# pip upgrades itself from the lock with the rest; the project is then installed from its
+# source with the locked setuptools (no build isolation, so nothing unpinned is fetched).
+$(STAMP): $(BIN)/python $(LOCK) pyproject.toml
+	$(PIP) install --require-hashes -r $(LOCK)
+	$(PIP) install --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
 run: $(STAMP)
@@ -26,6 +32,12 @@ TEST_WORKERS ?= 2
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest -n $(TEST_WORKERS)
+
+# Resolves the newest versions within pyproject.toml's ranges for every Python the project
+# supports, with hashes; review the diff before committing it.
+lock: $(STAMP)
+	$(BIN)/uv pip compile pyproject.toml requirements.in --extra test --universal \
+		--python-version 3.10 --generate-hashes --quiet --output-file $(LOCK)
 
 clean:
 	rm -rf $(VENV) results

@@ -153,8 +153,9 @@ class SafetyModel:
 
     direct: ClassVar[bool] = False
     """The model sets the acceleration itself every step (IDM) instead of check + reaction."""
-    profiles: ClassVar[tuple[str, ...]] = ("default", "jrc")
-    """Profiles the model runs in (the jrc profile only knows the reference's four models)."""
+    profiles: ClassVar[tuple[str, ...]] = ("default",)
+    """Profiles the model runs in; only the reference's four models add "jrc" (the jrc profile
+    reproduces the reference, which knows no other model)."""
 
     @property
     def changes_lanes(self) -> bool:

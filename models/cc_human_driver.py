@@ -66,6 +66,7 @@ class CCParams:
 @dataclass(frozen=True)
 class CCHumanDriver(SafetyModel):
     name = "CC_human_driver"
+    profiles = ("default", "jrc")
     stays_safe_receding = True
     safe_when_ahead = True
     params: CCParams = field(default_factory=CCParams)

@@ -98,6 +98,7 @@ def critical_metric(
 @dataclass(frozen=True)
 class FSM(SafetyModel):
     name = "FSM"
+    profiles = ("default", "jrc")
     stays_safe_receding = True
     safe_when_ahead = True
     diagnostics = ("pfs", "cfs")

@@ -38,6 +38,7 @@ class Reg157Params:
 @dataclass(frozen=True)
 class Reg157(SafetyModel):
     name = "Reg157"
+    profiles = ("default", "jrc")
     stays_safe_receding = True
     safe_when_ahead = True
     params: Reg157Params = field(default_factory=Reg157Params)

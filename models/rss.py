@@ -89,6 +89,7 @@ def lateral_safe_distance(lat_speed: Value, params: RSSParams | None = None, *,
 @dataclass(frozen=True)
 class RSS(SafetyModel):
     name = "RSS"
+    profiles = ("default", "jrc")
     stays_safe_receding = True
     safe_when_ahead = True
     params: RSSParams = field(default_factory=RSSParams)

@@ -72,7 +72,7 @@ def run_world(
     origin = np.arange(n_total)
     stored = np.zeros(n_total, dtype=bool)
     results: dict[str, np.ndarray] = {}
-    batch = [world, state, cstate]
+    batch: list[Any] = [world, state, cstate]
 
     def finish(mask: np.ndarray, k: int) -> bool:
         """Stores the scenarios ``mask`` (their run is over); False once the batch is empty."""

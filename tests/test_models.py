@@ -158,3 +158,19 @@ def test_following_distances() -> None:
     expected = (v * 0.75 + 3 * 0.75**2 / 2 + (v + 2.25) ** 2 / 12 - slowed**2 / 12
                 + 0.5 * 6 * 0.75**2)
     assert RSS(p).following_distance(v, JRC) == pytest.approx(expected)
+
+
+def test_every_model_declares_the_profiles_it_runs_in() -> None:
+    """Only the reference's four models run in jrc; asking any other for jrc is refused."""
+    from cases import CASES
+    from models import MODELS, PLANNERS, REFERENCE_MODELS, VARIANTS
+    from verify.run import get_model, get_profile, model_names
+
+    everything = {**MODELS, **VARIANTS, **PLANNERS}
+    for name, make in everything.items():
+        expected = ("default", "jrc") if name in REFERENCE_MODELS else ("default",)
+        assert tuple(make().profiles) == expected, name
+    case = CASES["cut_in"]
+    assert model_names("all", case, get_profile("jrc")) == list(REFERENCE_MODELS)
+    with pytest.raises(Exception, match="TTC_rule"):
+        get_model("TTC_rule", case, get_profile("jrc"))
