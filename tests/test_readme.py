@@ -1,4 +1,5 @@
-"""The README's examples are run, so they cannot drift."""
+"""The README's and the docs' examples are run, so they cannot drift; the README stays short
+and the project names no document outside the repository."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import json
 import os
 import re
 import shlex
+from importlib import metadata
 from pathlib import Path
 
 import pytest
@@ -14,28 +16,56 @@ from tests.conftest import ROOT
 from verify.cli import main
 
 README = (ROOT / "README.md").read_text()
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+README_LIMIT = 15_000
+"""Characters (not bytes): the README is the newcomer's page; details belong in docs/."""
 
 
-def _blocks(lang: str) -> list[str]:
-    return re.findall(rf"```{lang}\n(.*?)```", README, flags=re.S)
+def _blocks(text: str, lang: str) -> list[str]:
+    return re.findall(rf"```{lang}\n(.*?)```", text, flags=re.S)
 
 
-BLOCKS = [[line[2:].strip() for line in block.splitlines() if line.startswith("$ ")]
-          for block in _blocks("console")]
-BLOCKS = [b for b in BLOCKS if b]
-COMMANDS = [c for b in BLOCKS for c in b]
+def _commands(block: str) -> list[str]:
+    return [line[2:].strip() for line in block.splitlines() if line.startswith("$ cutin")]
+
+
+def _examples(lang: str) -> list[tuple[str, int, str]]:
+    """(file, index of the block in that file, block) for every block of ``lang``."""
+    found = []
+    for path in DOCS:
+        name = str(path.relative_to(ROOT))
+        for i, block in enumerate(_blocks(path.read_text(), lang)):
+            found.append((name, i, block))
+    return found
+
+
+CONSOLE = [(name, i, cmds) for name, i, block in _examples("console")
+           if (cmds := _commands(block))]
+PYTHON = _examples("python")
+README_COMMANDS = [c for name, _, cmds in CONSOLE if name == "README.md" for c in cmds]
 
 
 def test_readme_has_examples_and_the_two_commands() -> None:
-    assert len(COMMANDS) >= 6
+    assert len(README_COMMANDS) >= 6
     assert "make run" in README and "make test" in README
 
 
-@pytest.mark.parametrize("commands", BLOCKS, ids=[b[0][:40] for b in BLOCKS])
-def test_readme_block(commands: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str],
+def test_readme_is_short() -> None:
+    assert len(README) <= README_LIMIT, f"README.md has {len(README):,} characters"
+
+
+def test_every_docs_chapter_is_linked_from_the_readme() -> None:
+    missing = [p.name for p in DOCS[1:] if f"docs/{p.name}" not in README]
+    assert not missing, f"docs chapters the README does not link: {missing}"
+
+
+@pytest.mark.parametrize("name, index, commands", CONSOLE,
+                         ids=[f"{n}:{i}:{c[0][6:40]}" for n, i, c in CONSOLE])
+def test_readme_block(name: str, index: int, commands: list[str], tmp_path: Path,
+                      capsys: pytest.CaptureFixture[str],
                       monkeypatch: pytest.MonkeyPatch) -> None:
     """A block's commands run in order in one folder (a later one may read what an earlier
-    one wrote, as a reader following the README would)."""
+    one wrote, as a reader following the page would)."""
     monkeypatch.chdir(tmp_path)
     for command in commands:
         _check(command, capsys)
@@ -55,23 +85,25 @@ def _check(command: str, capsys: pytest.CaptureFixture[str]) -> None:
             assert target.exists()
 
 
-@pytest.mark.parametrize("block", _blocks("python"))
-def test_readme_python(block: str, tmp_path: Path) -> None:
-    from verify.falsify import FalsifyResult
-    from verify.run import SimResult, package_version
-
+@pytest.mark.parametrize("name, index, block", PYTHON,
+                         ids=[f"{n}:{i}" for n, i, _ in PYTHON])
+def test_readme_python(name: str, index: int, block: str, tmp_path: Path) -> None:
     cwd = os.getcwd()
     namespace: dict[str, object] = {}
     try:
         os.chdir(tmp_path)
-        exec(compile(block, "README.md", "exec"), namespace)
+        exec(compile(block, name, "exec"), namespace)
     finally:
         os.chdir(cwd)
-    results = [v for v in namespace.values() if isinstance(v, SimResult)]
-    searches = [v for v in namespace.values() if isinstance(v, FalsifyResult)]
-    assert results or searches, "the README's Python example makes no result"
+    # Recognised by what they carry rather than by class, so that the test does not pin the
+    # module a result type lives in.
+    results = [v for v in namespace.values()
+               if hasattr(v, "measures") and hasattr(v, "provenance") and hasattr(v, "params")]
+    searches = [v for v in namespace.values()
+                if hasattr(v, "history") and hasattr(v, "budget") and hasattr(v, "falsified")]
+    assert results or searches, f"the Python example of {name} makes no result"
     for found in searches:
-        # What the README says of a search: every evaluation is in the history, within the
+        # What the docs say of a search: every evaluation is in the history, within the
         # budget, and "falsified" means a value below the threshold was found.
         assert len(found.history) == found.simulations <= found.budget
         assert found.falsified == (min(found.history.values) < found.threshold)
@@ -81,4 +113,37 @@ def test_readme_python(block: str, tmp_path: Path) -> None:
         n = next(iter(res.params.values())).shape[0]
         assert all(len(v) == n for v in res.measures.values())
         assert list(res.measures["robustness"] < 0) == list(res.measures["contact"])
-        assert res.provenance["version"] == package_version()
+        assert res.provenance["version"] == metadata.version("cutin-verifier")
+
+
+# The project must stand on its own: no file names a design note or a specification kept
+# outside the repository. The patterns are split so that this file does not match itself.
+OUTSIDE = re.compile("|".join((
+    "DESIGN" + r"\.md",
+    r"\bspec" + "/",
+    "jrc-profile" + r"\.md",
+    r"\bspec\W{1,3}" + "models" + r"\.md",
+    r"\.\./" + "shared",
+)))
+SKIP_DIRS = {".git", ".venv", "results", "build", "dist", "node_modules", "__pycache__"}
+
+
+def _project_files() -> list[Path]:
+    files = []
+    for path in ROOT.rglob("*"):
+        parts = path.relative_to(ROOT).parts
+        if any(p in SKIP_DIRS or p.startswith(".") or p.endswith(".egg-info") for p in parts):
+            continue
+        if path.is_file() and path.suffix in (".py", ".md", ".toml"):
+            files.append(path)
+    return files
+
+
+def test_no_reference_to_documents_outside_the_repository() -> None:
+    offending = []
+    for path in _project_files():
+        for lineno, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            if OUTSIDE.search(line):
+                offending.append(f"{path.relative_to(ROOT)}:{lineno}: {line.strip()[:100]}")
+    assert not offending, ("files that name a document outside the repository (say the fact "
+                           "in place instead):\n" + "\n".join(offending))
