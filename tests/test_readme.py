@@ -9,6 +9,7 @@ import re
 import shlex
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -89,7 +90,7 @@ def _check(command: str, capsys: pytest.CaptureFixture[str]) -> None:
                          ids=[f"{n}:{i}" for n, i, _ in PYTHON])
 def test_readme_python(name: str, index: int, block: str, tmp_path: Path) -> None:
     cwd = os.getcwd()
-    namespace: dict[str, object] = {}
+    namespace: dict[str, Any] = {}
     try:
         os.chdir(tmp_path)
         exec(compile(block, name, "exec"), namespace)
@@ -147,3 +148,20 @@ def test_no_reference_to_documents_outside_the_repository() -> None:
                 offending.append(f"{path.relative_to(ROOT)}:{lineno}: {line.strip()[:100]}")
     assert not offending, ("files that name a document outside the repository (say the fact "
                            "in place instead):\n" + "\n".join(offending))
+
+
+def test_results_sections_are_marked_for_regeneration() -> None:
+    """Every measured table lives in docs/results.md between a pair of markers with a unique
+    name, so that a command can regenerate each section in place; the README keeps none."""
+    text = (ROOT / "docs" / "results.md").read_text()
+    opened = re.findall(r"^<!-- results:([\w-]+) -->$", text, flags=re.M)
+    closed = re.findall(r"^<!-- /results:([\w-]+) -->$", text, flags=re.M)
+    assert opened and opened == closed and len(set(opened)) == len(opened)
+    for name in opened:
+        section = text.split(f"\n<!-- results:{name} -->\n", 1)[1]
+        section = section.split(f"\n<!-- /results:{name} -->", 1)[0]
+        assert "|---" in section, f"results section {name} holds no table"
+    outside = re.sub(r"^<!-- results:([\w-]+) -->$.*?^<!-- /results:\1 -->$", "", text,
+                     flags=re.S | re.M)
+    assert "|---" not in outside, "a table in docs/results.md outside the markers"
+    assert "|---" not in README, "the README keeps no measured table"
