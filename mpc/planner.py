@@ -1,22 +1,14 @@
 """MPC: the optimal counterpart to RBA, choosing between braking and a lane change.
 
-At every control step, for each option — keep the lane behind the vehicles ahead (KEEP), keep
-it passing ahead of the vehicles ahead that are not yet in it or that the ego is already
-alongside (PASS), and change lane (CHANGE, where the case has an escape lane and no lane
-change has started; LATER, the same started 0 to 2 s later, behind the faster vehicles
-approaching from behind in the target lane, and either behind the vehicles ahead or ahead
-of the slower ones not in the ego's lane, passed first) — one QP (:mod:`mpc.qp`) plans jerk over a
-5 s horizon under speed, acceleration and jerk bounds, the TTC/distance rows and a
-time-headway row for every vehicle predicted to occupy the ego's (predicted) lane, and
-rows that keep vehicles behind the ego (those approaching from behind in the target lane)
-behind it.
+At every control step the planner predicts the other vehicles (:mod:`mpc.prediction`), bounds
+every option's safety rows and learns its least safety slack (:mod:`mpc.options`), and plans
+jerk over a 5 s horizon with one QP per option (:mod:`mpc.qp`) under speed, acceleration and
+jerk bounds.
 
-Choice (``decide``):
+Choice (``decide``), one :class:`Decision` per scenario:
 
-1. Every option's least safety slack s* (d_min and TTC rows; the headway is only a cost).
-   For an option whose rows bound the ego from one side (behind everything, or ahead of
-   everything) s* is known in closed form: full braking (or full acceleration) minimises
-   every row's violation at once.  Otherwise a feasibility QP gives it.
+1. Every option's least safety slack s* (d_min and TTC rows; the headway is only a cost): in
+   closed form where its rows bound the ego from one side, else from a feasibility QP.
 2. If some option has s* = 0 (below the tolerance), each such option's comfort QP is solved
    with the safety rows hard, and the cheapest plan is taken (lane-change cost, and a cost
    for switching away from the last option, added).  Each plan tracks the plan speed capped
@@ -40,33 +32,22 @@ Choice (``decide``):
    QP's plan when mixed): when margins are violated, it recovers them as fast as it can.
    The LATER lane change with the least collision slack competes where a lane change can
    be started.
-4. Hedge: if every option collides under the cautious prediction below and no lane change
-   can be started (none in the case, or one under way), the lateral prediction is redone
-   with lower lateral-speed caps (``hedge_lateral_speeds``), the futures from the worst to
-   the mildest, and the first under which an option avoids the collision is acted on as
-   in 3.  Where under that cap no vehicle comes into a saving option's path at all, any
-   action is safe in that future: the planner acts for the mildest future that still has a
-   collision (the cap before), as in 3 — neither a comfort plan nor a full-braking default
-   that would give away the futures that can be saved.  While a cut-in's lateral speed
-   builds up its final value cannot be known; planning only for the future in which the
-   collision is certain gives away those in which it can be avoided.
+4. Hedge: if every option collides under the cautious prediction and no lane change can be
+   started (none in the case, or one under way), the lateral prediction is redone with lower
+   lateral-speed caps (``hedge_lateral_speeds``), the futures from the worst to the mildest,
+   and the first under which an option avoids the collision is acted on as in 3.  Where
+   under that cap no vehicle comes into a saving option's path at all, any action is safe in
+   that future: the planner acts for the mildest future that still has a collision (the cap
+   before), as in 3 — neither a comfort plan nor a full-braking default that would give away
+   the futures that can be saved.  While a cut-in's lateral speed builds up its final value
+   cannot be known; planning only for the future in which the collision is certain gives
+   away those in which it can be avoided.
 
 The planner applies the acceleration its plan reaches after one control step.
 
-Prediction (documented choice, beside the issue's constant velocity): other vehicles keep
-their longitudinal speed, except that a deceleration observed over the last step continues
-until standstill (a braking car predicted at constant speed is seen to stop ever later, and
-the braking comes too late); laterally, a lateral acceleration observed over the last step is
-predicted to continue up to a lateral speed of ``other_lateral_speed`` (2 m/s), then constant
-lateral speed, until the vehicle reaches the lane centre it is heading to.  A lateral
-manoeuvre that has just begun would otherwise be taken for a slow drift and the cut-in seen
-a second late; capping at a fixed lateral speed keeps the prediction consistent from step to
-step (the cautious case does not keep getting worse while the vehicle speeds up).  The ego's own
-lateral motion is its minimum-jerk lane change (the world's, continued when under way).
-
 Every solve's status is checked: options whose solve did not finish ("solved") are dropped;
 if none is left and a solve failed where the margins were satisfiable (or the least-slack QP
-failed), the planner falls back to maximum braking ("fallback"), counted in
+failed), the planner falls back to maximum braking (:attr:`Option.FALLBACK`), counted in
 :attr:`MPC.telemetry`.  Numeric backend only (a QP is not an ops expression): the MPC is
 verified as a black box (falsification yes, interval certification no).
 """
@@ -76,34 +57,72 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from models.base import LANE_WIDTH, EgoObs, ReactionParams, SafetyModel, TargetObs
-from models.lane_change import progress
-from models.ops import NUMPY, Bool, Ops, Value
+from models.base import EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.ops import Bool, Ops, Value
 from models.profile import Profile
-from mpc.params import MPCParams
-from mpc.qp import (
-    AHEAD_ROWS,
-    BEHIND_ROWS,
-    ROWS,
-    SOLVED,
-    CachedQP,
-    Extremal,
-    Prediction,
-    extremal,
-    row_values,
+from mpc.options import (
+    NOW_OPTIONS,
+    PLANNED_OPTIONS,
+    AssessedOptions,
+    LaterRungs,
+    Option,
+    OptionBounds,
+    assess,
+    later_rungs,
+    least_slack_choice,
+    option_bounds,
+    sides,
+    with_later,
 )
+from mpc.params import MPCParams
+from mpc.prediction import observed_rates, predict
+from mpc.qp import SOLVED, CachedQP, Extremal, Prediction, extremal, row_values
 
 F64 = NDArray[np.float64]
-B = NDArray[np.bool_]
-KEEP, PASS, CHANGE, LATER = 0, 1, 2, 3
-OPTION_NAMES = ("keep", "pass", "change", "change later")
-FALLBACK = -2
-"""Telemetry's option code of a fallback decision (maximum braking)."""
+
+OPTION_NAMES = tuple(o.label for o in PLANNED_OPTIONS)
+"""The labels of the planned options by code (``Option(code).label``, for callers that index
+labels by the recorded code)."""
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What the planner does in one scenario at one control step."""
+
+    option: Option
+    accel: float
+    """m/s², the acceleration its plan reaches after one control step (applied)."""
+    positions: F64
+    """m, the plan's positions at the samples 0..N, relative to the ego's position now."""
+    speeds: F64
+    """m/s, the plan's speeds at the samples 0..N."""
+    slack: float
+    """m, the plan's safety slack on its option's rows with margins (at most
+    ``slack_tolerance`` where it keeps them); NaN for the fallback."""
+    delay: float = 0.0
+    """s, for option LATER, the delay of its lane change (0: it starts now); else 0."""
+
+    @property
+    def starts_lane_change(self) -> bool:
+        """The lane change is requested now (CHANGE, or LATER due now)."""
+        return self.option == Option.CHANGE or (self.option == Option.LATER
+                                                 and self.delay == 0.0)
+
+
+class EgoState(NamedTuple):
+    """One scenario's ego state at a decision."""
+
+    speed: float
+    """m/s."""
+    accel: float
+    """m/s²."""
+    plan: float
+    """m/s, the plan speed."""
 
 
 @dataclass
@@ -111,7 +130,7 @@ class PlanRecord:
     """One decision of scenario 0 (recorded on request, for plots)."""
 
     step: int
-    option: int
+    option: Option
     times: F64
     positions: F64
     """m, planned positions relative to the ego's position at the decision."""
@@ -146,54 +165,29 @@ class Telemetry:
 
 
 @dataclass
-class _Options:
-    """Gap-row bounds of every option, (scenarios, vehicles, N, ROWS), and which exist."""
+class _Step:
+    """What every scenario's decision at one control step shares."""
 
-    lower: dict[int, F64]
-    bare: dict[int, F64]
-    available: dict[int, B]
-    active: B
-    """Scenarios with any row of KEEP on."""
-    lead_speed: dict[int, F64]
-    """m/s, (scenarios, N): the cap of the option's speed reference at each predicted step,
-    the lowest follow speed (speed plus ``close_up_rate`` times the gap beyond the headway)
-    of the vehicles it keeps the ego behind (+inf: none)."""
-    overtaking: B
-    """(scenarios, vehicles): the faster vehicles approaching from behind in the target lane,
-    which a later lane change started now lets pass."""
-
-
-@dataclass
-class _Predicted:
-    """One other vehicle's observation and predicted motion, per scenario ((scenarios, 1) or
-    (scenarios, N) over the samples 1..N)."""
-
-    visible: B
-    gap: F64
-    """m, bumper gap now (negative: alongside or behind)."""
-    ahead: B
-    """Its centre ahead of the ego's."""
-    speed: F64
-    """m/s, now."""
-    lateral: F64
-    """m, lateral position now (scenarios,)."""
-    moved: F64
-    """m, its travel from now to t_k."""
-    v: F64
-    """m/s, its speed at t_k."""
-    path: F64
-    """m, its lateral position at t_k."""
-    side: float
-    """m, the lateral distance below which it and the ego overlap."""
-    half: float
-    """m, half the sum of the two lengths."""
+    qp: CachedQP
+    memory: dict[str, Any]
+    """The run's per-scenario memory (warm starts, last option, observed speeds)."""
+    now: AssessedOptions
+    """The options of this step under the cautious prediction."""
+    later: LaterRungs
+    hedge: Callable[[int], AssessedOptions]
+    """Index into ``hedge_lateral_speeds`` → the options under that lateral-speed cap."""
+    held_pass: Callable[[], OptionBounds] | None
+    """The options with PASS's rows held at the neighbouring samples too (None: not
+    checked)."""
+    brake: Extremal
+    accel: Extremal
 
 
-Slacks = dict[int, tuple[F64, B, B]]
-"""Per option: its least slack, whether exact, whether full braking attains it (least_slack)."""
-LaterRungs = Callable[[int], tuple[_Options, Slacks, Slacks]]
-"""Index into ``later_lane_changes`` → that later lane change (option LATER), its slacks with
-margins and without (MPC._later)."""
+def _warm_keys(kind: str, opt: Option) -> tuple[str, str, str]:
+    """Memory keys of option ``opt``'s warm start of the comfort ("c") or the feasibility ("f")
+    QP: primal and dual solution, and whether there is one, per scenario."""
+    code = int(opt)
+    return f"x{kind}{code}", f"y{kind}{code}", f"warm{kind}{code}"
 
 
 @dataclass
@@ -229,224 +223,6 @@ class MPC(SafetyModel):
             self._qps[vehicles] = CachedQP(self.params, vehicles)
         return self._qps[vehicles]
 
-    # -- prediction ---------------------------------------------------------------------------
-    def _times(self) -> F64:
-        return self._t
-
-    def other_lateral(self, y: F64, vy: F64, ay: F64, cap_speed: float | None = None) -> F64:
-        """Predicted lateral positions (scenarios, N): the observed lateral acceleration ay
-        while it speeds the vehicle up sideways, until ``other_lateral_speed`` (or the
-        current lateral speed, if faster), then constant lateral speed, until the lane centre
-        the vehicle is heading to."""
-        t = self._times()[None, :]
-        y, vy, ay = y[:, None], vy[:, None], ay[:, None]
-        direction = np.where(vy != 0, vy, ay)
-        speeding_up = ay * direction > 0
-        ay = np.where(speeding_up, ay, 0.0)
-        cap = np.maximum(np.abs(vy), self.params.other_lateral_speed if cap_speed is None
-                         else cap_speed)
-        duration = np.where(speeding_up, (cap - np.abs(vy)) / np.maximum(np.abs(ay), 1e-9), 0.0)
-        tau = np.minimum(t, duration)
-        path = y + vy * t + ay * tau * (t - tau / 2)
-        nearest = y / LANE_WIDTH
-        target = np.where(direction < 0, np.floor(nearest + 1e-9), np.ceil(nearest - 1e-9))
-        target = np.where(np.abs(target - nearest) < 1e-9, target + np.sign(direction), target)
-        target_y = target * LANE_WIDTH
-        path = np.clip(path, np.minimum(y, target_y), np.maximum(y, target_y))
-        return np.where(direction == 0, y, path)
-
-    def ego_lateral(self, ego: EgoObs, n: int, lane: int, change: bool, delay: float = 0.0
-                    ) -> F64:
-        """Predicted ego lateral positions (scenarios, N): its lane change (started in
-        ``delay`` s when ``change``, else the one under way), or its current lateral
-        position."""
-        t = self._times()[None, :]
-        m = self.params.maneuver
-        y_now = np.broadcast_to(np.asarray(ego.lateral, dtype=np.float64), (n,))[:, None]
-        if not lane:
-            return np.broadcast_to(y_now, (n, t.shape[1]))
-        if change:
-            return np.broadcast_to(lane * m.lateral_distance
-                                   * progress(NUMPY, (t - delay) / m.duration), (n, t.shape[1]))
-        elapsed = ego.lane_change_elapsed
-        if elapsed is None:
-            return np.broadcast_to(y_now, (n, t.shape[1]))
-        e = np.broadcast_to(np.asarray(elapsed, dtype=np.float64), (n,))[:, None]
-        under_way = lane * m.lateral_distance * progress(NUMPY, (e + t) / m.duration)
-        return np.where(e >= 0, under_way, y_now)
-
-    def predict(self, ego: EgoObs, targets: list[TargetObs], n: int, lateral_accel: F64,
-                braking: F64, lateral_cap: float | None = None) -> list[_Predicted]:
-        """Every other vehicle's predicted motion (vectorised over scenarios); the observed
-        rates ``lateral_accel`` and ``braking`` (scenarios, vehicles), m/s²."""
-        t = self._times()[None, :]
-
-        def arr(x: Any) -> F64:
-            return np.broadcast_to(np.asarray(x, dtype=np.float64), (n,))
-
-        out = []
-        for i, tg in enumerate(targets):
-            g, cd, v_now = arr(tg.gap)[:, None], arr(tg.centre_distance), arr(tg.speed)[:, None]
-            # Longitudinally: an observed deceleration continues until standstill, else the
-            # speed is held.  (With constant speed only, a car braking at 9 m/s² was seen
-            # to stop ever later, the planner built up its braking over 1.3 s and hit it
-            # from 12 m; with its braking predicted, it brakes at once and stops d_min behind it.)
-            b_i = braking[:, i:i + 1]
-            t_stop = np.where(b_i > 0, v_now / np.maximum(b_i, 1e-9), np.inf)
-            tau = np.minimum(t, t_stop)
-            out.append(_Predicted(
-                visible=np.broadcast_to(np.asarray(tg.visible, dtype=bool), (n,)),
-                gap=g, ahead=(cd > 0)[:, None], speed=v_now, lateral=arr(tg.lateral),
-                moved=v_now * tau - b_i * tau * tau / 2,
-                v=np.maximum(v_now - b_i * t, 0.0),
-                path=self.other_lateral(arr(tg.lateral), arr(tg.lateral_speed),
-                                        lateral_accel[:, i], lateral_cap),
-                side=(ego.shape.width + tg.shape.width) / 2,
-                half=(ego.shape.length + tg.shape.length) / 2))
-        return out
-
-    def options(self, ego: EgoObs, targets: list[TargetObs], n: int, lane: int,
-                lateral_accel: F64, braking: F64, lateral_cap: float | None = None,
-                change_delay: float | None = None, let_pass: B | None = None,
-                predicted: list[_Predicted] | None = None, pass_slower: bool = False,
-                pass_between_samples: bool = False) -> _Options:
-        """Every option's gap-row bounds for every scenario (vectorised); ``lateral_accel``
-        and ``braking`` (scenarios, vehicles) are the observed rates (m/s²).  With a
-        ``change_delay`` (s), CHANGE is the lane change started that much later (0: now)
-        behind the faster vehicles approaching from behind in the target lane (it lets them
-        pass), and the other options are left out (no rows); with ``pass_slower``, it goes in
-        ahead of the vehicles ahead that are slower than the ego and not in its lane (it
-        passes them first), else behind them.  ``let_pass`` (scenarios, vehicles): the
-        vehicles the lane change under way went in behind (it let them pass), which KEEP and
-        PASS let pass too.  ``predicted``: :meth:`predict`'s result for these arguments, if at
-        hand.  With ``pass_between_samples``, PASS's rows hold at the samples on either side
-        of an overlap too, as CHANGE's always do (see :meth:`_feasible`)."""
-        p = self.params
-        if predicted is None:
-            predicted = self.predict(ego, targets, n, lateral_accel, braking, lateral_cap)
-        N = p.steps
-        V = len(targets)
-        y_now = np.broadcast_to(np.asarray(ego.lateral, dtype=np.float64), (n,))
-        y_keep = self.ego_lateral(ego, n, lane, change=False)
-        later = change_delay is not None
-        y_change = (self.ego_lateral(ego, n, lane, change=True, delay=change_delay or 0.0)
-                    if lane else y_keep)
-        target_y = lane * p.maneuver.lateral_distance
-        let_pass = np.zeros((n, V), dtype=bool) if let_pass is None else let_pass
-        overtaking_all = np.zeros((n, V), dtype=bool)
-        ego_speed = np.broadcast_to(np.asarray(ego.speed, dtype=np.float64), (n,))[:, None]
-        changing = np.broadcast_to(np.asarray(ego.changing_lane, dtype=bool), (n,))
-        lower = {o: np.full((n, V, N, ROWS), -np.inf) for o in (KEEP, PASS, CHANGE)}
-        bare = {o: np.full((n, V, N, ROWS), -np.inf) for o in (KEEP, PASS, CHANGE)}
-        passable = np.zeros(n, dtype=bool)
-        lead = {o: np.full((n, N), np.inf) for o in (KEEP, PASS, CHANGE)}
-        for i, pr in enumerate(predicted):
-            visible, g, v_now, moved, v_i, path = (pr.visible, pr.gap, pr.speed, pr.moved, pr.v,
-                                                   pr.path)
-            side, half, ahead = pr.side, pr.half, pr.ahead
-            in_lane_now = (np.abs(pr.lateral - y_now) < side + p.lateral_margin)[:, None]
-            lateral_keep = np.abs(path - y_keep)
-            lateral_change = np.abs(path - y_change)
-            over_keep = (lateral_keep < side + p.lateral_margin) & visible[:, None]
-            # Passable: ahead and not yet in the lane — or already alongside (the ego's front
-            # past its rear), where passing is the only way on that does not brake into it.
-            passable_i = ahead & (~in_lane_now | (g < 0)) & over_keep.any(axis=1, keepdims=True)
-            passable |= passable_i[:, 0]
-            # Stay behind it: gap = g + moved − x;  stay ahead: rear gap = rear + x − moved.
-            rear = -g - 2 * half
-            # The speed it is followed at (ACC's constant-time-gap law: its speed plus a share
-            # of the gap beyond the headway, so that a far vehicle is still closed up on).
-            follow = v_i + p.close_up_rate * np.maximum(g - p.d_min - p.time_headway * v_i, 0.0)
-            # A later lane change goes in behind a faster vehicle approaching from behind in
-            # the target lane.
-            from_behind = (~ahead & visible[:, None]
-                           & (np.abs(pr.lateral - target_y) < LANE_WIDTH / 2)[:, None])
-            overtaking = from_behind & (v_now > ego_speed)
-            overtaking_all[:, i] = overtaking[:, 0]
-            # (under way: those it let pass when it started, whatever the speeds now — the ego
-            # may have slowed to its speed — and no other: a slower car it passed first
-            # stays behind it)
-            behind_it = from_behind & let_pass[:, i:i + 1]
-            # A later lane change that passes the slower vehicles ahead first goes in ahead
-            # of them: those not in the ego's lane now (a slow car in the target lane, a slow
-            # cut-in still moving in).  A slower car ahead in the ego's lane stays ahead: the
-            # ego overlaps it until it has left its lane, and rows to be ahead of it then
-            # blocked every such lane change.
-            passed = (ahead & ~in_lane_now & (v_now < ego_speed) if pass_slower
-                      else np.zeros_like(ahead))
-            kinds = ((KEEP, lateral_keep, ~ahead & ~behind_it),
-                     (PASS, lateral_keep, (~ahead & ~behind_it) | passable_i),
-                     (CHANGE, lateral_change,
-                      (~ahead & ~(overtaking if later else behind_it)) | passed))
-            # (CHANGE has no rows without a lane to change to: it is not available there.)
-            for opt, lat, be_ahead in (kinds[2:] if later else (kinds if lane else kinds[:2])):
-                for rows, d_min, margin, with_ttc in ((lower[opt], p.d_min, p.lateral_margin,
-                                                       True),
-                                                      (bare[opt], 0.0, 0.0, False)):
-                    over = (lat < side + margin) & visible[:, None]
-                    if opt == CHANGE or (pass_between_samples and opt == PASS):
-                        # The ego enters (and leaves) the other lane between two samples:
-                        # the rows hold at the samples on either side too.  (A car passing
-                        # the ego was clear of it at the samples, 0.25 s apart, while the
-                        # ego was already beside it in between: a side impact.)  PASS
-                        # too where it competes with a lane change: a cut-in moves in
-                        # between two samples as well (see _feasible).
-                        sampled = over
-                        over = sampled.copy()
-                        over[:, :-1] |= sampled[:, 1:]
-                        over[:, 1:] |= sampled[:, :-1]
-                    behind_on = over & ~be_ahead
-                    ahead_on = over & be_ahead
-                    blk = rows[:, i]
-                    if with_ttc:
-                        # From now until the last step it is predicted in the path (not
-                        # only from its entry: planning for full speed until a drifting car
-                        # enters and braking hard then was the optimum, 7 m/s² spikes).
-                        until_out = np.flip(np.logical_or.accumulate(np.flip(behind_on, axis=1),
-                                                                     axis=1), axis=1)
-                        lead[opt] = np.minimum(lead[opt], np.where(until_out, follow, np.inf))
-                        blk[..., 0] = np.where(behind_on, d_min - g - moved - p.ttc * v_i,
-                                               -np.inf)
-                        blk[..., 1] = blk[..., 0]
-                        blk[..., 3] = np.where(ahead_on, d_min + p.ttc * v_i - rear + moved,
-                                               -np.inf)
-                    blk[..., 2] = np.where(behind_on, d_min - g - moved, -np.inf)
-                    blk[..., 4] = np.where(ahead_on, d_min - rear + moved, -np.inf)
-        available = {KEEP: np.ones(n, dtype=bool), PASS: passable,
-                     CHANGE: (~changing if lane else np.zeros(n, dtype=bool))}
-        active = np.isfinite(lower[KEEP]).any(axis=(1, 2, 3))
-        return _Options(lower=lower, bare=bare, available=available, active=active,
-                        lead_speed=lead, overtaking=overtaking_all)
-
-    # -- decision -----------------------------------------------------------------------------
-    @staticmethod
-    def least_slack(lower: F64, brake_rows: F64, accel_rows: F64, tolerance: float
-                    ) -> tuple[F64, B, B]:
-        """(s*, exact, brake): an option's least *signed* safety slack per scenario (negative:
-        the margin every row can keep; −inf: no row).  Exact where its rows bound the ego from
-        one side (``brake``: from above, so full braking attains it; else full acceleration);
-        where they bound it from both sides, the better extremal motion's value, an upper
-        bound (``exact`` then only says whether it proves the option feasible)."""
-        behind = np.isfinite(lower[..., list(BEHIND_ROWS)]).any(axis=(1, 2, 3))
-        ahead = np.isfinite(lower[..., list(AHEAD_ROWS)]).any(axis=(1, 2, 3))
-        safety = list(BEHIND_ROWS + AHEAD_ROWS)
-        # (−inf − finite = −inf: switched-off rows never bind)
-        need_b = np.max((lower - brake_rows[:, None])[..., safety], axis=(1, 2, 3))
-        need_a = np.max((lower - accel_rows[:, None])[..., safety], axis=(1, 2, 3))
-        brake = ~ahead | (behind & (need_b <= need_a))
-        slack = np.where(~ahead, need_b, np.where(~behind, need_a, np.minimum(need_b, need_a)))
-        exact = ~(behind & ahead) | (slack <= tolerance)
-        return slack, exact, brake
-
-    def _slacks(self, opts: _Options, brake_rows: F64, accel_rows: F64
-                ) -> tuple[Slacks, Slacks]:
-        """Every option's least slack with its margins (``lower``) and without (``bare``)."""
-        tol = self.params.slack_tolerance
-        return ({o: self.least_slack(rows, brake_rows, accel_rows, tol)
-                 for o, rows in opts.lower.items()},
-                {o: self.least_slack(rows, brake_rows, accel_rows, tol)
-                 for o, rows in opts.bare.items()})
-
     def decide(self, ops: Ops, profile: Profile, ego: EgoObs, targets: list[TargetObs],
                memory: dict[str, Any] | None) -> tuple[Value, Bool, Bool | None,
                                                        dict[str, Any] | None]:
@@ -460,6 +236,7 @@ class MPC(SafetyModel):
         qp = self.qp(len(targets))  # set up once per run (not part of a decision's time)
         started = time.perf_counter()
         p = self.params
+        t = self._t
         tel = self.telemetry
         speed = np.asarray(ego.speed, dtype=np.float64)
         n = speed.shape[0]
@@ -468,19 +245,14 @@ class MPC(SafetyModel):
         lane = ego.escape_lanes[0] if ego.escape_lanes else 0
         memory = memory if memory is not None else {}
         lay = qp.layout
-        for opt in (KEEP, PASS, CHANGE, LATER):
+        for opt in PLANNED_OPTIONS:
             for kind in ("c", "f"):  # warm starts of the comfort and the feasibility QP
-                if f"x{kind}{opt}" not in memory:
-                    memory[f"x{kind}{opt}"] = np.zeros((n, lay.n))
-                    memory[f"y{kind}{opt}"] = np.zeros((n, lay.m))
-                    memory[f"warm{kind}{opt}"] = np.zeros(n, dtype=bool)
-        # Every vehicle's lateral acceleration and longitudinal deceleration over the last
-        # step (0 at the first), bounded against measurement jumps.
-        lateral_accel = np.clip(self._observed_rate(memory, "vy_prev", targets, "lateral_speed",
-                                                    n),
-                                -p.other_lateral_accel, p.other_lateral_accel)
-        braking = np.clip(-self._observed_rate(memory, "vx_prev", targets, "speed", n),
-                          0.0, p.other_max_decel)
+                x_key, y_key, warm_key = _warm_keys(kind, opt)
+                if x_key not in memory:
+                    memory[x_key] = np.zeros((n, lay.n))
+                    memory[y_key] = np.zeros((n, lay.m))
+                    memory[warm_key] = np.zeros(n, dtype=bool)
+        lateral_accel, braking = observed_rates(p, memory, targets, n, self.control_period)
         chosen = memory.setdefault("option", np.full(n, -1, dtype=np.int64))
         # The vehicles approaching from behind that the lane change under way went in behind
         # (``changing_lane`` stays set once the lane change has started: until it ends).
@@ -492,209 +264,163 @@ class MPC(SafetyModel):
         behind &= under_way[:, None]
 
         # Predicted once: shared by the options and the later lane changes (same cap).
-        predicted = self.predict(ego, targets, n, lateral_accel, braking)
-        opts = self.options(ego, targets, n, lane, lateral_accel, braking, let_pass=behind,
-                            predicted=predicted)
+        predicted = predict(p, t, ego, targets, n, lateral_accel, braking)
+        opts = option_bounds(p, t, ego, targets, n, lane, lateral_accel, braking,
+                             let_pass=behind, predicted=predicted)
         brake = extremal(p, speed, accel_now, -1.0, self.control_period)
         accel_ext = extremal(p, speed, accel_now, +1.0, self.control_period)
         brake_rows, accel_rows = row_values(p, brake), row_values(p, accel_ext)
-        slack, bare_slack = self._slacks(opts, brake_rows, accel_rows)
+        now = assess(opts, brake_rows, accel_rows, p.slack_tolerance)
         shared = (time.perf_counter() - started) / max(n, 1)
 
         accel = np.zeros(n)
-        interacting = opts.active | (opts.available[CHANGE]
-                                     & np.isfinite(opts.lower[CHANGE]).any(axis=(1, 2, 3)))
+        change = Option.CHANGE
+        interacting = opts.active | (opts.available[change]
+                                     & np.isfinite(opts.lower[change]).any(axis=(1, 2, 3)))
         request = np.zeros(n, dtype=bool)
         record = tel.record
-        ladder: dict[int, tuple[_Options, Slacks, Slacks]] = {}
-        later = self._later(ego, targets, lane, lateral_accel, braking, brake_rows, accel_rows,
-                            predicted)
-        held: list[_Options] = []
+        ladder: dict[int, AssessedOptions] = {}
+        held: list[OptionBounds] = []
 
-        def held_pass() -> _Options:
+        def hedge(rung: int) -> AssessedOptions:
+            # Once per step and rung, vectorised, when needed.
+            if rung not in ladder:
+                bounds = option_bounds(p, t, ego, targets, n, lane, lateral_accel, braking,
+                                       p.hedge_lateral_speeds[rung], let_pass=behind)
+                ladder[rung] = assess(bounds, brake_rows, accel_rows, p.slack_tolerance)
+            return ladder[rung]
+
+        def held_pass() -> OptionBounds:
             # PASS held at the neighbouring samples too (step 2), once per step when needed.
             # (Row s of ``behind`` changes only after scenario s's decision: as for opts.)
             if not held:
-                held.append(self.options(ego, targets, n, lane, lateral_accel, braking,
-                                         let_pass=behind, predicted=predicted,
-                                         pass_between_samples=True))
+                held.append(option_bounds(p, t, ego, targets, n, lane, lateral_accel, braking,
+                                          let_pass=behind, predicted=predicted,
+                                          pass_between_samples=True))
             return held[0]
 
+        step = _Step(qp=qp, memory=memory, now=now,
+                     later=later_rungs(p, t, ego, targets, lane, lateral_accel, braking,
+                                       brake_rows, accel_rows, predicted),
+                     hedge=hedge,
+                     held_pass=held_pass if lane and p.pass_held_between_samples else None,
+                     brake=brake, accel=accel_ext)
         for s in range(n):
             t0 = time.perf_counter()
             if (not opts.active[s] and abs(speed[s] - plan[s]) < 1e-9
                     and abs(accel_now[s]) < 1e-9):
                 tel.skipped += 1
-                chosen[s] = KEEP
+                chosen[s] = Option.KEEP
                 tel.decision_seconds.append(shared + time.perf_counter() - t0)
                 if record and s == 0:
-                    self._record(KEEP, None, None, speed[s])
+                    self._record(None, speed[s])
                 continue
-            state = (float(speed[s]), float(accel_now[s]), float(plan[s]))
-            available = [o for o in (KEEP, PASS, CHANGE) if opts.available[o][s]]
-            decision, failed = self._feasible(qp, opts, slack, available, state, memory, s,
-                                              int(chosen[s]),
-                                              held_pass if lane and p.pass_held_between_samples
-                                              else None)
-            delay = 0.0  # s, the chosen later lane change's delay (LATER)
-            if decision is None and not failed and CHANGE in available:
-                decision, failed, delay = self._change_later(later, qp, state, memory, s,
-                                                             int(chosen[s]))
-            # Only where no lane change can come: a lane change away from a cut-in is the
-            # answer that holds whatever its final lateral speed (and it is ranked above).
-            # Not where one is blocked for now (by a vehicle approaching from behind): an
-            # in-lane plan for a milder future then gave away the lane change that becomes
-            # free a second later (11 crashes more on cut_in_traffic).
-            hopeless = CHANGE not in available and all(
-                float(bare_slack[o][0][s]) > p.slack_tolerance for o in available)
-            milder = (opts, slack, bare_slack)  # the mildest future seen with a collision
-            for rung, cap in enumerate(p.hedge_lateral_speeds if hopeless and not failed
-                                       else ()):
-                if rung not in ladder:  # once per step and rung, vectorised, when needed
-                    o = self.options(ego, targets, n, lane, lateral_accel, braking, cap,
-                                     let_pass=behind)
-                    ladder[rung] = (o, *self._slacks(o, brake_rows, accel_rows))
-                o, o_slack, o_bare = ladder[rung]
-                saving = [k for k in available if float(o_bare[k][0][s]) <= p.slack_tolerance]
-                if any(float(o_bare[k][0][s]) == -np.inf for k in saving):
-                    # In this future the saving options have nothing in their path: whatever
-                    # the ego does is safe in it, so act for the mildest future that still
-                    # has a collision (its least-slack option and plan, as in step 3).
-                    decision = self._least_slack_plan(qp, milder[0], milder[2], available,
-                                                      state, memory, s, int(chosen[s]),
-                                                      brake, accel_ext, milder[1])
-                    if decision is None:  # (only if a solve failed) plan for comfort there
-                        decision = self._feasible(qp, o, o_slack, saving, state, memory, s,
-                                                  int(chosen[s]))[0]
-                milder = (o, o_slack, o_bare)
-                if saving and decision is None:
-                    decision = self._least_slack_plan(qp, o, o_bare, saving, state, memory, s,
-                                                      int(chosen[s]), brake, accel_ext, o_slack)
-                if decision is not None:
-                    tel.hedged += 1
-                    break
-            if decision is None and not failed:
-                o3, slack3, bare3, available3 = opts, slack, bare_slack, available
-                if CHANGE in available:  # a later lane change competes (if collision-free)
-                    o3, slack3, bare3, delay = self._with_later(
-                        later, p.later_lane_changes, opts, slack, bare_slack, s)
-                    available3 = [*available, LATER]
-                decision = self._least_slack_plan(qp, o3, bare3, available3, state,
-                                                  memory, s, int(chosen[s]), brake,
-                                                  accel_ext, slack3)
+            state = EgoState(float(speed[s]), float(accel_now[s]), float(plan[s]))
+            decision = self._choose(step, s, state, int(chosen[s]))
             if decision is None:
                 tel.fallbacks += 1
-                accel[s] = float(brake.first_accel[s])
                 interacting[s] = True
-                opt, plan_x, plan_v = FALLBACK, brake.x[s], brake.v[s]
+                decision = Decision(Option.FALLBACK, float(brake.first_accel[s]), brake.x[s],
+                                    brake.v[s], slack=np.nan)
             else:
-                opt, accel[s], plan_x, plan_v = decision
                 # A later lane change due now is started (behind the vehicles it lets pass).
-                request[s] = opt == CHANGE or (opt == LATER and delay == 0.0)
-                if opt == LATER and delay == 0.0:
+                request[s] = decision.starts_lane_change
+                if decision.option == Option.LATER and decision.delay == 0.0:
                     behind[s] |= opts.overtaking[s]
-                tel.delayed += opt == LATER
-                chosen[s] = opt
+                tel.delayed += decision.option == Option.LATER
+                chosen[s] = decision.option
+            accel[s] = decision.accel
             if record and s == 0:
-                self._record(opt, plan_x, plan_v, speed[s])
+                self._record(decision, speed[s])
             tel.decision_seconds.append(shared + time.perf_counter() - t0)
         tel.steps += 1
         return accel, interacting, (request if lane else None), memory
 
-    def _later(self, ego: EgoObs, targets: list[TargetObs], lane: int, lateral_accel: F64,
-               braking: F64, brake_rows: F64, accel_rows: F64, predicted: list[_Predicted]
-               ) -> LaterRungs:
-        """The later lane changes of this step (``later_lane_changes``), as option LATER:
-        rung → (options, least slacks with margins, without), computed once per step and
-        delay, vectorised, when first needed."""
+    def _choose(self, step: _Step, s: int, state: EgoState, previous: int) -> Decision | None:
+        """Steps 2 to 4 (see the module docstring) for scenario s, whose last chosen option
+        has the code ``previous`` (−1: none yet); None: no plan is left (fall back)."""
         p = self.params
-        n = brake_rows.shape[0]
-        cache: dict[int, tuple[_Options, Slacks, Slacks]] = {}
+        now = step.now
+        available = [o for o in NOW_OPTIONS if now.bounds.available[o][s]]
+        decision, failed = self._feasible(step, now, available, state, s, previous,
+                                          step.held_pass)
+        if decision is None and not failed and Option.CHANGE in available:
+            decision, failed = self._change_later(step, state, s, previous)
+        # Only where no lane change can come: a lane change away from a cut-in is the
+        # answer that holds whatever its final lateral speed (and it is ranked above).
+        # Not where one is blocked for now (by a vehicle approaching from behind): an
+        # in-lane plan for a milder future would give away the lane change that becomes
+        # free a second later.
+        hopeless = Option.CHANGE not in available and all(
+            float(now.bare_slack[o].value[s]) > p.slack_tolerance for o in available)
+        milder = now  # the mildest future seen with a collision
+        for rung in range(len(p.hedge_lateral_speeds) if hopeless and not failed else 0):
+            o = step.hedge(rung)
+            saving = [k for k in available
+                      if float(o.bare_slack[k].value[s]) <= p.slack_tolerance]
+            if any(float(o.bare_slack[k].value[s]) == -np.inf for k in saving):
+                # In this future the saving options have nothing in their path: whatever the
+                # ego does is safe in it, so act for the mildest future that still has a
+                # collision (its least-slack option and plan, as in step 3).
+                decision = self._least_slack_plan(step, milder, available, state, s, previous)
+                if decision is None:  # (only if a solve failed) plan for comfort there
+                    decision = self._feasible(step, o, saving, state, s, previous)[0]
+            milder = o
+            if saving and decision is None:
+                decision = self._least_slack_plan(step, o, saving, state, s, previous)
+            if decision is not None:
+                self.telemetry.hedged += 1
+                break
+        if decision is None and not failed:
+            options, candidates, delay = now, available, 0.0
+            if Option.CHANGE in available:  # a later lane change competes (if collision-free)
+                options, delay = with_later(now, step.later, p.later_lane_changes, s)
+                candidates = [*available, Option.LATER]
+            decision = self._least_slack_plan(step, options, candidates, state, s, previous,
+                                              delay)
+        return decision
 
-        def rung(k: int) -> tuple[_Options, Slacks, Slacks]:
-            if k not in cache:
-                delay, pass_slower = p.later_lane_changes[k]
-                o = self.options(ego, targets, n, lane, lateral_accel, braking,
-                                 change_delay=delay, predicted=predicted,
-                                 pass_slower=pass_slower)
-                o = _Options(lower={LATER: o.lower[CHANGE]}, bare={LATER: o.bare[CHANGE]},
-                             available={LATER: o.available[CHANGE]}, active=o.active,
-                             lead_speed={LATER: o.lead_speed[CHANGE]},
-                             overtaking=o.overtaking)
-                cache[k] = (o, *self._slacks(o, brake_rows, accel_rows))
-            return cache[k]
-
-        return rung
-
-    def _change_later(self, later: LaterRungs, qp: CachedQP,
-                      state: tuple[float, float, float], memory: dict[str, Any], s: int,
-                      previous: int) -> tuple[tuple[int, float, F64, F64] | None, bool, float]:
+    def _change_later(self, step: _Step, state: EgoState, s: int, previous: int
+                      ) -> tuple[Decision | None, bool]:
         """Step 2b: where no option keeps the margins now, the first later lane change in
         ``later_lane_changes`` order that keeps them (the earliest behind the vehicles ahead
-        in the target lane, else the earliest passing the slower ones first), if any, whether
-        a solve failed, and its delay (s).
+        in the target lane, else the earliest passing the slower ones first), if any, and
+        whether a solve failed.
 
         Its first step keeps the lane; the decision is renewed at every step, and the lane
-        change is requested once the chosen delay is 0 (or CHANGE is chosen).  Without
-        it a lane change blocked for now by a faster vehicle approaching from behind was given
-        up: the 14 crashes of cut_in_traffic's grid all had one, and the oracle avoids them
-        by letting it pass (its lane change starts 1.1-1.5 s later in 13 of them).  A solve
-        that fails at one delay does not end the search."""
+        change is requested once the chosen delay is 0 (or CHANGE is chosen).  Without it, a
+        lane change blocked for now by a faster vehicle approaching from behind in the target
+        lane would be given up, where letting that vehicle pass and changing lane behind it
+        a second or so later avoids the collision.  A solve that fails at one delay does not
+        end the search."""
         failed = False
         for k, (delay, _) in enumerate(self.params.later_lane_changes):
-            o, o_slack, _ = later(k)
-            decision, failed_k = self._feasible(qp, o, o_slack, [LATER], state, memory, s,
-                                                previous)
+            decision, failed_k = self._feasible(step, step.later(k), [Option.LATER], state, s,
+                                                previous, delay=delay)
             failed |= failed_k
             if decision is not None:
-                return decision, False, delay
-        return None, failed, 0.0
+                return decision, False
+        return None, failed
 
-    @staticmethod
-    def _with_later(later: LaterRungs, rungs: list[tuple[float, bool]], opts: _Options,
-                    slack: Slacks, bare_slack: Slacks, s: int
-                    ) -> tuple[_Options, Slacks, Slacks, float]:
-        """Step 3's options with LATER added: the later lane change with the least collision
-        slack (closed form; a lane change is only taken if predicted collision-free), and
-        its delay (s)."""
-        best = min(range(len(rungs)), key=lambda k: float(later(k)[2][LATER][0][s]))
-        o, o_slack, o_bare = later(best)
-        merged = _Options(lower={**opts.lower, **o.lower}, bare={**opts.bare, **o.bare},
-                          available={**opts.available, **o.available}, active=opts.active,
-                          lead_speed={**opts.lead_speed, **o.lead_speed},
-                          overtaking=opts.overtaking)
-        return merged, {**slack, **o_slack}, {**bare_slack, **o_bare}, rungs[best][0]
-
-    def _record(self, opt: int, x: F64 | None, v: F64 | None, speed: float) -> None:
-        times = np.concatenate([[0.0], self._times()])
-        if x is None or v is None:  # cruising: the plan is the current speed
-            v = np.full(times.shape, speed)
-            x = speed * times
-        self.telemetry.plans.append(PlanRecord(self.telemetry.steps, opt, times,
+    def _record(self, decision: Decision | None, speed: float) -> None:
+        """Scenario 0's plan (``decision`` None: cruising, the plan is the current speed)."""
+        times = np.concatenate([[0.0], self._t])
+        if decision is None:
+            option, v, x = Option.KEEP, np.full(times.shape, speed), speed * times
+        else:
+            option, v, x = decision.option, decision.speeds, decision.positions
+        self.telemetry.plans.append(PlanRecord(self.telemetry.steps, option, times,
                                                np.asarray(x), np.asarray(v)))
 
-    def _observed_rate(self, memory: dict[str, Any], key: str, targets: list[TargetObs],
-                       attr: str, n: int) -> F64:
-        """(scenarios, vehicles): the change of every vehicle's ``attr`` over the last
-        control step per second (0 at the first), its value kept in ``memory[key]``."""
-        now = (np.stack([np.broadcast_to(np.asarray(getattr(t, attr), dtype=np.float64), (n,))
-                         for t in targets], axis=1) if targets else np.zeros((n, 0)))
-        prev = memory.get(key, now)
-        memory[key] = now.copy()
-        return np.asarray((now - prev) / self.control_period)
-
-    def _speed_ref(self, opts: _Options, opt: int, s: int, state: tuple[float, float, float]
-                   ) -> F64:
+    def _speed_ref(self, opts: OptionBounds, opt: Option, s: int, state: EgoState) -> F64:
         """m/s, option ``opt``'s speed reference per predicted step (see :meth:`_solve`)."""
-        speed, _, plan = state
         # Down to the follow speed at a comfortable deceleration, not at once: a reference
         # that jumps is tracked by braking hard.
-        ramp = speed - self.params.comfort_decel * self._times()
-        return np.minimum(plan, np.maximum(opts.lead_speed[opt][s], ramp))
+        ramp = state.speed - self.params.comfort_decel * self._t
+        return np.minimum(state.plan, np.maximum(opts.lead_speed[opt][s], ramp))
 
-    def _solve(self, qp: CachedQP, opts: _Options, state: tuple[float, float, float],
-               memory: dict[str, Any], s: int, opt: int, feasibility: bool,
-               slack_max: float = np.inf, bare: bool = False) -> Any:
+    def _solve(self, step: _Step, opts: OptionBounds, state: EgoState, s: int, opt: Option,
+               feasibility: bool, slack_max: float = np.inf, bare: bool = False) -> Any:
         """One solve of option ``opt`` for scenario s (its margin rows, or its ``bare``
         collision rows), warm-started; None if not solved.
 
@@ -702,145 +428,140 @@ class MPC(SafetyModel):
         follow speed of the vehicles the option keeps the ego behind (ACC practice; the
         close-up term uses the current gap, so it still allows a little speed toward a car
         predicted to stop — the hard rows bound the gap there) and reached at
-        ``comfort_decel`` (:meth:`_speed_ref`): against the plan speed alone, the cost of
-        every metre of headway was a speed deficit, and the planner closed up to d_min = 2 m
-        behind a slower car (0.14 s at 55 km/h) and could not stop when it braked hard."""
+        ``comfort_decel`` (:meth:`_speed_ref`): against the plan speed alone, every metre of
+        headway costs a speed deficit, so the optimum closes up to d_min behind a slower car,
+        too close to stop behind it when it brakes hard."""
         tel = self.telemetry
+        memory = step.memory
         lower = (opts.bare if bare else opts.lower)[opt][s]
-        pred = Prediction(speed=state[0], accel=state[1],
+        pred = Prediction(speed=state.speed, accel=state.accel,
                           speed_ref=self._speed_ref(opts, opt, s, state),
                           lower=lower.reshape(-1))
-        kind = "f" if feasibility else "c"
-        warm = ((memory[f"x{kind}{opt}"][s], memory[f"y{kind}{opt}"][s])
-                if memory[f"warm{kind}{opt}"][s] else None)
-        res = qp.solve(pred, warm, slack_max=slack_max, feasibility=feasibility)
+        x_key, y_key, warm_key = _warm_keys("f" if feasibility else "c", opt)
+        warm = (memory[x_key][s], memory[y_key][s]) if memory[warm_key][s] else None
+        res = step.qp.solve(pred, warm, slack_max=slack_max, feasibility=feasibility)
         tel.solves += 1
         tel.iterations.append(int(res.info.iter))
         if res.info.status_val != SOLVED:
             tel.failed_solves += 1
-            memory[f"warm{kind}{opt}"][s] = False
+            memory[warm_key][s] = False
             return None
-        memory[f"x{kind}{opt}"][s] = res.x
-        memory[f"y{kind}{opt}"][s] = res.y
-        memory[f"warm{kind}{opt}"][s] = True
+        memory[x_key][s] = res.x
+        memory[y_key][s] = res.y
+        memory[warm_key][s] = True
         return res
 
-    def _plan_of(self, qp: CachedQP, res: Any, accel_now: float) -> tuple[float, F64, F64]:
+    def _decision(self, qp: CachedQP, opt: Option, res: Any, accel_now: float,
+                  delay: float = 0.0) -> Decision:
+        """The decision to follow the plan ``res`` of option ``opt``."""
         p = self.params
         lay = qp.layout
         jerk = float(res.x[lay.u(0)])
         accel = float(np.clip(accel_now + jerk * self.control_period, -p.max_decel,
                               p.max_accel))
-        return accel, res.x[lay.x(0): lay.x(lay.steps) + 1], res.x[lay.v(0): lay.v(lay.steps) + 1]
+        return Decision(opt, accel, res.x[lay.x(0): lay.x(lay.steps) + 1],
+                        res.x[lay.v(0): lay.v(lay.steps) + 1], slack=float(res.x[lay.s]),
+                        delay=delay)
 
-    def _feasible(self, qp: CachedQP, opts: _Options, slack: Slacks,
-                  available: list[int], state: tuple[float, float, float],
-                  memory: dict[str, Any], s: int, previous: int,
-                  held_pass: Callable[[], _Options] | None = None
-                  ) -> tuple[tuple[int, float, F64, F64] | None, bool]:
+    def _feasible(self, step: _Step, options: AssessedOptions, available: list[Option],
+                  state: EgoState, s: int, previous: int,
+                  held_pass: Callable[[], OptionBounds] | None = None, delay: float = 0.0
+                  ) -> tuple[Decision | None, bool]:
         """Step 2: the cheapest plan among the options with zero least slack (None if none),
         and whether a solve failed on the way; a failure with no plan left is a fallback, not
-        a reason to treat the margins as violated.
+        a reason to treat the margins as violated.  ``delay``: option LATER's (s).
 
         ``held_pass``: the options with PASS's rows held at the neighbouring samples too
         (``pass_between_samples``).  Where passing the cut-in is the cheapest plan and a
         lane change keeps its margins as well, PASS must keep them under those rows, as the
         lane change does under its own, or yield to it: the sampled rows alone let a pass
-        through whose overlap began between two 0.25 s samples (the avoidable cut_in_traffic
-        counterexample: a 12 km/h cut-in 2.3 m ahead of an ego at 129 km/h, passed rather
-        than escaped by a lane change; a graze at 1.5 s, where a controller one step late
-        keeps 8 m)."""
+        through whose overlap begins between two 0.25 s samples, a graze where the lane
+        change would have kept its margins."""
         p = self.params
-        plans: dict[int, tuple[float, Any]] = {}
+        qp = step.qp
+        opts = options.bounds
+        plans: dict[Option, tuple[float, Any]] = {}
         failed = False
         for opt in available:
-            least, exact, _ = (a[s] for a in slack[opt])
+            slack = options.slack[opt]
+            least, exact = slack.value[s], slack.exact[s]
             if least > p.slack_tolerance:
                 if exact:
                     continue
-                res = self._solve(qp, opts, state, memory, s, opt,
-                                  feasibility=True)
+                res = self._solve(step, opts, state, s, opt, feasibility=True)
                 # The feasibility QP's faint comfort terms bias its slack upward (a few per
                 # cent of it): near 0 the comfort QP with hard rows decides.
                 failed |= res is None
                 if res is None or float(res.x[qp.layout.s]) > p.feasibility_bias_band:
                     continue
-            res = self._solve(qp, opts, state, memory, s, opt,
-                              feasibility=False, slack_max=p.slack_tolerance)
+            res = self._solve(step, opts, state, s, opt, feasibility=False,
+                              slack_max=p.slack_tolerance)
             if res is None:
                 # Hard rows after a feasibility QP's bias band may be infeasible: a failure
                 # only counts where the margins were known to be satisfiable.
                 failed |= least <= p.slack_tolerance
                 continue
             plans[opt] = (self._plan_cost(qp, opts, opt, res, state, s, previous), res)
-        if (held_pass is not None and CHANGE in plans and PASS in plans
-                and min(plans, key=lambda o: plans[o][0]) == PASS):
+        if (held_pass is not None and Option.CHANGE in plans and Option.PASS in plans
+                and min(plans, key=lambda o: plans[o][0]) == Option.PASS):
             held = held_pass()
-            res = self._solve(qp, held, state, memory, s, PASS, feasibility=False,
+            res = self._solve(step, held, state, s, Option.PASS, feasibility=False,
                               slack_max=p.slack_tolerance)
             if res is None:  # (infeasible there, or not solved: another plan keeps the margins)
-                del plans[PASS]
+                del plans[Option.PASS]
             else:
-                plans[PASS] = (self._plan_cost(qp, held, PASS, res, state, s, previous), res)
+                plans[Option.PASS] = (self._plan_cost(qp, held, Option.PASS, res, state, s,
+                                                      previous), res)
         if not plans:
             return None, failed
         best = min(plans, key=lambda o: plans[o][0])
-        return (best, *self._plan_of(qp, plans[best][1], state[1])), failed
+        return self._decision(qp, best, plans[best][1], state.accel, delay), failed
 
-    def _plan_cost(self, qp: CachedQP, opts: _Options, opt: int, res: Any,
-                   state: tuple[float, float, float], s: int, previous: int) -> float:
+    def _plan_cost(self, qp: CachedQP, opts: OptionBounds, opt: Option, res: Any,
+                   state: EgoState, s: int, previous: int) -> float:
         """The cost step 2 compares options on (comfort QP optimum ``res`` of ``opt``)."""
         p = self.params
         # Options are compared on their speed against the plan speed, not against their
-        # own capped reference: a lane change is worth what it saves in progress (with
-        # the cap, keeping the lane behind a slower car looked costly wherever the ego
-        # was faster, and the ego changed lane to pass it on the right).
+        # own capped reference: a lane change is worth what it saves in progress (against
+        # the cap, keeping the lane behind a slower car would look costly wherever the ego
+        # is faster, and the ego would change lane to pass it on the right).
         speeds = res.x[qp.layout.v(1): qp.layout.v(qp.layout.steps) + 1]
         cost = (float(res.info.obj_val) - 2 * p.w_speed * float(
-                    speeds @ (state[2] - self._speed_ref(opts, opt, s, state)))
-                + (p.lane_change_cost if opt == CHANGE else 0.0))
+                    speeds @ (state.plan - self._speed_ref(opts, opt, s, state)))
+                + (p.lane_change_cost if opt == Option.CHANGE else 0.0))
         if opt != previous and previous >= 0:
             cost += p.switch_cost  # commit: no dithering between behind and ahead
         return cost
 
-    @staticmethod
-    def _sides(lower: F64) -> tuple[bool, bool]:
-        """Whether an option's rows (one scenario) bound the ego from above / from below."""
-        return (bool(np.isfinite(lower[..., list(BEHIND_ROWS)]).any()),
-                bool(np.isfinite(lower[..., list(AHEAD_ROWS)]).any()))
-
-    def _least_slack_plan(self, qp: CachedQP, opts: _Options,
-                          bare_slack: Slacks, available: list[int],
-                          state: tuple[float, float, float], memory: dict[str, Any], s: int,
-                          previous: int, brake: Extremal, accel_ext: Extremal,
-                          slack: Slacks) -> tuple[int, float, F64, F64] | None:
-        """Step 3: the option with the least collision slack, and its least-slack plan."""
+    def _least_slack_plan(self, step: _Step, options: AssessedOptions,
+                          available: list[Option], state: EgoState, s: int, previous: int,
+                          delay: float = 0.0) -> Decision | None:
+        """Step 3: the option with the least collision slack, and its least-slack plan
+        (``delay``: option LATER's, s)."""
         p = self.params
-        scored: list[tuple[float, int]] = []
+        opts = options.bounds
+        scored: list[tuple[float, Option]] = []
         for opt in available:
-            least = float(bare_slack[opt][0][s])
-            behind, ahead = self._sides(opts.bare[opt][s])
+            least = float(options.bare_slack[opt].value[s])
+            behind, ahead = sides(opts.bare[opt][s])
             if behind and ahead:  # bounded from both sides: the feasibility QP's margin
-                res = self._solve(qp, opts, state, memory, s, opt, feasibility=True,
-                                  bare=True)
-                least = np.inf if res is None else float(res.x[qp.layout.s])
-            if opt in (CHANGE, LATER) and least > p.slack_tolerance:
+                res = self._solve(step, opts, state, s, opt, feasibility=True, bare=True)
+                least = np.inf if res is None else float(res.x[step.qp.layout.s])
+            if opt in (Option.CHANGE, Option.LATER) and least > p.slack_tolerance:
                 continue  # never change lane into a predicted collision (the ego's fault)
             scored.append((least, opt))
-        if not scored or np.isnan(min(scored)[0]) or min(scored)[0] == np.inf:
+        choice = least_slack_choice(scored, previous, p.switch_margin)
+        if choice is None:
             return None
-        best_least, opt = min(scored)
-        # Keep the last option unless another keeps a clearly larger margin (no dithering).
-        for least, o in scored:
-            if o == previous and least <= best_least + p.switch_margin:
-                opt = o
-        use_brake = bool(slack[opt][2][s])
-        behind, ahead = self._sides(opts.lower[opt][s])
+        delay = delay if choice == Option.LATER else 0.0
+        slack = options.slack[choice]
+        behind, ahead = sides(opts.lower[choice][s])
         if not (behind and ahead):
             self.telemetry.closed_form += 1
-            ext = brake if use_brake else accel_ext
-            return opt, float(ext.first_accel[s]), ext.x[s], ext.v[s]
-        res = self._solve(qp, opts, state, memory, s, opt, feasibility=True)
+            ext = step.brake if bool(slack.brake[s]) else step.accel
+            return Decision(choice, float(ext.first_accel[s]), ext.x[s], ext.v[s],
+                            slack=float(slack.value[s]), delay=delay)
+        res = self._solve(step, opts, state, s, choice, feasibility=True)
         if res is None:
             return None
-        return (opt, *self._plan_of(qp, res, state[1]))
+        return self._decision(step.qp, choice, res, state.accel, delay)

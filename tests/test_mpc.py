@@ -15,9 +15,11 @@ from models import MODELS, kinematics
 from models.base import GRAVITY, LANE_WIDTH, EgoObs, TargetObs, VehicleShape
 from models.ops import NUMPY
 from models.profile import DEFAULT
+from mpc.options import Option, later_rungs, least_slack
 from mpc.oracle import OracleParams, lp_margin, oracle
 from mpc.params import MPCParams
-from mpc.planner import LATER, MPC
+from mpc.planner import MPC
+from mpc.prediction import predict
 from mpc.qp import (
     FEASIBILITY_WEIGHT,
     ROWS,
@@ -150,7 +152,6 @@ def test_closed_form_least_slack_equals_the_feasibility_qp() -> None:
     rng = np.random.default_rng(6)
     qp = CachedQP(P, 1)
     hessian, gap_matrix = matrices(P, qp.layout)[:2]
-    model = MPC()
     compared = solved = 0
     for _trial in range(400):
         # Neither a stop nor v_max inside the 5 s horizon (where the closed form ends the
@@ -166,7 +167,7 @@ def test_closed_form_least_slack_equals_the_feasibility_qp() -> None:
             lower[0, 0, on, 4] = (P.d_min - 10 + 30 * t)[on]
         brake = row_values(P, extremal(P, np.array([speed]), np.array([accel]), -1, 0.1))
         fast = row_values(P, extremal(P, np.array([speed]), np.array([accel]), +1, 0.1))
-        least, exact, brake_side = model.least_slack(lower, brake, fast, P.slack_tolerance)
+        least, exact, brake_side = least_slack(lower, brake, fast, P.slack_tolerance)
         assert exact[0]
         pred = Prediction(speed=speed, accel=accel, speed_ref=speed, lower=lower.reshape(-1))
         res = qp.solve(pred, None, feasibility=True)
@@ -362,9 +363,10 @@ def test_a_lane_change_ahead_of_a_slow_car_is_not_blocked_by_a_car_ahead_in_the_
     slow = car(20.0, 12.0, -LANE_WIDTH)
     for targets in ([slow], [car(70.0, 22.0, 0.0), slow]):
         rates = np.zeros((1, len(targets)))
-        later = mpc._later(ego, targets, -1, rates, rates, brake, accel,
-                           mpc.predict(ego, targets, 1, rates, rates))
-        least = {passing: min(float(later(k)[1][LATER][0][0])
+        times = np.asarray(p.times())
+        later = later_rungs(p, times, ego, targets, -1, rates, rates, brake, accel,
+                            predict(p, times, ego, targets, 1, rates, rates))
+        least = {passing: min(float(later(k).slack[Option.LATER].value[0])
                               for k, (_, ps) in enumerate(p.later_lane_changes)
                               if ps == passing) for passing in (False, True)}
         assert least[False] > p.slack_tolerance  # behind the slow car: no
