@@ -42,12 +42,13 @@ class MPCParams:
     """1/s, behind a slower vehicle the speed reference is its speed plus this times the gap
     beyond d_min + T_h v (ACC's constant-time-gap law; ours: a gap settles with a 4 s time
     constant, and 40 m too many are closed at 10 m/s above the leader's speed).  Without the
-    cap the headway's only price was a speed deficit against the plan speed, and the planner
-    closed up to d_min behind a slower car."""
+    cap the headway's only price is a speed deficit against the plan speed, and the planner
+    closes up to d_min behind a slower car."""
     comfort_decel: float = 2.0
     """m/s², the speed reference comes down to a follow speed below the current speed at
     this deceleration (ours: well inside ISO 15622's 3.5 m/s² ACC limit; a reference that
-    jumps to the follow speed was tracked by braking at 6.5 m/s² for a car 35 m ahead)."""
+    jumps to the follow speed is tracked by braking hard, about 6.5 m/s² for a car 35 m
+    ahead)."""
     other_max_decel: float = 12.0
     """m/s², bound on the other vehicles' deceleration estimated from two samples (ours:
     above any car's braking, 1.2 g; filters measurement jumps)."""
@@ -81,8 +82,9 @@ class MPCParams:
     switch_margin: float = 0.3
     """m, when every option violates its margins, the last option is kept unless another
     keeps a collision margin larger by this much (ours: no dithering between braking and
-    passing; at 0.1 m a planner that had begun braking for a cut-in 1 m ahead switched to
-    passing it on a 0.1 m difference in the cautious prediction, and lost both)."""
+    passing; with a margin as small as 0.1 m, a planner that has begun braking for a cut-in
+    close ahead switches to passing it on a difference of that size in the cautious
+    prediction, and then neither option is left)."""
     lane_change_cost: float = 200.0
     """cost units of choosing a lane change (ours: worth about 14 m/s of speed error over 1 s,
     so a free lane is not taken to keep a comfortable speed, only to avoid slack)."""
@@ -98,33 +100,34 @@ class MPCParams:
     speed held) are tried in turn and the first under which an option avoids the collision
     is acted on (ours: while a lateral manoeuvre builds up its final speed is unknown;
     planning for a future in which the collision is certain gives away the futures in which
-    it can be avoided.  The 0.5 rung: with 1.0 next to 0, a cut-in settling at 0.8 m/s was
-    braked for on the 1.0 future, where passing looked 7 m short, and passing came too late;
-    at 0.5 passing is seen to save it)."""
+    it can be avoided.  The 0.5 rung: with 1.0 next to 0, a cut-in settling at 0.8 m/s is
+    braked for on the 1.0 future, where passing looks metres short, and passing comes too
+    late; on the 0.5 future passing is seen to save it)."""
     lane_change_delay_step: float = 0.1
     """s, when no option keeps the margins now, lane changes started later are tried, on
-    this grid (the control step: with a coarser grid the plan "start in 0.3 s" chosen at one
-    step was "start in 0.2 s" at the next, which was not on the grid, and the planner gave
-    up a lane change it had been braking for), each behind the faster vehicles approaching
-    from behind in the other lanes."""
+    this grid (the control step: on a coarser grid the plan "start in 0.3 s" chosen at one
+    step is "start in 0.2 s" at the next, which is not on the grid, and the planner gives up
+    a lane change it has been braking for), each behind the faster vehicles approaching from
+    behind in the other lanes."""
     lane_change_latest_delay: float = 2.0
-    """s, the latest of them (ours: the oracle lets such a vehicle pass and starts its lane
-    change 1.1-1.5 s later in 13 of cut_in_traffic's 14 grid crashes of the planner without
-    it; beyond 2 s, with the 2.76 s lane change, the 5 s horizon no longer sees it end)."""
+    """s, the latest of them (ours: letting a vehicle from behind pass and changing lane
+    behind it takes the oracle 1.1 to 1.5 s on cut_in_traffic's rear-approach grid; beyond
+    2 s, with the 2.76 s lane change, the 5 s horizon no longer sees it end)."""
     lane_change_ahead: bool = True
     """Whether a later lane change may also pass the slower vehicles ahead that are not in
     the ego's lane first and go in ahead of them (a slow car in the target lane), where no
-    lane change behind them keeps the margins (ours: both cut_in_traffic counterexamples of
-    the planner without it were a 10 km/h cut-in with a 43-44 km/h car 24-34 m ahead in the
-    escape lane, where the oracle passes both and moves over in front of the slow car, 21-30 m
-    to spare)."""
+    lane change behind them keeps the margins (ours: with a slow cut-in ahead and a slow car
+    a few tens of metres ahead in the escape lane, neither braking nor a lane change behind
+    the slow car may avoid the cut-in, where passing both and moving over in front of the
+    slow car keeps tens of metres)."""
     pass_held_between_samples: bool = True
     """Whether passing a cut-in, where a lane change keeps its margins too and passing is
     the cheaper plan, must keep its margins at the samples on either side of every overlap,
     as the lane change always does, or yield to the lane change (ours: the sampled rows let a
-    pass through whose overlap began between two 0.25 s samples; the avoidable cut_in_traffic
-    counterexample was such a pass, a graze where a controller one step late keeps 8 m; held for
-    every option and case, these rows cost one crash on jrc-high, which has no lane change)."""
+    pass through whose overlap begins between two 0.25 s samples, a graze where the lane
+    change keeps metres.  They are held only where a lane change competes: without one,
+    passing may be the only way out, and the held rows, stricter than the sampled ones, give
+    some of those passes up)."""
     eps: float = 1.0e-4
     """OSQP absolute and relative tolerances."""
     max_iter: int = 2000

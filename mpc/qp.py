@@ -15,7 +15,7 @@ and one headway slack h (m) shared by the headway rows:
               for each vehicle i predicted to overlap the ego's lane at step k, the rows
               (gap_ik = g_i + s_ik − x_k to a vehicle the ego stays behind, rear gap_ik =
               r_i + x_k − s_ik to one it stays ahead of; s_ik and v_i = v_ik are its
-              predicted travel and speed at t_k, see mpc.planner):
+              predicted travel and speed at t_k, see mpc.prediction):
                 behind it:  gap_ik >= d_min + T_ttc (v_k − v_i) − s             (row 0, TTC)
                             gap_ik >= d_min + T_ttc (v_k − v_i) + T_h v_k − h   (row 1, headway)
                             gap_ik >= d_min − s                                 (row 2)
