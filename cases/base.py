@@ -7,6 +7,7 @@ reference's arithmetic (``km/h / 3.6``, ``9.81 * g``) so the ``jrc`` profile sta
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -14,9 +15,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from models.base import GRAVITY, SafetyModel
+from models.base import GRAVITY, FollowingDistance, SafetyModel
 from models.ops import Ops
 from models.profile import Profile
+from models.reference_world import ReferenceState, ReferenceWorld
+from models.world import ExactState, ExactWorld
+from models.world_interface import World
 
 F64 = NDArray[np.float64]
 
@@ -176,33 +180,53 @@ class Case:
     """The initial scene depends on the model (the leader at its own following distance)."""
 
     def build_default(self, ops: Ops, model: SafetyModel, theta: dict[str, Any],
-                      freq: float, n_steps: int) -> Any:
+                      freq: float, n_steps: int, rebuild: Rebuild | None) -> ExactWorld:
+        """The default-profile world; ``rebuild`` goes to :attr:`ExactWorld.rebuild`."""
         raise NotImplementedError
 
     def build_reference(self, model: SafetyModel, theta: dict[str, F64],
-                        display: dict[str, F64], freq: float) -> Any:
+                        display: dict[str, F64], freq: float) -> ReferenceWorld:
         raise InputError(f"case {self.name} has no jrc profile (the reference has no such "
                          "case)")
 
     def build(self, ops: Ops, profile: Profile, model: SafetyModel, theta: dict[str, Any],
-              display: dict[str, F64] | None, freq: float, n_steps: int) -> Any:
+              display: dict[str, F64] | None, freq: float, n_steps: int) -> World[Any]:
         """The world of ``profile`` for the scenarios ``theta`` (SI) / ``display``."""
         if profile.world == "reference":
             if display is None:
                 raise InputError("the jrc profile needs display-unit parameters")
             if freq != REFERENCE_FREQ:
                 raise InputError("the jrc profile runs at the reference's 10 Hz (dt = 0.1 s)")
-            world = self.build_reference(model, theta, display, freq)
-            world.has_fuzzy = bool(model.diagnostics)
-            world.stops_runs = model.stops_runs(profile)
-            return world
-        world = self.build_default(ops, model, theta, freq, n_steps)
+            reference: World[ReferenceState] = self.build_reference(model, theta, display, freq)
+            return reference
+        exact: World[ExactState] = self._default_world(ops, model, theta, freq, n_steps)
+        return exact
+
+    def _default_world(self, ops: Ops, model: SafetyModel, theta: dict[str, Any], freq: float,
+                       n_steps: int) -> ExactWorld:
+        rebuild = None
         if ops.name in ("numpy", "interval"):
-            # Batch compaction rebuilds the same world for the scenarios (boxes) still running.
-            world.rebuild = lambda keep: self.build(
-                ops, profile, model, {k: v[keep] for k, v in theta.items()}, None, freq, n_steps
-            )
-        return world
+            # Batch compaction builds the same world for the scenarios (boxes) still running.
+            rebuild = functools.partial(self._subset_world, ops, model, theta, freq, n_steps)
+        return self.build_default(ops, model, theta, freq, n_steps, rebuild)
+
+    def _subset_world(self, ops: Ops, model: SafetyModel, theta: dict[str, Any], freq: float,
+                      n_steps: int, keep: Any) -> ExactWorld:
+        subset = {k: v[keep] for k, v in theta.items()}
+        return self._default_world(ops, model, subset, freq, n_steps)
+
+
+Rebuild = Callable[[Any], ExactWorld]
+"""The world of a case for a subset (a mask or indices) of its batch's scenarios."""
+
+
+def following_distance(model: SafetyModel, case: str) -> FollowingDistance:
+    """``model`` as a model with a following distance (the cases that start the leader at
+    it), or InputError."""
+    if not isinstance(model, FollowingDistance):
+        raise InputError(f"case {case} starts at the model's own following distance, which "
+                         f"{model.name} does not define")
+    return model
 
 
 def parse_box(text: str, space: ParameterSpace) -> dict[str, tuple[float, float]]:

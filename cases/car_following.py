@@ -1,8 +1,8 @@
-"""car_following: the leader, at the model's own safe distance, brakes hard (spec/models.md).
+"""car_following: the leader, at the model's own safe distance, brakes hard.
 
 Parameters: ``v_ego`` (km/h, the common initial speed of ego and leader) and ``decel`` (g, the
 leader's constant deceleration until it stops).  The leader starts at the model's own
-following distance (:meth:`~models.base.SafetyModel.following_distance`).  The leader's braking
+following distance (:class:`~models.base.FollowingDistance`).  The leader's braking
 is a hazard the ego perceives at once (its brake lights): the reference's CC reacts from the
 first step.  Reg157 defines no following distance and is not run here (as in the reference).
 
@@ -17,7 +17,15 @@ from typing import Any
 
 import numpy as np
 
-from cases.base import Case, Grid, Parameter, ParameterSpace, float_range
+from cases.base import (
+    Case,
+    Grid,
+    Parameter,
+    ParameterSpace,
+    Rebuild,
+    float_range,
+    following_distance,
+)
 from cases.reference_profiles import constant_plan, reference_track
 from models.base import SafetyModel, VehicleShape
 from models.ops import Ops, Value
@@ -45,13 +53,13 @@ GRIDS = {
 
 class CarFollowing(Case):
     def build_default(self, ops: Ops, model: SafetyModel, theta: dict[str, Any],
-                      freq: float, n_steps: int) -> ExactWorld:
+                      freq: float, n_steps: int, rebuild: Rebuild | None) -> ExactWorld:
         v0, decel = theta["v_ego"], theta["decel"]
 
         def speed(ops_: Ops, t: float) -> Value:
             return ops_.maximum(v0 - decel * t, 0.0)
 
-        gap0 = model.following_distance(v0, DEFAULT, ops)
+        gap0 = following_distance(model, self.name).following_distance(v0, DEFAULT, ops)
 
         def lost(ops_: Ops, t: float) -> Value:
             """m the leader lags behind constant speed v0 at t: b t²/2 while it moves, then
@@ -76,6 +84,7 @@ class CarFollowing(Case):
         )
         return ExactWorld(
             ego_speed0=v0, plan_speed=v0, others=[leader], n_steps=n_steps, freq=freq,
+            rebuild=rebuild,
         )
 
     def build_reference(self, model: SafetyModel, theta: dict[str, Any],
@@ -84,7 +93,7 @@ class CarFollowing(Case):
         shape = VehicleShape()
         v = np.asarray(display["v_ego"], dtype=np.float64) / 3.6
         decel = np.asarray(theta["decel"], dtype=np.float64)  # 9.81 * g, as gp.g * max_dec
-        x0 = model.following_distance(v, JRC) + shape.length
+        x0 = following_distance(model, self.name).following_distance(v, JRC) + shape.length
         steps = np.arange(0, REFERENCE_ITERATIONS, 1)[:, None]
         leader_speed = np.array(v[None, :] - steps * decel[None, :] / f)
         leader_speed[leader_speed < 0] = 0

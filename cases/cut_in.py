@@ -1,4 +1,4 @@
-"""cut_in: a vehicle from the left lane cuts in ahead of the ego (spec/models.md, "cut_in").
+"""cut_in: a vehicle from the left lane cuts in ahead of the ego.
 
 Parameters: ``v_ego`` and ``v_cut`` (km/h at the edges), ``dx0`` (m, bumper gap at the
 reference instant, when the lateral motion reaches full lateral speed), ``v_lat`` (m/s, lateral
@@ -8,7 +8,8 @@ model intervenes.
 ``default``: the cut-in vehicle starts 3.5 m to the side, accelerates laterally at
 a_lat = 1.5 m/s² up to v_lat (the run starts v_lat/a_lat before the reference instant), moves at
 v_lat until its centre reaches the ego lane centre, then keeps the lane; closed forms in time.
-``jrc``: the reference's discrete profiles (spec/jrc-profile.md items 2–5).
+``jrc``: the reference's discrete profiles (a ramp to v_lat, then constant lateral speed until
+the lane centre, in steps of 1/freq; see :func:`reference_cut_in_world`).
 """
 
 from __future__ import annotations
@@ -17,15 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from cases.base import Case, Grid, Parameter, ParameterSpace, float_range
+from cases.base import Case, Grid, Parameter, ParameterSpace, Rebuild, float_range
 from models.base import LANE_WIDTH, SafetyModel, VehicleShape
+from models.measures.ttc_2d import reference_lateral_ttc
 from models.ops import Ops, Value
-from models.reference_world import (
-    ReferenceTrack,
-    ReferenceWorld,
-    reference_lateral_ttc,
-    settled_from,
-)
+from models.reference_world import ReferenceTrack, ReferenceWorld, settled_from
 from models.world import ExactWorld, ScriptedVehicle
 
 LATERAL_ACCEL = 1.5
@@ -100,7 +97,7 @@ def arrival_time(ops: Ops, v_lat: Value) -> Value:
 
 def cut_in_vehicle(ops: Ops, theta: dict[str, Any], braking: tuple[Value, Value] | None = None
                    ) -> ScriptedVehicle:
-    """The cut-in vehicle of spec/models.md in closed form; ``braking`` = (a_brake m/s²,
+    """The cut-in vehicle of the module docstring in closed form; ``braking`` = (a_brake m/s²,
     t_brake s): once its centre is in the ego lane it brakes at a_brake for t_brake
     (cut_in_brake)."""
     v_ego, v_cut, dx0, v_lat = theta["v_ego"], theta["v_cut"], theta["dx0"], theta["v_lat"]
@@ -164,10 +161,10 @@ def cut_in_vehicle(ops: Ops, theta: dict[str, Any], braking: tuple[Value, Value]
 
 class CutIn(Case):
     def build_default(self, ops: Ops, model: SafetyModel, theta: dict[str, Any],
-                      freq: float, n_steps: int) -> ExactWorld:
+                      freq: float, n_steps: int, rebuild: Rebuild | None) -> ExactWorld:
         v_ego = theta["v_ego"]
         return ExactWorld(ego_speed0=v_ego, plan_speed=v_ego, others=[cut_in_vehicle(ops, theta)],
-                          n_steps=n_steps, freq=freq)
+                          n_steps=n_steps, freq=freq, rebuild=rebuild)
 
     def build_reference(self, model: SafetyModel, theta: dict[str, Any],
                         display: dict[str, Any], freq: float) -> ReferenceWorld:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from cases.base import Case, Grid, Parameter, ParameterSpace, float_range
+from cases.base import Case, Grid, Parameter, ParameterSpace, Rebuild, float_range
 from cases.cut_in import SPACE as CUT_IN_SPACE
 from cases.cut_in import cut_in_vehicle, slower_cut_in
 from models.base import SafetyModel
@@ -45,10 +45,10 @@ GRIDS = {
 
 class CutInBrake(Case):
     def build_default(self, ops: Ops, model: SafetyModel, theta: dict[str, Any],
-                      freq: float, n_steps: int) -> ExactWorld:
+                      freq: float, n_steps: int, rebuild: Rebuild | None) -> ExactWorld:
         vehicle = cut_in_vehicle(ops, theta, braking=(theta["a_brake"], theta["t_brake"]))
         return ExactWorld(ego_speed0=theta["v_ego"], plan_speed=theta["v_ego"],
-                          others=[vehicle], n_steps=n_steps, freq=freq)
+                          others=[vehicle], n_steps=n_steps, freq=freq, rebuild=rebuild)
 
 
 CASE = CutInBrake(

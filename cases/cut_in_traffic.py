@@ -1,5 +1,4 @@
-"""cut_in_traffic: the cut-in, plus a vehicle in the escape lane (spec/models.md, "Adjacent
-traffic").
+"""cut_in_traffic: the cut-in, plus a vehicle in the escape lane (adjacent traffic).
 
 cut_in's parameters (the cut-in comes from the left lane) plus ``dx_adj`` (m) and ``v_adj``
 (km/h): a vehicle at constant speed in the right lane, the lane the ego may escape to; and
@@ -15,7 +14,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from cases.base import Case, Grid, Parameter, ParameterSpace, float_range
+from cases.base import Case, Grid, Parameter, ParameterSpace, Rebuild, float_range
 from cases.cut_in import SPACE as CUT_IN_SPACE
 from cases.cut_in import cut_in_vehicle, slower_cut_in
 from models.base import LANE_WIDTH, SafetyModel, VehicleShape
@@ -71,7 +70,7 @@ GRIDS = {
 
 class CutInTraffic(Case):
     def build_default(self, ops: Ops, model: SafetyModel, theta: dict[str, Any],
-                      freq: float, n_steps: int) -> ExactWorld:
+                      freq: float, n_steps: int, rebuild: Rebuild | None) -> ExactWorld:
         shape = VehicleShape()
         dx, v_adj = theta["dx_adj"], theta["v_adj"]
         # Signed bumper gap convention of the simulator (x_other − x_ego − L): behind means
@@ -88,7 +87,7 @@ class CutInTraffic(Case):
         cut_in = cut_in_vehicle(ops, theta, braking=(theta["a_brake"], theta["t_brake"]))
         return ExactWorld(ego_speed0=theta["v_ego"], plan_speed=theta["v_ego"],
                           others=[cut_in, adjacent], n_steps=n_steps,
-                          freq=freq, escape_lanes=(ESCAPE_LANE,))
+                          freq=freq, escape_lanes=(ESCAPE_LANE,), rebuild=rebuild)
 
 
 CASE = CutInTraffic(

@@ -1,4 +1,4 @@
-"""cut_out: the leader changes lane and reveals a stopped car (spec/models.md, "cut_out").
+"""cut_out: the leader changes lane and reveals a stopped car.
 
 Parameters: ``v_ego`` (km/h, common initial speed of ego and leader), ``dx_front`` (m, bumper
 gap between the leader and the stopped car at the start), ``v_lat`` (m/s, the leader's lateral
@@ -22,7 +22,15 @@ from typing import Any
 
 import numpy as np
 
-from cases.base import Case, Grid, Parameter, ParameterSpace, float_range
+from cases.base import (
+    Case,
+    Grid,
+    Parameter,
+    ParameterSpace,
+    Rebuild,
+    float_range,
+    following_distance,
+)
 from cases.cut_in import LATERAL_ACCEL, lateral_displacement
 from cases.reference_profiles import constant_plan, reference_track
 from models.base import LANE_WIDTH, SafetyModel, VehicleShape
@@ -59,11 +67,11 @@ GRIDS = {
 
 class CutOut(Case):
     def build_default(self, ops: Ops, model: SafetyModel, theta: dict[str, Any],
-                      freq: float, n_steps: int) -> ExactWorld:
+                      freq: float, n_steps: int, rebuild: Rebuild | None) -> ExactWorld:
         v0, dx_front, v_lat = theta["v_ego"], theta["dx_front"], theta["v_lat"]
         half = VehicleShape().length  # (L_leader + L_stopped) / 2 with equal shapes
         side = VehicleShape().width  # (W + W) / 2
-        gap_leader = model.following_distance(v0, DEFAULT, ops)
+        gap_leader = following_distance(model, self.name).following_distance(v0, DEFAULT, ops)
         # The leader reaches the stopped car's rear at t_hit (first sample with overlap); it
         # crashes iff it still overlaps laterally then.
         dt = 1.0 / freq
@@ -107,11 +115,11 @@ class CutOut(Case):
             lateral_settled=lambda ops_, t: True,
             name="stopped",
         )
-        world = ExactWorld(
+        return ExactWorld(
             ego_speed0=v0, plan_speed=v0, others=[leader, stopped], n_steps=n_steps, freq=freq,
+            rebuild=rebuild,
+            extra={"leader_crash": np.asarray(crashes)} if ops.exact else {},
         )
-        world.extra = {"leader_crash": np.asarray(crashes)} if ops.exact else {}
-        return world
 
     def build_reference(self, model: SafetyModel, theta: dict[str, Any],
                         display: dict[str, Any], freq: float) -> ReferenceWorld:
@@ -121,7 +129,7 @@ class CutOut(Case):
         dx_front = np.asarray(display["dx_front"], dtype=np.float64)
         lateral_speed = -np.asarray(display["v_lat"], dtype=np.float64)
         n = v.shape[0]
-        x0 = model.following_distance(v, JRC) + shape.length
+        x0 = following_distance(model, self.name).following_distance(v, JRC) + shape.length
         y0 = np.float64(4.0)
         # Lateral profile (create_profile_cutting_in), then shifted by -4 as the reference.
         duration = (np.abs(f * y0) // np.abs(lateral_speed) + 1).astype(np.int64)

@@ -5,13 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from models.base import VehicleShape
-from models.reference_world import (
-    F64,
-    I64,
-    ReferenceTrack,
-    reference_lateral_ttc,
-    settled_from,
-)
+from models.measures.ttc_2d import reference_lateral_ttc
+from models.reference_world import F64, I64, ReferenceTrack, settled_from
 
 
 def pad_rows(table: F64, spare: int = 1) -> F64:

@@ -1,6 +1,7 @@
-"""What a safety model sees and says, and the shape every model module fills in.
+"""What a safety model sees and says, and the protocols every model and controller fills in.
 
-Geometry (DESIGN.md §4): straight road, lanes 3.5 m wide, vehicles axis-aligned rectangles.
+Geometry: a straight road, lanes 3.5 m wide, vehicles axis-aligned rectangles (no heading:
+every manoeuvre of the cases is a lateral translation, and the gaps stay closed forms).
 ``gap`` is the signed bumper-to-bumper longitudinal gap to a vehicle ahead
 (``x_other - x_ego - (L_ego + L_other)/2``, negative = longitudinal overlap); ``lat_gap`` is the
 signed side-to-side gap.  SI units inside: m, s, m/s, m/s².
@@ -9,13 +10,14 @@ signed side-to-side gap.  SI units inside: m, s, m/s, m/s².
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, Protocol, runtime_checkable
 
+from models.interval import BoolArray
 from models.ops import Bool, Ops, Value
 from models.profile import Profile
 
 LANE_WIDTH = 3.5
-"""m, lane width (spec/models.md, Notation)."""
+"""m, lane width (the reference's, and a common motorway lane)."""
 
 GRAVITY = 9.81
 """m/s², the reference's value of g (JRC-FSM global_parameters)."""
@@ -24,7 +26,7 @@ GRAVITY = 9.81
 @dataclass(frozen=True)
 class VehicleShape:
     length: float = 4.3
-    """m, bumper to bumper (spec/models.md: both default vehicles 4.3 m x 1.9 m)."""
+    """m, bumper to bumper (the reference's passenger car, 4.3 m x 1.9 m)."""
     width: float = 1.9
     """m, side to side."""
 
@@ -110,7 +112,7 @@ class Assessment:
 
 @dataclass(frozen=True)
 class ReactionParams:
-    """How the common controller executes a model's reaction (spec/models.md, Safety models)."""
+    """How the common controller (:mod:`models.controller`) executes a rule's reaction."""
 
     reaction_time: float
     """s, delay between the first unsafe verdict and braking."""
@@ -122,99 +124,172 @@ class ReactionParams:
     """m/s², cap of the deceleration."""
 
 
-class SafetyModel:
-    """A check (is the situation safe?) plus a reaction (how hard to brake).
+# --- the protocols ------------------------------------------------------------------------------
+#
+# A model is a SafetyRule (a check plus a reaction the common controller executes) or a
+# DirectController (it sets the acceleration itself); either may add CertificationLemmas and a
+# FollowingDistance.  They are the public interface for plug-in models and controllers, so they
+# are kept small on purpose: each asks only for what the simulator, the falsifier or the prover
+# reads, and every member that a model may leave out has a default, which a class inherits by
+# subclassing the protocol (recommended; a class that does not subclass must define every
+# member itself).  A new capability gets a new small protocol rather than a wider one.
+#
+# Conventions of every member: SI units (m, s, m/s, m/s²); values are batches, batch axis first
+# (one scenario, or one parameter box, per row), of whichever backend ``ops`` is (numpy
+# arrays, CasADi expressions or intervals, see models/ops.py); a model branches on a value
+# with ``ops.where``, never with a Python ``if``, so one definition runs under every backend.
 
-    Subclasses implement :meth:`assess` with ops-generic code only (no Python ``if`` on
-    scenario values) and give their :class:`ReactionParams`.
-    """
 
-    name: ClassVar[str]
-    diagnostics: ClassVar[tuple[str, ...]] = ()
-    """Extra per-step outputs of the check (FSM: "pfs", "cfs")."""
-    stays_safe_receding: ClassVar[bool] = False
-    """Claim used to retire finished scenarios: if the ego is behind every vehicle, strictly
-    slower, all speeds constant and lateral positions fixed, a "safe" verdict stays "safe" as
-    the gaps grow.  True for RSS (d_lon fixed), FSM (PFS falls with the gap, CFS is 0 when not
-    closing), CC (no closing, no overlap) and Reg157 (TTC infinite or growing)."""
-
-    safe_when_ahead: ClassVar[bool] = False
-    """Claim used by certification's ``passed`` exit: a target certainly behind the ego
-    (``ego_ahead``, its centre behind the ego's) is judged safe, whatever else is observed of
-    it.  True for every rule-based model: each masks its verdict with "not ego_ahead" (its
-    ``assess`` is tested under intervals on a wide observation box)."""
+class ModelInfo(Protocol):
+    """What the tool reads of every model and controller before it runs one."""
 
     @property
-    def reaction(self) -> ReactionParams:
-        raise NotImplementedError
+    def name(self) -> str:
+        """The model's name in commands, outputs and evidence (unique among the models)."""
+        ...
 
-    def assess(self, ops: Ops, profile: Profile, ego: EgoObs, target: TargetObs) -> Assessment:
-        raise NotImplementedError
+    @property
+    def profiles(self) -> tuple[str, ...]:
+        """Profiles the model runs in.  Only the reference's four models add "jrc": that
+        profile reproduces the reference implementation, which knows no other model."""
+        return ("default",)
 
-    direct: ClassVar[bool] = False
-    """The model sets the acceleration itself every step (IDM) instead of check + reaction."""
-    profiles: ClassVar[tuple[str, ...]] = ("default",)
-    """Profiles the model runs in; only the reference's four models add "jrc" (the jrc profile
-    reproduces the reference, which knows no other model)."""
+    @property
+    def direct(self) -> bool:
+        """True for a :class:`DirectController`, False for a :class:`SafetyRule`."""
+        ...
+
+    @property
+    def numeric_only(self) -> bool:
+        """The model cannot be written with ``ops`` (the MPC solves QPs): it runs with the
+        numpy backend only (no symbolic gradients, no certification)."""
+        return False
 
     @property
     def changes_lanes(self) -> bool:
-        """The model may start an evasive lane change (see :meth:`lane_change_request`)."""
+        """The model may start the ego's evasive lane change (in cases with an escape lane)."""
         return False
 
-    numeric_only: ClassVar[bool] = False
-    """The model cannot be written with ops (the MPC solves QPs): numpy backend only."""
 
-    def acceleration(self, ops: Ops, profile: Profile, ego: EgoObs,
-                     targets: list[TargetObs]) -> tuple[Value, Bool]:
-        """Direct models: (acceleration m/s², "interacting" flag) for this sample."""
-        raise NotImplementedError
+@runtime_checkable
+class SafetyRule(ModelInfo, Protocol):
+    """A rule with a reaction: a check of each other vehicle, executed by the common
+    controller (latch at the first unsafe verdict, reaction delay, jerk-limited braking up to
+    the demand; :mod:`models.controller`).  Required: ``name``, ``reaction``, ``assess``."""
 
-    def decide(self, ops: Ops, profile: Profile, ego: EgoObs, targets: list[TargetObs],
-               memory: dict[str, Any] | None) -> tuple[Value, Bool, Bool | None,
-                                                       dict[str, Any] | None]:
-        """Direct models: (acceleration, interacting, lane-change request, memory).  Memory is
-        per-scenario data the model carries from step to step (arrays, batch axis first)."""
-        accel, interacting = self.acceleration(ops, profile, ego, targets)
-        return accel, interacting, None, memory
+    @property
+    def direct(self) -> bool:
+        return False
+
+    @property
+    def reaction(self) -> ReactionParams:
+        """How the common controller executes the reaction (delay, hold, jerk, cap)."""
+        ...
+
+    def assess(self, ops: Ops, profile: Profile, ego: EgoObs, target: TargetObs) -> Assessment:
+        """The check of one other vehicle at one sample: unsafe flags and the deceleration the
+        reaction asks for (m/s², ≥ 0), batch-shaped (or plain Python values that broadcast).
+        ``profile`` holds the few flags by which the jrc profile differs (models/profile.py)."""
+        ...
+
+    @property
+    def diagnostics(self) -> tuple[str, ...]:
+        """Names of the extra per-step outputs ``assess`` fills in ("pfs", "cfs": FSM); their
+        maxima become measures."""
+        return ()
+
+    @property
+    def stays_safe_receding(self) -> bool:
+        """Claim used to retire finished scenarios early (numeric backend): with the ego behind
+        every vehicle, strictly slower, all speeds constant and lateral positions fixed, a
+        "safe" verdict stays "safe" as the gaps grow.  False makes such runs go to the end."""
+        return False
+
+    def stops_runs(self, profile: Profile) -> bool:
+        """The check can end a run early through ``Assessment.stop_run`` (the reference CC's
+        "large TTC" stop, jrc profile only)."""
+        return False
 
     def lane_change_request(self, ops: Ops, profile: Profile, ego: EgoObs,
                             targets: list[TargetObs], assessments: list[Assessment],
                             lane: int) -> Bool:
-        """Models that change lanes: start a lane change to ``lane`` at this sample."""
+        """Models that change lanes (``changes_lanes``): start the lane change to ``lane``
+        (−1 right, +1 left) at this sample; ``assessments`` are this sample's checks of
+        ``targets``, in order.  Batch-shaped flags; the controller waits for the reaction
+        delay and starts at most one lane change."""
         return False
 
-    def stops_runs(self, profile: Profile) -> bool:
-        """The model can end a run early (the reference CC's "large TTC" stop)."""
+
+@runtime_checkable
+class DirectController(ModelInfo, Protocol):
+    """A controller that sets the ego's acceleration itself at every step (IDM, the MPC): no
+    latch and no reaction delay.  Required: ``name``, ``decide``."""
+
+    @property
+    def direct(self) -> bool:
+        return True
+
+    def decide(self, ops: Ops, profile: Profile, ego: EgoObs, targets: list[TargetObs],
+               memory: dict[str, Any] | None) -> tuple[Value, Bool, Bool | None,
+                                                       dict[str, Any] | None]:
+        """One control step: (acceleration m/s² over the next step, "interacting" flags
+        (reported as the unsafe verdict; the first one is ``first_unsafe_time``), a request to
+        start the lane change to ``ego.escape_lanes[0]`` or None, the memory for the next
+        step).  ``memory`` is per-scenario data the controller carries from step to step (a
+        dict of arrays, batch axis first; None at the first step of a run); the simulator
+        keeps it aligned when finished scenarios leave the batch."""
+        ...
+
+
+SafetyModel = SafetyRule | DirectController
+"""Any model the simulator runs (``isinstance(x, SafetyModel)`` works at run time)."""
+
+
+@runtime_checkable
+class CertificationLemmas(Protocol):
+    """The claims and lemmas certification's exits rest on (models/invariants.py,
+    verify/prove.py), for rules with the common reaction; every member may be left at its
+    default, which proves nothing.  The arguments are interval enclosures (or their bounds)
+    of a batch of parameter boxes, batch axis first; the answers are boolean arrays, one per
+    row, true where the claim certainly holds for every point of the row.  Kept small on
+    purpose: it grows with the certification of every model."""
+
+    @property
+    def safe_when_ahead(self) -> bool:
+        """A target certainly behind the ego (``ego_ahead``: its centre behind the ego's) is
+        judged safe whatever else is observed of it (the ``passed`` exit); each rule masks
+        its verdict with "not ego_ahead", tested under intervals on a wide observation box."""
         return False
+
+    def lateral_holds(self, lat_gap_high: Any, toward_low: Any = None) -> BoolArray | None:
+        """Rows whose check's lateral condition holds at every lateral gap ≤ ``lat_gap_high``
+        (m), at every lateral speed toward the ego ≥ ``toward_low`` (m/s; None: any speed
+        ≥ 0), and at the ego lane's centre; None: the model has no invariant."""
+        return None
+
+    def reacted_invariant(self, gap: Value, closing_speed: Value, decel_low: Value, dt: float,
+                          hold_left: Any) -> BoolArray | None:
+        """Rows certainly in a forward-invariant set without contact (latched ego, one vehicle
+        ahead at constant speed, the lateral condition holding for good): ``gap`` (m) and
+        ``closing_speed`` (m/s) intervals, ``decel_low`` the reaction's deceleration state's
+        lower bound (m/s²), ``dt`` (s), ``hold_left`` the reaction-delay steps left per row."""
+        return None
+
+    def cruise_invariant(self, ego_speed: Value, leader_speed: Value, dt: float,
+                         hold_steps: int) -> BoolArray | None:
+        """Rows of a not-yet-latched ego cruising at ``ego_speed`` behind a leader at
+        ``leader_speed`` (m/s intervals) that enter that set when they latch, with the whole
+        delay of ``hold_steps`` steps still ahead; None: no such lemma."""
+        return None
+
+
+@runtime_checkable
+class FollowingDistance(Protocol):
+    """Models whose own safe following distance places the leader at the start of a case
+    (car_following, cut_out)."""
 
     def following_distance(self, speed: Value, profile: Profile, ops: Ops | None = None
                            ) -> Value:
-        """m, the model's own safe following distance at equal speeds (car-following, cut-out)."""
-        raise NotImplementedError(f"{self.name} defines no following distance")
-
-    # -- certification (interval backend; see models/invariants.py) ---------------------------
-    def lateral_holds(self, lat_gap_high: Any, toward_low: Any = None) -> Any:
-        """Rows whose check's lateral condition holds at every lateral gap ≤ ``lat_gap_high``
-        (m), at every lateral speed toward the ego ≥ ``toward_low`` (m/s; None: any speed ≥ 0),
-        and at the ego lane's centre; None: the model has no invariant."""
-        return None
-
-    def reacted_invariant(self, gap: Any, closing_speed: Any, decel_low: Any, dt: float,
-                          hold_left: Any) -> Any:
-        """Rows certainly in a forward-invariant set without contact (latched ego, one vehicle
-        ahead at constant speed, the lateral condition holding for good)."""
-        return None
-
-    def cruise_invariant(self, ego_speed: Any, leader_speed: Any, dt: float,
-                         hold_steps: int) -> Any:
-        """Rows of a not-yet-latched, cruising ego that enter that set when they latch."""
-        return None
-
-    def brake(self, ops: Ops, decel: Value, demand: Value, freq: float) -> Value:
-        """Next deceleration after the delay: jerk-limited build-up, capped, at most the demand.
-
-        Evaluated as the reference does: ``min(min(decel + jerk / freq, max_decel), demand)``.
-        """
-        r = self.reaction
-        return ops.minimum(ops.minimum(decel + r.brake_jerk / freq, r.max_decel), demand)
+        """m, the safe following distance behind a leader at the ego's ``speed`` (m/s, equal
+        speeds); ``ops`` None: numpy."""
+        ...

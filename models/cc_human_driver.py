@@ -2,8 +2,7 @@
 
 UN Regulation No. 157 (ALKS), Annex 4, Appendix 3: the driver perceives the cut-in, reacts
 when TTC ≤ 2 s after a reaction delay of 0.75 s during which the accelerator is released
-(0.4 m/s²), then brakes with a jerk of 12.65 m/s³ up to 0.774 g (spec/models.md,
-"CC_human_driver").
+(0.4 m/s²), then brakes with a jerk of 12.65 m/s³ up to 0.774 g (the reference's values).
 
 A vehicle flagged as a hazard by the case (a leader that brakes: its brake lights; a stopped
 car in the lane) triggers the reaction as soon as it is seen, whatever the TTC.
@@ -26,9 +25,11 @@ from models.base import (
     GRAVITY,
     LANE_WIDTH,
     Assessment,
+    CertificationLemmas,
     EgoObs,
+    FollowingDistance,
     ReactionParams,
-    SafetyModel,
+    SafetyRule,
     TargetObs,
 )
 from models.ops import Ops, Value
@@ -64,7 +65,7 @@ class CCParams:
 
 
 @dataclass(frozen=True)
-class CCHumanDriver(SafetyModel):
+class CCHumanDriver(SafetyRule, CertificationLemmas, FollowingDistance):
     name = "CC_human_driver"
     profiles = ("default", "jrc")
     stays_safe_receding = True

@@ -1,11 +1,11 @@
-"""The behaviour every safety model shares: track the plan, latch, delay, brake, hold.
+"""The behaviour every safety rule shares: track the plan, latch, delay, brake, hold.
 
-spec/models.md, "Safety models": before the first unsafe verdict the ego tracks its planned
-speed (rate-limited to ±1 m/s², the reference's ``max_a_CF``); the first unsafe verdict latches
-the ego "not safe"; after the reaction delay an unsafe verdict brakes (the model's
-:meth:`~models.base.SafetyModel.brake`) and a safe verdict holds the current speed (the
-reference's choice, kept).  The deceleration state persists across safe steps, as in the
-reference.
+Before the first unsafe verdict the ego tracks its planned speed (rate-limited to ±1 m/s², the
+reference's ``max_a_CF``); the first unsafe verdict latches the ego "not safe"; after the
+reaction delay an unsafe verdict brakes (:func:`brake`) and a safe verdict holds the current
+speed (the reference's choice, kept).  The deceleration state persists across safe steps, as in
+the reference.  A direct controller (:class:`~models.base.DirectController`) sets the
+acceleration itself and skips all of this.
 
 Reaction delay:
 - ``default``: real time from the first unsafe verdict; braking may start at the first control
@@ -23,7 +23,15 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from models.base import Assessment, EgoObs, SafetyModel, TargetObs
+from models.base import (
+    Assessment,
+    DirectController,
+    EgoObs,
+    ReactionParams,
+    SafetyModel,
+    SafetyRule,
+    TargetObs,
+)
 from models.interval import BoolInterval
 from models.ops import Bool, Ops, Value, any_of, maximum_of
 from models.profile import Profile
@@ -47,6 +55,15 @@ def reference_hold_steps(reaction_time: float, freq: float) -> int:
 def default_hold_steps(reaction_time: float, freq: float) -> int:
     """Samples from the first unsafe verdict to the first sample at or after t0 + ρ."""
     return max(0, math.ceil(reaction_time * freq - 1e-9))
+
+
+def brake(ops: Ops, reaction: ReactionParams, decel: Value, demand: Value, freq: float) -> Value:
+    """Next deceleration after the delay: jerk-limited build-up, capped, at most the demand.
+
+    Evaluated as the reference does: ``min(min(decel + jerk / freq, max_decel), demand)``.
+    """
+    r = reaction
+    return ops.minimum(ops.minimum(decel + r.brake_jerk / freq, r.max_decel), demand)
 
 
 @dataclass
@@ -112,11 +129,28 @@ class Controller:
         self.freq = freq
         if hasattr(model, "control_period"):
             model.control_period = 1.0 / freq
-        r = model.reaction
-        if profile.delay_counts_unsafe_steps:
-            self.hold_steps = reference_hold_steps(r.reaction_time, freq)
+        # Told apart once here: the step runs every sample (a protocol check is not free).
+        self._rule: SafetyRule | None = None
+        self._direct: DirectController | None = None
+        self.hold_steps = 0
+        """Samples of reaction delay (0 for a direct controller: it has none)."""
+        if isinstance(model, DirectController):
+            self._direct = model
         else:
-            self.hold_steps = default_hold_steps(r.reaction_time, freq)
+            self._rule = model
+            r = model.reaction
+            if profile.delay_counts_unsafe_steps:
+                self.hold_steps = reference_hold_steps(r.reaction_time, freq)
+            else:
+                self.hold_steps = default_hold_steps(r.reaction_time, freq)
+        rule = self._rule
+        # What the worlds' early exits may assume of this model (see their ``finished``).
+        self.changes_lanes = model.changes_lanes
+        self.stays_safe_receding = rule is not None and rule.stays_safe_receding
+        self.stops_runs = rule is not None and rule.stops_runs(profile)
+        """The check can end a run early (the reference CC's stop, jrc profile)."""
+        self.diagnostics: tuple[str, ...] = () if rule is None else rule.diagnostics
+        """Extra per-step outputs of the check (FSM: "pfs", "cfs")."""
 
     def initial_state(self, ops: Ops, like: Value) -> ControllerState:
         zero = ops.full(like, 0.0)
@@ -149,16 +183,18 @@ class Controller:
         (may be unsafe, may be safe) restricting this step's verdict to one branch, so that an
         undecided first verdict is followed as two exact branches instead of their hull."""
         none = ops.logical_and(state.latched, False)  # all-false, batch-shaped
-        if self.model.direct:
+        rule = self._rule
+        if rule is None:
             return self._direct_step(ops, ego, targets, state, none)
-        assessments = [self.model.assess(ops, self.profile, ego, t) for t in targets]
+        assessments = [rule.assess(ops, self.profile, ego, t) for t in targets]
         verdict = combine(ops, assessments, targets)
         # (or with the all-false array: a model may answer with a plain True)
         unsafe = ops.logical_or(verdict.unsafe, none)
         if allow is not None:
             unsafe = BoolInterval(unsafe.can_true & allow[0], unsafe.can_false & allow[1])
         latched = ops.logical_or(state.latched, unsafe)
-        hold_decel = self.model.reaction.hold_decel
+        reaction = rule.reaction
+        hold_decel = reaction.hold_decel
         if self.profile.delay_counts_unsafe_steps:
             holding = ops.logical_and(unsafe, state.clock < self.hold_steps)
             clock = state.clock + ops.where(unsafe, 1.0, 0.0)
@@ -172,7 +208,7 @@ class Controller:
             holding = ops.logical_and(latched, clock > k - self.hold_steps)
         braking = ops.logical_and(unsafe, ops.logical_not(holding))
         tracking = ops.logical_not(latched)
-        brake_decel = self.model.brake(ops, state.decel, verdict.demand, self.freq)
+        brake_decel = brake(ops, reaction, state.decel, verdict.demand, self.freq)
         decel = ops.where(braking, brake_decel, ops.where(holding, hold_decel, state.decel))
         track_accel = ops.clip(-ego.speed_error * self.freq, -TRACKING_ACCEL, TRACKING_ACCEL)
         accel = ops.where(
@@ -181,9 +217,9 @@ class Controller:
             ops.where(braking, -brake_decel, ops.where(holding, -hold_decel, 0.0)),
         )
         lane_change = None
-        if self.model.changes_lanes and ego.escape_lanes:
-            request = self.model.lane_change_request(ops, self.profile, ego, targets,
-                                                     assessments, ego.escape_lanes[0])
+        if self.changes_lanes and ego.escape_lanes:
+            request = rule.lane_change_request(ops, self.profile, ego, targets, assessments,
+                                               ego.escape_lanes[0])
             # Like braking, the manoeuvre waits for the reaction delay.
             lane_change = ops.logical_and(
                 ops.logical_and(request, ops.logical_not(holding)),
@@ -205,7 +241,9 @@ class Controller:
     def _direct_step(self, ops: Ops, ego: EgoObs, targets: list[TargetObs],
                      state: ControllerState, none: Bool) -> tuple[Command, ControllerState]:
         """Models that set the acceleration themselves (IDM, MPC): no delay, no latch logic."""
-        accel, interacting, lane_change, memory = self.model.decide(
+        planner = self._direct
+        assert planner is not None  # (the model is a rule or a direct controller)
+        accel, interacting, lane_change, memory = planner.decide(
             ops, self.profile, ego, targets, state.memory)
         unsafe = ops.logical_or(interacting, none)
         latched = ops.logical_or(state.latched, unsafe)

@@ -2,7 +2,7 @@
 
 Mattas et al., "Fuzzy Surrogate Safety Metrics for real-time assessment of rear-end collision
 risk", Accident Analysis & Prevention 148:105794 (2020); the formulation and parameters of the
-JRC-FSM reference implementation (spec/models.md, "FSM").
+JRC-FSM reference implementation.
 
 Lateral pre-filter: with a lateral gap, safe if the other vehicle is not moving toward the ego,
 or if it arrives only after the ego has completely passed it:
@@ -25,7 +25,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from models.base import GRAVITY, Assessment, EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.base import (
+    GRAVITY,
+    Assessment,
+    CertificationLemmas,
+    EgoObs,
+    FollowingDistance,
+    ReactionParams,
+    SafetyRule,
+    TargetObs,
+)
 from models.ops import Ops, Value
 from models.profile import Profile
 
@@ -96,7 +105,7 @@ def critical_metric(
 
 
 @dataclass(frozen=True)
-class FSM(SafetyModel):
+class FSM(SafetyRule, CertificationLemmas, FollowingDistance):
     name = "FSM"
     profiles = ("default", "jrc")
     stays_safe_receding = True

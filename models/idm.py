@@ -6,19 +6,20 @@ simulations", Phys. Rev. E 62:1805 (2000), eq. (2)-(3); with the variant of Trei
 
     a = a_max [1 − (v/v0)^δ − (s*/s)²],   s* = s0 + max(0, v T + v Δv / (2 √(a_max b)))
 
-IDM is a continuous car-following law, not a check + reaction: it sets the acceleration at
-every step, clipped to [−0.774 g, a_max] (spec/models.md, "IDM").  A vehicle becomes a leader
-once it is ahead and its near side has crossed into the ego's lane (lateral gap below
-``lane_margin``); the most constraining leader wins.  The free-road term is written with the
-speed error e = v − v0, ``(1 + e/v0)^δ``, so that it is exactly 1 at the plan (no interval
-dependency between v and v0).
+IDM is a continuous car-following law, not a check + reaction (a direct controller): it sets
+the acceleration at every step, clipped to [−0.774 g, a_max] (the braking limit of the other
+models).  A vehicle becomes a leader once it is ahead and its near side has crossed into the
+ego's lane (lateral gap below ``lane_margin``); the most constraining leader wins.  The
+free-road term is written with the speed error e = v − v0, ``(1 + e/v0)^δ``, so that it is
+exactly 1 at the plan (no interval dependency between v and v0).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
-from models.base import GRAVITY, LANE_WIDTH, EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.base import GRAVITY, LANE_WIDTH, DirectController, EgoObs, TargetObs
 from models.ops import Bool, Ops, Value, maximum_of
 from models.profile import Profile
 
@@ -26,36 +27,36 @@ from models.profile import Profile
 @dataclass(frozen=True)
 class IDMParams:
     time_headway: float = 1.5
-    """s, T (spec/models.md typical value; Treiber et al. 2000 use 1.6 s)."""
+    """s, T (a typical value; Treiber et al. 2000 use 1.6 s)."""
     min_gap: float = 2.0
     """m, s0 (Treiber et al. 2000, Table 1)."""
     max_accel: float = 1.5
-    """m/s², a_max (spec/models.md typical value)."""
+    """m/s², a_max (a typical value)."""
     comfortable_decel: float = 2.0
-    """m/s², b (spec/models.md typical value)."""
+    """m/s², b (a typical value)."""
     delta: int = 4
     """δ, acceleration exponent (Treiber et al. 2000)."""
     max_decel: float = 0.774 * GRAVITY
-    """m/s², lower clip of the acceleration (spec/models.md: −0.774 g)."""
+    """m/s², lower clip of the acceleration (−0.774 g, the other models' strongest braking)."""
     lane_margin: float = (LANE_WIDTH - 1.9) / 2
     """m, lateral gap below which a vehicle's near side is in the ego's lane (0.8 m when both
     are 1.9 m wide and the ego is centred)."""
 
 
 @dataclass(frozen=True)
-class IDM(SafetyModel):
+class IDM(DirectController):
     name = "IDM"
-    direct = True
-    profiles = ("default",)
     params: IDMParams = field(default_factory=IDMParams)
 
-    @property
-    def reaction(self) -> ReactionParams:
-        p = self.params
-        return ReactionParams(0.0, 0.0, float("inf"), p.max_decel)
+    def decide(self, ops: Ops, profile: Profile, ego: EgoObs, targets: list[TargetObs],
+               memory: dict[str, Any] | None) -> tuple[Value, Bool, Bool | None,
+                                                       dict[str, Any] | None]:
+        accel, interacting = self.acceleration(ops, profile, ego, targets)
+        return accel, interacting, None, memory
 
     def acceleration(self, ops: Ops, profile: Profile, ego: EgoObs,
                      targets: list[TargetObs]) -> tuple[Value, Bool]:
+        """(acceleration m/s², "interacting": braking) for this sample."""
         p = self.params
         v = ego.speed
         v0 = ops.maximum(ego.plan_speed, 1e-6)

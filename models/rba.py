@@ -37,7 +37,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from models.base import LANE_WIDTH, Assessment, EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.base import (
+    LANE_WIDTH,
+    Assessment,
+    CertificationLemmas,
+    EgoObs,
+    ReactionParams,
+    SafetyRule,
+    TargetObs,
+)
 from models.lane_change import LaneChangeParams
 from models.ops import Bool, Ops, Value
 from models.profile import Profile
@@ -77,7 +85,7 @@ class RBAParams:
 
 
 @dataclass(frozen=True)
-class RBA(SafetyModel):
+class RBA(SafetyRule, CertificationLemmas):
     name = "RBA"
     stays_safe_receding = True
     safe_when_ahead = True

@@ -1,10 +1,11 @@
 """The ``jrc``-profile world: the JRC reference's absolute-coordinate arithmetic, vectorised.
 
-spec/jrc-profile.md items 5–8: the other vehicles' positions are the reference's precomputed
-profiles, evaluated literally (``cumsum(profile) / freq + x0``); the ego integrates
-semi-implicitly, ``v[k+1]`` from its model, then ``x[k+1] = x[k] + v[k+1] / freq``; the model
-sees sample k; gaps are formed in the reference's order of operations.  Numeric backend only:
-the sample counts of the reference's profiles depend on the parameters (DESIGN.md §2).
+As the reference: the other vehicles' positions are its precomputed profiles, evaluated
+literally (``cumsum(profile) / freq + x0``); the ego integrates semi-implicitly, ``v[k+1]``
+from its model, then ``x[k+1] = x[k] + v[k+1] / freq``; the model sees sample k; gaps are
+formed in the reference's order of operations.  Numeric backend only: the sample counts of the
+reference's profiles depend on the parameters, which neither a symbolic expression nor an
+interval box can follow.
 
 Profiles are stored as time-major tables shared by every scenario with the same ingredients
 (e.g. one lateral table per lateral speed): a step gathers one row per table, so no
@@ -20,20 +21,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from models.base import EgoObs, TargetObs, VehicleShape
-from models.controller import Command
+from models.controller import Command, Controller, ControllerState
+from models.measures.recorder import Recorder
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 B = NDArray[np.bool_]
-
-
-def reference_lateral_ttc(lat_gap: F64, toward: F64, max_ttc: float = 4.0) -> F64:
-    """The lateral half of the reference's 2-D TTC: min(headway / speed, 4), 0 on overlap,
-    with exact zero speeds replaced by 0.001 (comparison_cut_in.py)."""
-    speed = np.where(toward == 0, 0.001, toward)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ttc = np.minimum(lat_gap / speed, max_ttc)
-    return np.where(lat_gap < 0, 0.0, ttc)
 
 
 def settled_from(lat_gap_rows: F64, toward_rows: F64, last: int) -> I64:
@@ -64,7 +57,7 @@ class ReferenceTrack:
     toward_rows: F64
     """(T, C''): lateral speed toward the ego (the reference's ``-v_lat``)."""
     ttc_lat_rows: F64
-    """(T, C''): the reference's capped lateral TTC (spec/jrc-profile.md item 12)."""
+    """(T, C''): the reference's capped lateral TTC (models/measures/ttc_2d.py)."""
     lat_index: I64
     settled_from: I64
     """Per scenario, the first sample from which the lateral motion is over for good."""
@@ -110,6 +103,9 @@ class ReferenceState:
 
 @dataclass
 class ReferenceWorld:
+    """The reference's world (a :class:`~models.world_interface.World` of
+    :class:`ReferenceState`)."""
+
     ego_x0: F64
     plan_speed: F64
     plan_rows: F64
@@ -120,10 +116,6 @@ class ReferenceWorld:
     """Per scenario, the index of the last sample (never tested for contact)."""
     freq: float
     ego_shape: VehicleShape = field(default_factory=VehicleShape)
-    has_fuzzy: bool = False
-    """The controller reports FSM's PFS/CFS (their maxima are outputs)."""
-    stops_runs: bool = False
-    """The model can end the run early (then the ego replays its plan)."""
     end_at_rest: bool = False
     """The run ends after a step whose sample has the ego at rest (cut-out, car-following)."""
     end_at_contact: bool = False
@@ -207,7 +199,14 @@ class ReferenceWorld:
             tail = tail | command.stop_run
         return ReferenceState(x=x, v=v, v_prev=state.v, tail=tail)
 
-    def ended_after(self, state: ReferenceState, rec: Any) -> B | None:
+    def untested(self, state: ReferenceState, k: int) -> B:
+        """The last sample, and every sample after the reference CC's stop."""
+        return state.tail | self.ends_at(k)
+
+    def ends_at(self, k: int) -> B:
+        return self.last_sample == k
+
+    def ended_after(self, state: ReferenceState, rec: Recorder) -> B | None:
         """Scenarios whose run ends after the step just taken (reference loop breaks)."""
         if not (self.end_at_rest or self.end_at_contact):
             return None
@@ -219,7 +218,7 @@ class ReferenceWorld:
         return ended
 
     def finished(self, state: ReferenceState, k: int, ego: EgoObs, targets: list[TargetObs],
-                 controller: Any, cstate: Any, rec: Any) -> Any:
+                 controller: Controller, cstate: ControllerState, rec: Recorder) -> Any:
         """Scenarios whose every output is final at sample k (they can leave the batch).
 
         - contact: the generic measures froze at the contact, whose 2-D TTC is 0; FSM's maxima
@@ -233,19 +232,19 @@ class ReferenceWorld:
           holding its speed (every check says "safe" when the ego is ahead);
         - after the reference CC's stop only the 2-D TTC counts: final at 0 or once passed.
         """
-        model = controller.model
         if self.extra:
             # The case's extra outputs depend on where the run ends (cut-out: the leader's
             # crash counts only if it happens before the ego stops): run to the end.
             return np.zeros(state.v.shape[0], dtype=bool)
-        fuzzy_done = (rec.max_pfs >= 1) & (rec.max_cfs >= 1)
-        done = rec.contact & (rec.min_ttc_2d == 0) & (fuzzy_done | (not self.has_fuzzy))
+        min_ttc_2d = rec.running("min_ttc_2d")
+        fuzzy_done = (rec.running("max_pfs") >= 1) & (rec.running("max_cfs") >= 1)
+        done = rec.contact & (min_ttc_2d == 0) & (fuzzy_done | (not controller.diagnostics))
         steady = (state.v == state.v_prev) & ~state.tail
         behind = steady & cstate.latched & controller.hold_done(cstate, k) & ~cstate.unsafe
-        behind &= rec.min_ttc_2d <= 4
+        behind &= min_ttc_2d <= 4
         simple = all(tr.visible_from is None and tr.visible_until is None and tr.constant_speed
                      for tr in self.others)
-        if self.stops_runs or not model.stays_safe_receding or not simple:
+        if controller.stops_runs or not controller.stays_safe_receding or not simple:
             behind &= False
         passed = steady.copy()
         passed_tail = state.tail.copy()
@@ -259,7 +258,7 @@ class ReferenceWorld:
         if not simple:
             passed &= False
             passed_tail &= False
-        return done | behind | passed | passed_tail | (state.tail & (rec.min_ttc_2d == 0))
+        return done | behind | passed | passed_tail | (state.tail & (min_ttc_2d == 0))
 
     def applied_accel(self, state: ReferenceState) -> F64:
         return (state.v - state.v_prev) * self.freq
@@ -278,8 +277,8 @@ class ReferenceWorld:
         return ReferenceWorld(
             self.ego_x0[keep], self.plan_speed[keep], self.plan_rows, self.plan_index[keep],
             [t.take(keep) for t in self.others], self.last_sample[keep], self.freq,
-            self.ego_shape, self.has_fuzzy, self.stops_runs, self.end_at_rest,
-            self.end_at_contact, {n: v[keep] for n, v in self.extra.items()},
+            self.ego_shape, self.end_at_rest, self.end_at_contact,
+            {n: v[keep] for n, v in self.extra.items()},
         )
 
     @staticmethod

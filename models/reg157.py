@@ -2,7 +2,7 @@
 
 UN Regulation No. 157 (ALKS) §5.2.5.2: a cut-in is avoidable (and the ALKS must react) when
 the lateral gap is at most 0.5 m and ``TTC <= Δv / (2 · 6 m/s²) + 0.35 s``; the reference and the
-seed paper's eq. 1 add a margin of 0.1 s (spec/models.md, "Reg157").
+seed paper's eq. 1 add a margin of 0.1 s.
 Reaction: hold the speed for 0.35 s, then brake with 6 m/s² at once.
 
 Condition multiplied out in ``default`` (no division): unsafe iff the lateral gap is small and the
@@ -17,9 +17,17 @@ from typing import Any
 
 import numpy as np
 
-from models.base import Assessment, EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.base import (
+    Assessment,
+    CertificationLemmas,
+    EgoObs,
+    ReactionParams,
+    SafetyRule,
+    TargetObs,
+)
+from models.interval import BoolArray
 from models.invariants import in_invariant_set
-from models.ops import Ops
+from models.ops import Ops, Value
 from models.profile import Profile
 
 
@@ -36,7 +44,7 @@ class Reg157Params:
 
 
 @dataclass(frozen=True)
-class Reg157(SafetyModel):
+class Reg157(SafetyRule, CertificationLemmas):
     name = "Reg157"
     profiles = ("default", "jrc")
     stays_safe_receding = True
@@ -71,12 +79,12 @@ class Reg157(SafetyModel):
         return Assessment(unsafe=unsafe, demand=p.max_decel)
 
     # -- certification: models/invariants.py's set P, with ε = 0 --------------------------------
-    def lateral_holds(self, lat_gap_high: Any, toward_low: Any = None) -> Any:
+    def lateral_holds(self, lat_gap_high: Any, toward_low: Any = None) -> BoolArray:
         # Its lateral condition does not depend on the lateral speed.
         return np.asarray(lat_gap_high) <= self.params.lateral_safe_dist
 
-    def reacted_invariant(self, gap: Any, closing_speed: Any, decel_low: Any, dt: float,
-                          hold_left: Any) -> Any:
+    def reacted_invariant(self, gap: Value, closing_speed: Value, decel_low: Value, dt: float,
+                          hold_left: Any) -> BoolArray:
         """Lemma: a safe verdict means gap > 0 and, for w > 0, gap > w·(w/(2 b_max) + ρ + m)
         (b_max its own braking); so gap − w·dt > φ_b(w) whenever ρ + m ≥ (2 + n(b))·dt.  No
         cruise invariant: at the latch the whole delay is left, and ρ + m < (3 + n(0) + h)·dt."""

@@ -3,7 +3,7 @@
 Shalev-Shwartz, Shammah, Shashua, "On a Formal Model of Safe and Scalable Self-driving Cars",
 arXiv:1708.06374 (2017), Definition 1 (safe longitudinal distance) and Definition 6 (safe
 lateral distance); parameters and the lateral simplification as in the JRC-FSM reference
-(spec/models.md, "RSS").
+(the reference's RSS check).
 
 Check: unsafe iff ``gap < d_lon(v_ego, v_other)`` and ``lat_gap < d_lat(v_lat)`` where
 
@@ -24,7 +24,17 @@ from typing import Any
 import numpy as np
 
 from models import interval as iv
-from models.base import GRAVITY, Assessment, EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.base import (
+    GRAVITY,
+    Assessment,
+    CertificationLemmas,
+    EgoObs,
+    FollowingDistance,
+    ReactionParams,
+    SafetyRule,
+    TargetObs,
+)
+from models.interval import BoolArray
 from models.invariants import in_invariant_set
 from models.ops import INTERVAL as _INTERVAL_OPS
 from models.ops import NUMPY, Ops, Value
@@ -87,7 +97,7 @@ def lateral_safe_distance(lat_speed: Value, params: RSSParams | None = None, *,
 
 
 @dataclass(frozen=True)
-class RSS(SafetyModel):
+class RSS(SafetyRule, CertificationLemmas, FollowingDistance):
     name = "RSS"
     profiles = ("default", "jrc")
     stays_safe_receding = True
@@ -113,7 +123,7 @@ class RSS(SafetyModel):
         )
         return Assessment(unsafe=unsafe, demand=self.params.max_decel)
 
-    def lateral_holds(self, lat_gap_high: Any, toward_low: Any = None) -> Any:
+    def lateral_holds(self, lat_gap_high: Any, toward_low: Any = None) -> BoolArray:
         # lat_gap < d_lat(v), and d_lat is increasing in the lateral speed v ≥ 0 toward the
         # ego: its smallest value is at the lowest speed (0 if unknown).  At the lane's
         # centre the lateral gap is negative, below d_lat(0) ≥ μ ≥ 0.
@@ -121,12 +131,12 @@ class RSS(SafetyModel):
         d_lat = lateral_safe_distance(iv.Interval(speed), self.params, ops=_INTERVAL_OPS).lo
         return (np.asarray(lat_gap_high) < d_lat) & _lateral_lemma_applies(self.params)
 
-    def reacted_invariant(self, gap: Any, closing_speed: Any, decel_low: Any, dt: float,
-                          hold_left: Any) -> Any:
+    def reacted_invariant(self, gap: Value, closing_speed: Value, decel_low: Value, dt: float,
+                          hold_left: Any) -> BoolArray:
         return terminal_invariant(self.params, gap, closing_speed, decel_low, dt, hold_left)
 
-    def cruise_invariant(self, ego_speed: Any, leader_speed: Any, dt: float,
-                         hold_steps: int) -> Any:
+    def cruise_invariant(self, ego_speed: Value, leader_speed: Value, dt: float,
+                         hold_steps: int) -> BoolArray:
         return cruise_invariant(self.params, ego_speed, leader_speed, dt, hold_steps)
 
     def following_distance(self, speed: Value, profile: Profile = DEFAULT,

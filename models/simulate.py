@@ -10,15 +10,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
-from models.controller import Controller
-from models.measures import Recorder
+from models.base import EgoObs, TargetObs
+from models.controller import Controller, ControllerState
+from models.measures.recorder import Recorder
 from models.ops import NUMPY, Ops, Value
 from models.profile import Profile
-from models.reference_world import ReferenceWorld
+from models.world_interface import World
+
+S = TypeVar("S")
 
 
 @dataclass
@@ -40,8 +43,21 @@ RETIRE_EVERY = 8
 """Steps between two looks for finished scenarios (numeric backend)."""
 
 
+@dataclass
+class _Batch(Generic[S]):
+    """The scenarios still running: their world, states and original row numbers."""
+
+    world: World[S]
+    state: S
+    cstate: ControllerState
+    origin: np.ndarray
+    """Row of each running scenario in the results."""
+    stored: np.ndarray
+    """Its results are stored already (it leaves the batch at the next compaction)."""
+
+
 def run_world(
-    world: Any,
+    world: World[S],
     controller: Controller,
     profile: Profile,
     ops: Ops = NUMPY,
@@ -58,87 +74,76 @@ def run_world(
     trace.
     """
     freq = world.freq
-    reference = isinstance(world, ReferenceWorld)
-    state = world.initial(ops)
     if like is None:
         like = world.plan_speed
-    cstate = controller.initial_state(ops, like)
     rec = Recorder(ops, profile, freq, like)
     n_steps = world.n_steps
     rows: dict[str, list[Any]] = {}
     numeric = ops.exact
     retire = retire and numeric and not record
     n_total = int(np.shape(like)[0]) if numeric else 0
-    origin = np.arange(n_total)
-    stored = np.zeros(n_total, dtype=bool)
     results: dict[str, np.ndarray] = {}
-    batch: list[Any] = [world, state, cstate]
+    b = _Batch(world, world.initial(ops), controller.initial_state(ops, like),
+               np.arange(n_total), np.zeros(n_total, dtype=bool))
 
     def finish(mask: np.ndarray, k: int) -> bool:
         """Stores the scenarios ``mask`` (their run is over); False once the batch is empty."""
-        nonlocal origin, stored
-        fresh = mask & ~stored
+        fresh = mask & ~b.stored
         if fresh.any():
-            _store(results, rec, np.flatnonzero(fresh), origin, n_total, batch[0], k)
-            stored = stored | fresh
-        if retire and stored.any():
-            keep = ~stored
+            _store(results, rec, np.flatnonzero(fresh), b.origin, n_total, b.world, k)
+            b.stored = b.stored | fresh
+        if retire and b.stored.any():
+            keep = ~b.stored
             rec.take(keep)
-            w = batch[0]
-            batch[:] = [w.take(keep), w.take_state(batch[1], keep),
-                        Controller.take_state(batch[2], keep)]
-            origin, stored = origin[keep], stored[keep]
-        return origin.shape[0] > 0
+            b.state = b.world.take_state(b.state, keep)
+            b.world = b.world.take(keep)
+            b.cstate = Controller.take_state(b.cstate, keep)
+            b.origin, b.stored = b.origin[keep], b.stored[keep]
+        return b.origin.shape[0] > 0
+
+    def observe(k: int) -> tuple[EgoObs, list[TargetObs]]:
+        return b.world.observe(ops, b.state, k)
 
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for k in range(n_steps + 1):
-            world, state, cstate = batch
-            ego, targets = world.observe(ops, state, k)
-            untested = None
-            ending = None
-            if reference:
-                ending = world.last_sample == k
-                untested = state.tail | ending
-            rec.sample(k, ego, targets, untested)
+            ego, targets = observe(k)
+            ending = b.world.ends_at(k)
+            rec.sample(k, ego, targets, b.world.untested(b.state, k))
             if record:
-                _record(rows, world, ops, state, k, ego, targets, like)
+                _record(rows, b.world, ops, b.state, k, ego, targets, like)
             if ending is not None and ending.any():
                 if not finish(ending, k):
                     break
-                world, state, cstate = batch
-                ego, targets = world.observe(ops, state, k)
+                ego, targets = observe(k)
             if k == n_steps:
                 break
             if retire and k % RETIRE_EVERY == 0 and k > 0:
-                done = world.finished(state, k, ego, targets, controller, cstate, rec)
+                done = b.world.finished(b.state, k, ego, targets, controller, b.cstate, rec)
                 if done.any():
                     if not finish(done, k):
                         break
-                    world, state, cstate = batch
-                    ego, targets = world.observe(ops, state, k)
-            was_latched = cstate.latched
-            command, cstate = controller.step(ops, k, ego, targets, cstate)
+                    ego, targets = observe(k)
+            was_latched = b.cstate.latched
+            command, b.cstate = controller.step(ops, k, ego, targets, b.cstate)
             rec.command(k, command.unsafe, was_latched, command.pfs, command.cfs)
             if record:
                 rows.setdefault("unsafe", []).append(
                     np.array(np.broadcast_to(command.unsafe, like.shape)))
                 rows.setdefault("braking", []).append(
                     np.array(np.broadcast_to(command.braking, like.shape)))
-            state = world.advance(ops, state, k, command)
-            rec.applied(world.applied_accel(state))
-            batch[:] = [world, state, cstate]
-            if reference:
-                if command.stop_run is not None:
-                    rec.close(np.asarray(command.stop_run))
-                ended = world.ended_after(state, rec)
-                if ended is not None and ended.any() and not finish(ended, k + 1):
-                    break
+            b.state = b.world.advance(ops, b.state, k, command)
+            rec.applied(b.world.applied_accel(b.state))
+            if command.stop_run is not None:
+                # A model's early stop (the reference CC's) freezes the measures.
+                rec.close(np.asarray(command.stop_run))
+            ended = b.world.ended_after(b.state, rec)
+            if ended is not None and ended.any() and not finish(ended, k + 1):
+                break
 
     if not numeric:
         return rec.finalize(), None
-    world = batch[0]
-    if origin.shape[0]:
-        _store(results, rec, np.flatnonzero(~stored), origin, n_total, world, n_steps)
+    if b.origin.shape[0]:
+        _store(results, rec, np.flatnonzero(~b.stored), b.origin, n_total, b.world, n_steps)
     trace = None
     if record:
         n_samples = len(rows["ego_v"])
@@ -155,11 +160,11 @@ def run_world(
 
 
 def _store(results: dict[str, np.ndarray], rec: Recorder, idx: np.ndarray,
-           origin: np.ndarray, n: int, world: Any, steps: int) -> None:
+           origin: np.ndarray, n: int, world: World[Any], steps: int) -> None:
     """Writes the final measures of the batch rows ``idx`` to their original positions."""
     values = rec.finalize(idx)
     values["steps"] = np.full(idx.shape[0], steps, dtype=np.int64)
-    for name, arr in getattr(world, "extra", {}).items():
+    for name, arr in world.extra.items():
         values[name] = arr[idx]
     for name, vals in values.items():
         if name not in results:
@@ -167,8 +172,8 @@ def _store(results: dict[str, np.ndarray], rec: Recorder, idx: np.ndarray,
         results[name][origin[idx]] = vals
 
 
-def _record(rows: dict[str, list[Any]], world: Any, ops: Ops, state: Any, k: int,
-            ego: Any, targets: list[Any], like: Any) -> None:
+def _record(rows: dict[str, list[Any]], world: World[S], ops: Ops, state: S, k: int,
+            ego: EgoObs, targets: list[TargetObs], like: Any) -> None:
     def add(name: str, value: Any) -> None:
         rows.setdefault(name, []).append(np.array(np.broadcast_to(value, like.shape),
                                                   dtype=float))

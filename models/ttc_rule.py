@@ -1,6 +1,6 @@
 """TTC_rule, the "traditional TTC-based approach" the seed paper compares RBA with.
 
-A plain threshold rule (spec/models.md, "TTC_rule"): unsafe iff the other vehicle is within a
+A plain threshold rule: unsafe iff the other vehicle is within a
 lateral margin of the ego (overlapping, or close to) and ``TTC < TTC_thr`` (an overlapping gap
 counts as TTC 0); reaction: after the reaction delay, maximum jerk-limited braking.  Written
 multiplied out (``gap < TTC_thr · Δv``), so it runs under all three arithmetics.
@@ -14,9 +14,18 @@ from typing import Any
 import numpy as np
 
 from models import interval as iv
-from models.base import GRAVITY, Assessment, EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.base import (
+    GRAVITY,
+    Assessment,
+    CertificationLemmas,
+    EgoObs,
+    ReactionParams,
+    SafetyRule,
+    TargetObs,
+)
+from models.interval import BoolArray
 from models.invariants import in_invariant_set, ramp_steps
-from models.ops import Ops
+from models.ops import Ops, Value
 from models.profile import Profile
 
 
@@ -35,7 +44,7 @@ class TTCRuleParams:
 
 
 @dataclass(frozen=True)
-class TTCRule(SafetyModel):
+class TTCRule(SafetyRule, CertificationLemmas):
     name = "TTC_rule"
     stays_safe_receding = True
     safe_when_ahead = True
@@ -59,12 +68,12 @@ class TTCRule(SafetyModel):
         return Assessment(unsafe=unsafe, demand=p.max_decel)
 
     # -- certification: models/invariants.py's set P, with ε = 0 --------------------------------
-    def lateral_holds(self, lat_gap_high: Any, toward_low: Any = None) -> Any:
+    def lateral_holds(self, lat_gap_high: Any, toward_low: Any = None) -> BoolArray:
         # Its lateral condition does not depend on the lateral speed.
         return np.asarray(lat_gap_high) <= self.params.lateral_margin
 
-    def reacted_invariant(self, gap: Any, closing_speed: Any, decel_low: Any, dt: float,
-                          hold_left: Any) -> Any:
+    def reacted_invariant(self, gap: Value, closing_speed: Value, decel_low: Value, dt: float,
+                          hold_left: Any) -> BoolArray:
         """Lemma: a safe verdict means gap > 0 and, for w > 0, gap ≥ T·w; so gap − w·dt >
         φ_b(w) when T > (2 + n(b))·dt + w/(2 b_max), i.e. w < 2 b_max (T − (2 + n(b))·dt).
         The closing speed never grows after the reaction (hold or brake, leader constant), so
@@ -73,8 +82,8 @@ class TTCRule(SafetyModel):
                                         hold_left, 0.0)
         return inside & self._closing_bounded(closing_speed, ramp, dt, 0.0)
 
-    def cruise_invariant(self, ego_speed: Any, leader_speed: Any, dt: float,
-                         hold_steps: int) -> Any:
+    def cruise_invariant(self, ego_speed: Value, leader_speed: Value, dt: float,
+                         hold_steps: int) -> BoolArray:
         """A cruising ego safe at the step before its first unsafe verdict had gap ≥ T·w (or
         gap > 0 and w ≤ 0), so at the latch gap ≥ (T − dt)·w > φ₀(w) with the whole delay
         left when w < 2 b_max (T − (2 + n(0) + h)·dt); while it cruises, safe means gap > 0."""
@@ -82,8 +91,8 @@ class TTCRule(SafetyModel):
         ramp = ramp_steps(self.reaction, np.zeros(closing.shape), dt)
         return self._closing_bounded(closing, ramp, dt, float(hold_steps))
 
-    def _closing_bounded(self, closing_speed: Any, ramp: np.ndarray, dt: float,
-                         hold: float) -> Any:
+    def _closing_bounded(self, closing_speed: Value, ramp: np.ndarray, dt: float,
+                         hold: float) -> BoolArray:
         r = self.reaction
         limit = 2 * r.max_decel * (self.params.ttc_threshold - (2.0 + ramp + hold) * dt)
         return iv.maximum(closing_speed, 0.0).hi < limit * (1 - 1e-9)

@@ -23,8 +23,9 @@ import numpy as np
 
 from models import kinematics, lane_change
 from models.base import EgoObs, TargetObs, VehicleShape
-from models.controller import NEVER, Command
+from models.controller import NEVER, Command, Controller, ControllerState
 from models.lane_change import LaneChangeParams
+from models.measures.recorder import Recorder
 from models.ops import NUMPY, Bool, Ops, Value
 
 TimeFn = Callable[[Ops, float], Value]
@@ -80,7 +81,8 @@ class ExactState:
 
 @dataclass
 class ExactWorld:
-    """Ego + scripted vehicles with exact kinematics."""
+    """Ego + scripted vehicles with exact kinematics (a :class:`~models.world_interface.World`
+    of :class:`ExactState`)."""
 
     ego_speed0: Value
     plan_speed: Value
@@ -92,8 +94,10 @@ class ExactWorld:
     """Lanes the ego may change to (-1 right, +1 left); the first one is used."""
     maneuver: LaneChangeParams = field(default_factory=LaneChangeParams)
     rebuild: Callable[[Any], ExactWorld] | None = None
-    """Numeric backend: the same world for a subset of the scenarios (batch compaction)."""
-    extra: dict[str, Any] = field(default_factory=dict)
+    """The same world for a subset of the scenarios (batch compaction; numeric and interval
+    backends): the case builds it again from the subset's parameters, as the other vehicles'
+    closed forms are closures over them."""
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
     """Per-scenario outputs the case computes up front (numeric backend)."""
 
     @property
@@ -198,7 +202,7 @@ class ExactWorld:
         )
 
     def finished(self, state: ExactState, k: int, ego: EgoObs, targets: list[TargetObs],
-                 controller: Any, cstate: Any, rec: Any) -> Any:
+                 controller: Controller, cstate: ControllerState, rec: Recorder) -> Any:
         """Numeric: scenarios whose every measure is final at sample k.
 
         - contact: the run ends there (default profile);
@@ -219,12 +223,12 @@ class ExactWorld:
             # lanes could still start one, so only finished lane changes count as settled).
             done_by = state.lane_change_start + self.maneuver.duration * self.freq
             settled_ego = done_by <= k
-            if not controller.model.changes_lanes:
+            if not controller.changes_lanes:
                 settled_ego |= state.lane_change_start >= NEVER
             quiet &= settled_ego
         at_rest = (state.ego_speed == 0) & quiet & latched
         cruising = quiet & latched & ~cstate.unsafe
-        if not controller.model.stays_safe_receding:
+        if not controller.stays_safe_receding:
             cruising &= False
         passed = quiet.copy()
         for other, tgt in zip(self.others, targets):
@@ -236,6 +240,16 @@ class ExactWorld:
             passed &= (tgt.ego_ahead & (tgt.lon_sep > 0) & (tgt.lon_sep >= rec.robustness)
                        & (ego.speed >= tgt.speed) & other.never_accelerates)
         return rec.closed | at_rest | cruising | passed
+
+    def untested(self, state: ExactState, k: int) -> None:
+        """Every sample is tested (the run ends at the horizon or at the first contact)."""
+        return None
+
+    def ends_at(self, k: int) -> None:
+        return None
+
+    def ended_after(self, state: ExactState, rec: Recorder) -> None:
+        return None
 
     def take(self, keep: Any) -> ExactWorld:
         if self.rebuild is None:

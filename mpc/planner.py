@@ -81,7 +81,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from models.base import LANE_WIDTH, EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.base import LANE_WIDTH, DirectController, EgoObs, ReactionParams, TargetObs
 from models.lane_change import progress
 from models.ops import NUMPY, Bool, Ops, Value
 from models.profile import Profile
@@ -197,7 +197,7 @@ margins and without (MPC._later)."""
 
 
 @dataclass
-class MPC(SafetyModel):
+class MPC(DirectController):
     name: ClassVar[str] = "MPC"
     direct: ClassVar[bool] = True
     numeric_only: ClassVar[bool] = True

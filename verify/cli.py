@@ -19,6 +19,7 @@ import numpy as np
 
 from cases import CASES, InputError
 from models import MODELS, PLANNERS, VARIANTS
+from models.base import SafetyRule
 from models.profile import PROFILES
 from verify import run as api
 from verify.inputs import grid_from_toml, parse_values, resolve_box, sample_box
@@ -240,7 +241,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "parameters": {k: float(v[0]) for k, v in res.params.items()},
         "provenance": res.provenance,
     }
-    if model.diagnostics:
+    if isinstance(model, SafetyRule) and model.diagnostics:
         out["max_pfs"], out["max_cfs"] = row["max_pfs"], row["max_cfs"]
     if plot is not None:
         from verify.plots import plot_trace

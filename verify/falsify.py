@@ -57,7 +57,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cases import Case, InputError
+from models.base import SafetyModel
 from models.profile import Profile
+from models.world_interface import World
 
 F64 = NDArray[np.float64]
 Simulator = Callable[[F64], F64]
@@ -215,7 +217,7 @@ class CaseSimulator:
 
         return steps_for(self.horizon or self.case.horizon, self.freq)
 
-    def world(self, x: F64) -> Any:
+    def world(self, x: F64) -> World[Any]:
         """The numeric world of the points (what the oracle reads)."""
         from models.ops import NUMPY
 
@@ -442,7 +444,7 @@ class _Symbolic:
 _SYMBOLIC_CACHE: dict[tuple[Any, ...], _Symbolic] = {}
 
 
-def symbolic_robustness(case: Case, model: Any, box: Box, freq: float, n_steps: int,
+def symbolic_robustness(case: Case, model: SafetyModel, box: Box, freq: float, n_steps: int,
                         smooth: float | None) -> _Symbolic:
     """The robustness of the closed loop under the CasADi backend, as a function of u."""
     import casadi

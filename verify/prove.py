@@ -49,6 +49,7 @@ Decided boxes leave the batch as soon as they are decided.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -56,10 +57,18 @@ import numpy as np
 
 from cases.base import Case
 from models import interval as iv
-from models.base import SafetyModel
-from models.controller import Controller
+from models.base import (
+    CertificationLemmas,
+    EgoObs,
+    ReactionParams,
+    SafetyModel,
+    SafetyRule,
+    TargetObs,
+)
+from models.controller import Controller, ControllerState
 from models.ops import INTERVAL
 from models.profile import DEFAULT
+from models.world import ExactState, ExactWorld
 
 UNDECIDED, SAFE, UNSAFE = 0, 1, 2
 VERDICTS = {SAFE: "safe", UNSAFE: "unsafe", UNDECIDED: "undecided"}
@@ -144,10 +153,11 @@ class _Run:
         self.freq = settings.freq
         self.dt = 1.0 / settings.freq
         theta = si_box(case, lo, hi)
-        self.world = case.build(INTERVAL, DEFAULT, model, theta, None, settings.freq,
-                                settings.n_steps)
-        if not hasattr(self.world, "others"):
+        world = case.build(INTERVAL, DEFAULT, model, theta, None, settings.freq,
+                           settings.n_steps)
+        if not isinstance(world, ExactWorld):
             raise ValueError(f"case {case.name}: certification needs the default-profile world")
+        self.world = world
         self.controller = Controller(model, DEFAULT, settings.freq)
         n = lo.shape[0]
         self.n_boxes = n
@@ -155,8 +165,20 @@ class _Run:
         self.reason = np.zeros(n, dtype=np.int8)
         self.direct = model.direct
         # The invariants of models/invariants.py: common reaction, holding at deceleration 0.
-        self.invariants = (not model.direct and model.reaction.hold_decel == 0
-                           and model.lateral_holds(np.zeros(1)) is not None)
+        reaction, lemmas = self.reaction, self.lemmas
+        self.invariants = (reaction is not None and reaction.hold_decel == 0
+                           and lemmas is not None
+                           and lemmas.lateral_holds(np.zeros(1)) is not None)
+
+    @functools.cached_property
+    def reaction(self) -> ReactionParams | None:
+        """The reaction of a rule (None: a direct controller)."""
+        return self.model.reaction if isinstance(self.model, SafetyRule) else None
+
+    @functools.cached_property
+    def lemmas(self) -> CertificationLemmas | None:
+        """The model's certification lemmas (None: it declares none)."""
+        return self.model if isinstance(self.model, CertificationLemmas) else None
 
     def _end(self, rows: np.ndarray, outcome: int, why: str) -> None:
         boxes = self.origin[rows]
@@ -331,9 +353,9 @@ class _Run:
             self.origin, self.done = self.origin[keep], self.done[keep]
             world = world.take(keep)
 
-    def _forever(self, world: Any, state: Any, cstate: Any, ego: Any, targets: list[Any],
-                 k: int, hold_steps: int, before: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _forever(self, world: ExactWorld, state: ExactState, cstate: ControllerState,
+                 ego: EgoObs, targets: list[TargetObs], k: int, hold_steps: int,
+                 before: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Rows where no later sample can have contact: by the receding argument, by the
         model's terminal invariant, and by the passed argument."""
         speed = iv.as_interval(ego.speed)
@@ -348,7 +370,8 @@ class _Run:
         hold_left = np.maximum(iv.as_interval(cstate.clock).hi + hold_steps - k, 0.0)
         passed = self._passed(world, ego, targets, latch, hold_left)
         none = np.zeros_like(receding)
-        if not self.invariants or len(targets) != 1:
+        lemmas = self.lemmas
+        if not self.invariants or lemmas is None or len(targets) != 1:
             return receding, none, passed
         tgt = targets[0]
         other = world.others[0]
@@ -358,22 +381,22 @@ class _Run:
         # at the lane's centre.
         monotone = other.lateral_monotone and not world.escape_lanes
         approach = other.approach_monotone and not world.escape_lanes
-        settled = monotone & self.model.lateral_holds(
+        settled = monotone & _rows(lemmas.lateral_holds(
             iv.as_interval(tgt.lat_gap).hi,
-            iv.as_interval(tgt.lat_speed_toward).lo if approach else None)
+            iv.as_interval(tgt.lat_speed_toward).lo if approach else None))
         ahead = settled & (iv.as_interval(tgt.speed).lo >= 0.0)
         closing = speed - tgt.speed
-        inv = ahead & latched & self.model.reacted_invariant(
+        inv = ahead & latched & _rows(lemmas.reacted_invariant(
             tgt.gap, closing, iv.as_interval(cstate.decel).lo, self.dt,
-            np.where(latched, hold_left, 0.0))
+            np.where(latched, hold_left, 0.0)))
         cruising = (iv.as_bool_interval(cstate.latched).certainly_false
                     & (iv.as_interval(state.speed_error).lo == 0.0)
                     & (iv.as_interval(state.speed_error).hi == 0.0))
         if cruising.any() and k > 0:
             # The cruise argument uses the verdict of the step before the first unsafe one,
             # which may be this one: the lateral condition must already have held at k − 1.
-            was_settled = monotone & self.model.lateral_holds(
-                before[0], before[1] if approach else None)
+            was_settled = monotone & _rows(lemmas.lateral_holds(
+                before[0], before[1] if approach else None))
             # ... and the ego was not ahead then (a safe verdict with the ego ahead bounds no
             # gap): cruising, the gap at k − 1 is gap_k + w·dt > −half (the other's centre
             # ahead).  Later, the ego cannot get ahead unlatched: with w⁺·dt < half the gap
@@ -383,13 +406,13 @@ class _Run:
             was_ahead = ((iv.as_interval(tgt.gap).lo + np.minimum(closing_now.lo, 0.0)
                           * self.dt > -half)
                          & (np.maximum(closing_now.hi, 0.0) * self.dt < half))
-            enters = self.model.cruise_invariant(speed, tgt.speed, self.dt, hold_steps)
+            enters = lemmas.cruise_invariant(speed, tgt.speed, self.dt, hold_steps)
             if enters is not None:
                 inv |= ahead & was_settled & was_ahead & cruising & enters
         return receding, inv, passed
 
-    def _passed(self, world: Any, ego: Any, targets: list[Any], latch: iv.BoolInterval,
-                hold_left: np.ndarray) -> np.ndarray:
+    def _passed(self, world: ExactWorld, ego: EgoObs, targets: list[TargetObs],
+                latch: iv.BoolInterval, hold_left: np.ndarray) -> np.ndarray:
         """Rows with every other vehicle certainly behind the ego's rear (gap < −(L_ego +
         L_other)) at a constant speed no higher than the ego's lowest reachable speed.
 
@@ -399,10 +422,11 @@ class _Run:
         more steps.  Not latched: it never latches; tracking moves the speed monotonically
         toward the plan (the rate limit never overshoots), so it stays ≥ min(speed, plan).
         """
-        if not self.model.safe_when_ahead:
+        lemmas, reaction = self.lemmas, self.reaction
+        if lemmas is None or not lemmas.safe_when_ahead or reaction is None:
             return np.zeros(latch.can_true.shape[0], dtype=bool)
         speed = iv.as_interval(ego.speed)
-        hold_decel = self.model.reaction.hold_decel
+        hold_decel = reaction.hold_decel
         # (the release per step rounded outward, like every other product of the kernel)
         lowest_latched = (speed - iv.Interval(hold_left) * (iv.Interval(hold_decel) * self.dt)
                           ).lo if hold_decel > 0 else speed.lo
@@ -416,12 +440,17 @@ class _Run:
                 iv.as_interval(tgt.speed).hi <= lowest)
         return passed
 
-    def _take(self, world: Any, state: Any, cstate: Any, index: np.ndarray
-              ) -> tuple[Any, Any, Any]:
+    def _take(self, world: ExactWorld, state: ExactState, cstate: ControllerState,
+              index: np.ndarray) -> tuple[ExactWorld, ExactState, ControllerState]:
         self.origin = self.origin[index]
         self.done = self.done[index]
         return (world.take(index), world.take_state(state, index),
                 Controller.take_state(cstate, index))
+
+
+def _rows(flags: np.ndarray | None) -> np.ndarray | bool:
+    """A lemma's rows; None (the model has no such lemma) proves none."""
+    return False if flags is None else flags
 
 
 # --- row operations on the interval states (dataclasses of Interval / BoolInterval fields) --------

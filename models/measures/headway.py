@@ -1,0 +1,87 @@
+"""TTC, ITTC and the headways to the vehicles in the ego's path (numeric backend)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from models.measures.base import (
+    BIG,
+    EPS,
+    Accumulator,
+    Final,
+    Freeze,
+    Measure,
+    MeasureInfo,
+    Sample,
+)
+from models.ops import maximum_of, minimum_of
+
+
+class MaxITTC(Accumulator):
+    key = "max_ittc"
+    info = MeasureInfo("1/s", "higher", "maximum inverse TTC")
+    freeze = Freeze.AT_CLOSE
+
+    def start(self) -> Any:
+        return np.zeros(self.run.size)
+
+    def on_sample(self, s: Sample) -> None:
+        ego = s.ego
+        inv = []
+        for t, in_path in zip(s.targets, s.in_path):
+            # Rate at which the longitudinal separation shrinks (sign flips when ego is ahead).
+            closing = (ego.speed - t.speed) * (1.0 - 2.0 * t.ego_ahead)
+            inv.append(in_path * np.maximum(closing, 0.0) / np.maximum(t.lon_sep, EPS))
+        np.maximum(self.value, maximum_of(self.run.ops, inv), out=self.value)
+
+    def result(self, final: Final) -> Any:
+        return np.where(final.value("contact"), np.inf, final.value(self.key))
+
+
+class MinTTC(Measure):
+    """The reciprocal of the maximum ITTC (0 at contact): no accumulator of its own."""
+
+    key = "min_ttc"
+    info = MeasureInfo("s", "lower", "minimum 1-D TTC to vehicles in the ego's path")
+
+    def result(self, final: Final) -> Any:
+        with np.errstate(divide="ignore"):
+            return np.where(final.value("contact"), 0.0, 1.0 / final.value(MaxITTC.key))
+
+
+class _MinHeadway(Accumulator):
+    """A minimum over samples of a headway to the vehicles ahead in the path (inf: none)."""
+
+    freeze = Freeze.AT_CLOSE
+
+    def start(self) -> Any:
+        return np.full(self.run.size, BIG)
+
+    def headway(self, s: Sample, i: int) -> Any:
+        raise NotImplementedError
+
+    def on_sample(self, s: Sample) -> None:
+        values = [self.headway(s, i) + s.absent_ahead[i] for i in range(len(s.targets))]
+        np.minimum(self.value, minimum_of(self.run.ops, values), out=self.value)
+
+    def result(self, final: Final) -> Any:
+        value = final.value(self.key)
+        return np.where(value >= BIG / 10, np.inf, value)
+
+
+class MinDHW(_MinHeadway):
+    key = "min_dhw"
+    info = MeasureInfo("m", "lower", "minimum distance headway to a vehicle ahead in path")
+
+    def headway(self, s: Sample, i: int) -> Any:
+        return s.targets[i].gap
+
+
+class MinTHW(_MinHeadway):
+    key = "min_thw"
+    info = MeasureInfo("s", "lower", "minimum time headway DHW / v_ego")
+
+    def headway(self, s: Sample, i: int) -> Any:
+        return s.targets[i].gap / np.maximum(s.ego.speed, EPS)
