@@ -220,7 +220,7 @@ Rebuild = Callable[[Any], ExactWorld]
 """The world of a case for a subset (a mask or indices) of its batch's scenarios."""
 
 
-def following_distance(model: SafetyModel, case: str) -> FollowingDistance:
+def follower(model: SafetyModel, case: str) -> FollowingDistance:
     """``model`` as a model with a following distance (the cases that start the leader at
     it), or InputError."""
     if not isinstance(model, FollowingDistance):

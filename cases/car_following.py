@@ -17,15 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from cases.base import (
-    Case,
-    Grid,
-    Parameter,
-    ParameterSpace,
-    Rebuild,
-    float_range,
-    following_distance,
-)
+from cases.base import Case, Grid, Parameter, ParameterSpace, Rebuild, float_range, follower
 from cases.reference_profiles import constant_plan, reference_track
 from models.base import SafetyModel, VehicleShape
 from models.ops import Ops, Value
@@ -59,7 +51,7 @@ class CarFollowing(Case):
         def speed(ops_: Ops, t: float) -> Value:
             return ops_.maximum(v0 - decel * t, 0.0)
 
-        gap0 = following_distance(model, self.name).following_distance(v0, DEFAULT, ops)
+        gap0 = follower(model, self.name).following_distance(v0, DEFAULT, ops)
 
         def lost(ops_: Ops, t: float) -> Value:
             """m the leader lags behind constant speed v0 at t: b t²/2 while it moves, then
@@ -93,7 +85,7 @@ class CarFollowing(Case):
         shape = VehicleShape()
         v = np.asarray(display["v_ego"], dtype=np.float64) / 3.6
         decel = np.asarray(theta["decel"], dtype=np.float64)  # 9.81 * g, as gp.g * max_dec
-        x0 = following_distance(model, self.name).following_distance(v, JRC) + shape.length
+        x0 = follower(model, self.name).following_distance(v, JRC) + shape.length
         steps = np.arange(0, REFERENCE_ITERATIONS, 1)[:, None]
         leader_speed = np.array(v[None, :] - steps * decel[None, :] / f)
         leader_speed[leader_speed < 0] = 0

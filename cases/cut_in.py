@@ -279,7 +279,7 @@ CASE = CutIn(
     # The hull of the two reference grids: the logical scenario of the JRC comparison.
     boxes={"jrc": {"v_ego": (20.0, 130.0), "v_cut": (10.0, 100.0), "dx0": (1.0, 119.0),
                    "v_lat": (0.0, 1.7)},
-           # The certification benchmark's box (issue "Certification"): v_lat > 0, a cut-in.
+           # The box certification works on by default: v_lat > 0, a cut-in (v_lat = 0 is none).
            "certify": {"v_ego": (60.0, 130.0), "v_cut": (10.0, 130.0), "dx0": (1.0, 120.0),
                        "v_lat": (0.1, 1.7)}},
     horizon=36.0,

@@ -22,15 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from cases.base import (
-    Case,
-    Grid,
-    Parameter,
-    ParameterSpace,
-    Rebuild,
-    float_range,
-    following_distance,
-)
+from cases.base import Case, Grid, Parameter, ParameterSpace, Rebuild, float_range, follower
 from cases.cut_in import LATERAL_ACCEL, lateral_displacement
 from cases.reference_profiles import constant_plan, reference_track
 from models.base import LANE_WIDTH, SafetyModel, VehicleShape
@@ -71,7 +63,7 @@ class CutOut(Case):
         v0, dx_front, v_lat = theta["v_ego"], theta["dx_front"], theta["v_lat"]
         half = VehicleShape().length  # (L_leader + L_stopped) / 2 with equal shapes
         side = VehicleShape().width  # (W + W) / 2
-        gap_leader = following_distance(model, self.name).following_distance(v0, DEFAULT, ops)
+        gap_leader = follower(model, self.name).following_distance(v0, DEFAULT, ops)
         # The leader reaches the stopped car's rear at t_hit (first sample with overlap); it
         # crashes iff it still overlaps laterally then.
         dt = 1.0 / freq
@@ -129,7 +121,7 @@ class CutOut(Case):
         dx_front = np.asarray(display["dx_front"], dtype=np.float64)
         lateral_speed = -np.asarray(display["v_lat"], dtype=np.float64)
         n = v.shape[0]
-        x0 = following_distance(model, self.name).following_distance(v, JRC) + shape.length
+        x0 = follower(model, self.name).following_distance(v, JRC) + shape.length
         y0 = np.float64(4.0)
         # Lateral profile (create_profile_cutting_in), then shifted by -4 as the reference.
         duration = (np.abs(f * y0) // np.abs(lateral_speed) + 1).astype(np.int64)

@@ -5,6 +5,21 @@ every manoeuvre of the cases is a lateral translation, and the gaps stay closed 
 ``gap`` is the signed bumper-to-bumper longitudinal gap to a vehicle ahead
 (``x_other - x_ego - (L_ego + L_other)/2``, negative = longitudinal overlap); ``lat_gap`` is the
 signed side-to-side gap.  SI units inside: m, s, m/s, m/s².
+
+The protocols.  A model is a :class:`SafetyRule` (a check plus a reaction that the common
+controller executes) or a :class:`DirectController` (it sets the acceleration itself); a rule
+may add the :class:`~models.invariants.CertificationLemmas` certification rests on, and either
+a :class:`FollowingDistance`.  They are the public interface for plug-in models and
+controllers, so they are kept small on purpose: each asks only for what the simulator, the
+falsifier or the prover reads, and every member a model may leave out has a default, which a
+class inherits by subclassing the protocol (recommended; a class that does not must define
+every member itself).  A new capability gets a new small protocol rather than a wider one.
+
+Conventions of every member: SI units; values are batches, batch axis first (one scenario, or
+one parameter box, per row), of whichever backend ``ops`` is (numpy float64 arrays, CasADi
+expressions or :class:`~models.interval.Interval` enclosures; :mod:`models.ops`), or plain
+Python numbers that broadcast; a model branches on a value with ``ops.where``, never with a
+Python ``if``, so that one definition runs under every backend.
 """
 
 from __future__ import annotations
@@ -12,7 +27,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
-from models.interval import BoolArray
 from models.ops import Bool, Ops, Value
 from models.profile import Profile
 
@@ -100,6 +114,7 @@ class Assessment:
     """A model's check of one target (and what its reaction would ask for)."""
 
     unsafe: Bool
+    """The check's verdict: the situation with this target is unsafe."""
     demand: Value
     """m/s², the deceleration the reaction asks for once the reaction delay is over."""
     stop_run: Bool | None = None
@@ -125,19 +140,6 @@ class ReactionParams:
 
 
 # --- the protocols ------------------------------------------------------------------------------
-#
-# A model is a SafetyRule (a check plus a reaction the common controller executes) or a
-# DirectController (it sets the acceleration itself); either may add CertificationLemmas and a
-# FollowingDistance.  They are the public interface for plug-in models and controllers, so they
-# are kept small on purpose: each asks only for what the simulator, the falsifier or the prover
-# reads, and every member that a model may leave out has a default, which a class inherits by
-# subclassing the protocol (recommended; a class that does not subclass must define every
-# member itself).  A new capability gets a new small protocol rather than a wider one.
-#
-# Conventions of every member: SI units (m, s, m/s, m/s²); values are batches, batch axis first
-# (one scenario, or one parameter box, per row), of whichever backend ``ops`` is (numpy
-# arrays, CasADi expressions or intervals, see models/ops.py); a model branches on a value
-# with ``ops.where``, never with a Python ``if``, so one definition runs under every backend.
 
 
 class ModelInfo(Protocol):
@@ -243,44 +245,6 @@ class DirectController(ModelInfo, Protocol):
 
 SafetyModel = SafetyRule | DirectController
 """Any model the simulator runs (``isinstance(x, SafetyModel)`` works at run time)."""
-
-
-@runtime_checkable
-class CertificationLemmas(Protocol):
-    """The claims and lemmas certification's exits rest on (models/invariants.py,
-    verify/prove.py), for rules with the common reaction; every member may be left at its
-    default, which proves nothing.  The arguments are interval enclosures (or their bounds)
-    of a batch of parameter boxes, batch axis first; the answers are boolean arrays, one per
-    row, true where the claim certainly holds for every point of the row.  Kept small on
-    purpose: it grows with the certification of every model."""
-
-    @property
-    def safe_when_ahead(self) -> bool:
-        """A target certainly behind the ego (``ego_ahead``: its centre behind the ego's) is
-        judged safe whatever else is observed of it (the ``passed`` exit); each rule masks
-        its verdict with "not ego_ahead", tested under intervals on a wide observation box."""
-        return False
-
-    def lateral_holds(self, lat_gap_high: Any, toward_low: Any = None) -> BoolArray | None:
-        """Rows whose check's lateral condition holds at every lateral gap ≤ ``lat_gap_high``
-        (m), at every lateral speed toward the ego ≥ ``toward_low`` (m/s; None: any speed
-        ≥ 0), and at the ego lane's centre; None: the model has no invariant."""
-        return None
-
-    def reacted_invariant(self, gap: Value, closing_speed: Value, decel_low: Value, dt: float,
-                          hold_left: Any) -> BoolArray | None:
-        """Rows certainly in a forward-invariant set without contact (latched ego, one vehicle
-        ahead at constant speed, the lateral condition holding for good): ``gap`` (m) and
-        ``closing_speed`` (m/s) intervals, ``decel_low`` the reaction's deceleration state's
-        lower bound (m/s²), ``dt`` (s), ``hold_left`` the reaction-delay steps left per row."""
-        return None
-
-    def cruise_invariant(self, ego_speed: Value, leader_speed: Value, dt: float,
-                         hold_steps: int) -> BoolArray | None:
-        """Rows of a not-yet-latched ego cruising at ``ego_speed`` behind a leader at
-        ``leader_speed`` (m/s intervals) that enter that set when they latch, with the whole
-        delay of ``hold_steps`` steps still ahead; None: no such lemma."""
-        return None
 
 
 @runtime_checkable

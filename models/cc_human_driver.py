@@ -25,13 +25,12 @@ from models.base import (
     GRAVITY,
     LANE_WIDTH,
     Assessment,
-    CertificationLemmas,
     EgoObs,
-    FollowingDistance,
     ReactionParams,
     SafetyRule,
     TargetObs,
 )
+from models.invariants import CertificationLemmas
 from models.ops import Ops, Value
 from models.profile import Profile
 
@@ -65,7 +64,7 @@ class CCParams:
 
 
 @dataclass(frozen=True)
-class CCHumanDriver(SafetyRule, CertificationLemmas, FollowingDistance):
+class CCHumanDriver(SafetyRule, CertificationLemmas):
     name = "CC_human_driver"
     profiles = ("default", "jrc")
     stays_safe_receding = True

@@ -25,16 +25,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from models.base import (
-    GRAVITY,
-    Assessment,
-    CertificationLemmas,
-    EgoObs,
-    FollowingDistance,
-    ReactionParams,
-    SafetyRule,
-    TargetObs,
-)
+from models.base import GRAVITY, Assessment, EgoObs, ReactionParams, SafetyRule, TargetObs
+from models.invariants import CertificationLemmas
 from models.ops import Ops, Value
 from models.profile import Profile
 
@@ -105,7 +97,7 @@ def critical_metric(
 
 
 @dataclass(frozen=True)
-class FSM(SafetyRule, CertificationLemmas, FollowingDistance):
+class FSM(SafetyRule, CertificationLemmas):
     name = "FSM"
     profiles = ("default", "jrc")
     stays_safe_receding = True

@@ -27,12 +27,14 @@ sample.  The other cases need no model:
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from models import interval as iv
 from models.base import ReactionParams
+from models.interval import BoolArray
+from models.ops import Value
 
 
 def ramp_steps(reaction: ReactionParams, decel_low: Any, dt: float) -> np.ndarray:
@@ -58,3 +60,41 @@ def in_invariant_set(reaction: ReactionParams, gap: Any, closing_speed: Any, dec
     ramp = ramp_steps(reaction, decel_low, dt)
     phi = braking_bound(reaction, closing_speed, ramp, dt, hold_left) + margin
     return iv.as_interval(gap).lo > phi.hi, ramp
+
+
+@runtime_checkable
+class CertificationLemmas(Protocol):
+    """The claims and lemmas certification's exits rest on (the set P above; verify/prove.py),
+    for rules with the common reaction; every member may be left at its
+    default, which proves nothing.  The arguments are interval enclosures (or their bounds)
+    of a batch of parameter boxes, batch axis first; the answers are boolean arrays, one per
+    row, true where the claim certainly holds for every point of the row.  Kept small on
+    purpose: it grows with the certification of every model."""
+
+    @property
+    def safe_when_ahead(self) -> bool:
+        """A target certainly behind the ego (``ego_ahead``: its centre behind the ego's) is
+        judged safe whatever else is observed of it (the ``passed`` exit); each rule masks
+        its verdict with "not ego_ahead", tested under intervals on a wide observation box."""
+        return False
+
+    def lateral_holds(self, lat_gap_high: Any, toward_low: Any = None) -> BoolArray | None:
+        """Rows whose check's lateral condition holds at every lateral gap ≤ ``lat_gap_high``
+        (m), at every lateral speed toward the ego ≥ ``toward_low`` (m/s; None: any speed
+        ≥ 0), and at the ego lane's centre; None: the model has no invariant."""
+        return None
+
+    def reacted_invariant(self, gap: Value, closing_speed: Value, decel_low: Value, dt: float,
+                          hold_left: Any) -> BoolArray | None:
+        """Rows certainly in a forward-invariant set without contact (latched ego, one vehicle
+        ahead at constant speed, the lateral condition holding for good): ``gap`` (m) and
+        ``closing_speed`` (m/s) intervals, ``decel_low`` the reaction's deceleration state's
+        lower bound (m/s²), ``dt`` (s), ``hold_left`` the reaction-delay steps left per row."""
+        return None
+
+    def cruise_invariant(self, ego_speed: Value, leader_speed: Value, dt: float,
+                         hold_steps: int) -> BoolArray | None:
+        """Rows of a not-yet-latched ego cruising at ``ego_speed`` behind a leader at
+        ``leader_speed`` (m/s intervals) that enter that set when they latch, with the whole
+        delay of ``hold_steps`` steps still ahead; None: no such lemma."""
+        return None

@@ -37,15 +37,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from models.base import (
-    LANE_WIDTH,
-    Assessment,
-    CertificationLemmas,
-    EgoObs,
-    ReactionParams,
-    SafetyRule,
-    TargetObs,
-)
+from models.base import LANE_WIDTH, Assessment, EgoObs, ReactionParams, SafetyRule, TargetObs
+from models.invariants import CertificationLemmas
 from models.lane_change import LaneChangeParams
 from models.ops import Bool, Ops, Value
 from models.profile import Profile

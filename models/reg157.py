@@ -17,16 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from models.base import (
-    Assessment,
-    CertificationLemmas,
-    EgoObs,
-    ReactionParams,
-    SafetyRule,
-    TargetObs,
-)
+from models.base import Assessment, EgoObs, ReactionParams, SafetyRule, TargetObs
 from models.interval import BoolArray
-from models.invariants import in_invariant_set
+from models.invariants import CertificationLemmas, in_invariant_set
 from models.ops import Ops, Value
 from models.profile import Profile
 

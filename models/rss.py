@@ -24,18 +24,9 @@ from typing import Any
 import numpy as np
 
 from models import interval as iv
-from models.base import (
-    GRAVITY,
-    Assessment,
-    CertificationLemmas,
-    EgoObs,
-    FollowingDistance,
-    ReactionParams,
-    SafetyRule,
-    TargetObs,
-)
+from models.base import GRAVITY, Assessment, EgoObs, ReactionParams, SafetyRule, TargetObs
 from models.interval import BoolArray
-from models.invariants import in_invariant_set
+from models.invariants import CertificationLemmas, in_invariant_set
 from models.ops import INTERVAL as _INTERVAL_OPS
 from models.ops import NUMPY, Ops, Value
 from models.profile import DEFAULT, Profile
@@ -97,7 +88,7 @@ def lateral_safe_distance(lat_speed: Value, params: RSSParams | None = None, *,
 
 
 @dataclass(frozen=True)
-class RSS(SafetyRule, CertificationLemmas, FollowingDistance):
+class RSS(SafetyRule, CertificationLemmas):
     name = "RSS"
     profiles = ("default", "jrc")
     stays_safe_receding = True

@@ -14,17 +14,9 @@ from typing import Any
 import numpy as np
 
 from models import interval as iv
-from models.base import (
-    GRAVITY,
-    Assessment,
-    CertificationLemmas,
-    EgoObs,
-    ReactionParams,
-    SafetyRule,
-    TargetObs,
-)
+from models.base import GRAVITY, Assessment, EgoObs, ReactionParams, SafetyRule, TargetObs
 from models.interval import BoolArray
-from models.invariants import in_invariant_set, ramp_steps
+from models.invariants import CertificationLemmas, in_invariant_set, ramp_steps
 from models.ops import Ops, Value
 from models.profile import Profile
 

@@ -57,15 +57,9 @@ import numpy as np
 
 from cases.base import Case
 from models import interval as iv
-from models.base import (
-    CertificationLemmas,
-    EgoObs,
-    ReactionParams,
-    SafetyModel,
-    SafetyRule,
-    TargetObs,
-)
+from models.base import EgoObs, ReactionParams, SafetyModel, SafetyRule, TargetObs
 from models.controller import Controller, ControllerState
+from models.invariants import CertificationLemmas
 from models.ops import INTERVAL
 from models.profile import DEFAULT
 from models.world import ExactState, ExactWorld

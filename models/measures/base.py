@@ -34,6 +34,8 @@ EPS = 1.0e-12
 
 @dataclass(frozen=True)
 class MeasureInfo:
+    key: str
+    """The measure's name in the results."""
     unit: str
     worse: str
     """"lower" or "higher": the direction in which the value is more critical."""
@@ -152,15 +154,18 @@ class Final:
 
 
 class Measure:
-    """One per-scenario measure: its key in the results, its description, its result."""
+    """One per-scenario measure: its description (and key), and its result."""
 
-    key: ClassVar[str]
     info: ClassVar[MeasureInfo]
     symbolic: ClassVar[bool] = False
     """Kept under the symbolic and interval backends too."""
 
     def __init__(self, run: RunInfo) -> None:
         self.run = run
+
+    @property
+    def key(self) -> str:
+        return self.info.key
 
     def result(self, final: Final) -> Any:
         """The measure of the scenarios being finalised."""
@@ -184,6 +189,9 @@ class Accumulator(Measure):
     """A measure with a running value per scenario (and its snapshot if it freezes)."""
 
     freeze: ClassVar[Freeze] = Freeze.NEVER
+    initial: ClassVar[float] = 0.0
+    """The value before the first sample, per scenario (numeric backend)."""
+    dtype: ClassVar[type[np.generic]] = np.float64
 
     def __init__(self, run: RunInfo) -> None:
         super().__init__(run)
@@ -193,8 +201,8 @@ class Accumulator(Measure):
         self.snapshot: F64 | None = np.zeros(run.size) if frozen and run.ops.exact else None
 
     def start(self) -> Any:
-        """The value before the first sample."""
-        raise NotImplementedError
+        """The running value before the first sample."""
+        return np.full(self.run.size, self.initial, dtype=self.dtype)
 
     def take(self, keep: Any) -> None:
         """Keep the scenarios ``keep`` only (the batch is being compacted)."""

@@ -11,8 +11,7 @@ from models.measures.base import Accumulator, FirstContact, MeasureInfo, Sample
 
 
 class Contact(Accumulator):
-    key = "contact"
-    info = MeasureInfo("-", "higher", "the rectangles overlapped at some sample")
+    info = MeasureInfo("contact", "-", "higher", "the rectangles overlapped at some sample")
     symbolic = True
 
     def start(self) -> Any:
@@ -29,24 +28,18 @@ class Contact(Accumulator):
 
 
 class ContactTime(Accumulator):
-    key = "contact_time"
-    info = MeasureInfo("s", "lower", "time of the first contact (NaN without contact)")
-
-    def start(self) -> Any:
-        return np.full(self.run.size, np.nan)
+    info = MeasureInfo("contact_time", "s", "lower",
+                       "time of the first contact (NaN without contact)")
+    initial = np.nan
 
     def on_contact(self, c: FirstContact) -> None:
         self.value[c.new] = c.time
 
 
 class CrashType(Accumulator):
-    key = "crash_type"
-    info = MeasureInfo(
-        "-", "higher", "0 none, 1 ego centre ahead of the other's at first contact, 2 behind"
-    )
-
-    def start(self) -> Any:
-        return np.zeros(self.run.size, dtype=np.int8)
+    info = MeasureInfo("crash_type", "-", "higher",
+                       "0 none, 1 ego centre ahead of the other's at first contact, 2 behind")
+    dtype = np.int8
 
     def on_contact(self, c: FirstContact) -> None:
         for target, now in zip(c.targets, c.hits):
@@ -55,11 +48,8 @@ class CrashType(Accumulator):
 
 
 class ImpactSpeed(Accumulator):
-    key = "impact_speed"
-    info = MeasureInfo("m/s", "higher", "|v_ego - v_other| at first contact")
-
-    def start(self) -> Any:
-        return np.full(self.run.size, np.nan)
+    info = MeasureInfo("impact_speed", "m/s", "higher", "|v_ego - v_other| at first contact")
+    initial = np.nan
 
     def on_contact(self, c: FirstContact) -> None:
         for target, now in zip(c.targets, c.hits):
@@ -68,13 +58,10 @@ class ImpactSpeed(Accumulator):
 
 
 class LaneChangeCrash(Accumulator):
-    key = "lane_change_crash"
-    info = MeasureInfo(
-        "-", "higher", "first contact, after the lane change started, with a vehicle in the "
-        "escape lane (a crash the lane change caused)")
-
-    def start(self) -> Any:
-        return np.zeros(self.run.size, dtype=bool)
+    info = MeasureInfo("lane_change_crash", "-", "higher",
+                       "first contact, after the lane change started, with a vehicle in the "
+                       "escape lane (a crash the lane change caused)")
+    dtype = np.bool_
 
     def on_contact(self, c: FirstContact) -> None:
         if not c.ego.escape_lanes:
@@ -88,11 +75,10 @@ class LaneChangeCrash(Accumulator):
 
 
 class ContactVehicle(Accumulator):
-    key = "contact_vehicle"
-    info = MeasureInfo("-", "higher", "index of the vehicle first hit (-1: none)")
-
-    def start(self) -> Any:
-        return np.full(self.run.size, -1, dtype=np.int16)
+    info = MeasureInfo("contact_vehicle", "-", "higher",
+                       "index of the vehicle first hit (-1: none)")
+    initial = -1
+    dtype = np.int16
 
     def on_contact(self, c: FirstContact) -> None:
         for i, now in enumerate(c.hits):

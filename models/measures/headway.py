@@ -16,16 +16,13 @@ from models.measures.base import (
     MeasureInfo,
     Sample,
 )
+from models.measures.contact import Contact
 from models.ops import maximum_of, minimum_of
 
 
 class MaxITTC(Accumulator):
-    key = "max_ittc"
-    info = MeasureInfo("1/s", "higher", "maximum inverse TTC")
+    info = MeasureInfo("max_ittc", "1/s", "higher", "maximum inverse TTC")
     freeze = Freeze.AT_CLOSE
-
-    def start(self) -> Any:
-        return np.zeros(self.run.size)
 
     def on_sample(self, s: Sample) -> None:
         ego = s.ego
@@ -37,27 +34,25 @@ class MaxITTC(Accumulator):
         np.maximum(self.value, maximum_of(self.run.ops, inv), out=self.value)
 
     def result(self, final: Final) -> Any:
-        return np.where(final.value("contact"), np.inf, final.value(self.key))
+        return np.where(final.value(Contact.info.key), np.inf, final.value(self.key))
 
 
 class MinTTC(Measure):
     """The reciprocal of the maximum ITTC (0 at contact): no accumulator of its own."""
 
-    key = "min_ttc"
-    info = MeasureInfo("s", "lower", "minimum 1-D TTC to vehicles in the ego's path")
+    info = MeasureInfo("min_ttc", "s", "lower", "minimum 1-D TTC to vehicles in the ego's path")
 
     def result(self, final: Final) -> Any:
         with np.errstate(divide="ignore"):
-            return np.where(final.value("contact"), 0.0, 1.0 / final.value(MaxITTC.key))
+            return np.where(final.value(Contact.info.key), 0.0,
+                            1.0 / final.value(MaxITTC.info.key))
 
 
 class _MinHeadway(Accumulator):
     """A minimum over samples of a headway to the vehicles ahead in the path (inf: none)."""
 
     freeze = Freeze.AT_CLOSE
-
-    def start(self) -> Any:
-        return np.full(self.run.size, BIG)
+    initial = BIG
 
     def headway(self, s: Sample, i: int) -> Any:
         raise NotImplementedError
@@ -72,16 +67,15 @@ class _MinHeadway(Accumulator):
 
 
 class MinDHW(_MinHeadway):
-    key = "min_dhw"
-    info = MeasureInfo("m", "lower", "minimum distance headway to a vehicle ahead in path")
+    info = MeasureInfo("min_dhw", "m", "lower",
+                       "minimum distance headway to a vehicle ahead in path")
 
     def headway(self, s: Sample, i: int) -> Any:
         return s.targets[i].gap
 
 
 class MinTHW(_MinHeadway):
-    key = "min_thw"
-    info = MeasureInfo("s", "lower", "minimum time headway DHW / v_ego")
+    info = MeasureInfo("min_thw", "s", "lower", "minimum time headway DHW / v_ego")
 
     def headway(self, s: Sample, i: int) -> Any:
         return s.targets[i].gap / np.maximum(s.ego.speed, EPS)

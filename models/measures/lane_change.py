@@ -10,11 +10,8 @@ from models.measures.base import Accumulator, Final, Measure, MeasureInfo, Sampl
 
 
 class LaneChangeTime(Accumulator):
-    key = "lane_change_time"
-    info = MeasureInfo("s", "lower", "start of the lane change (NaN if none)")
-
-    def start(self) -> Any:
-        return np.full(self.run.size, np.nan)
+    info = MeasureInfo("lane_change_time", "s", "lower", "start of the lane change (NaN if none)")
+    initial = np.nan
 
     def on_sample(self, s: Sample) -> None:
         if s.ego.changing_lane is False:
@@ -26,8 +23,7 @@ class LaneChangeTime(Accumulator):
 
 
 class LaneChange(Measure):
-    key = "lane_change"
-    info = MeasureInfo("-", "higher", "the ego started an evasive lane change")
+    info = MeasureInfo("lane_change", "-", "higher", "the ego started an evasive lane change")
 
     def result(self, final: Final) -> Any:
-        return ~np.isnan(final.value(LaneChangeTime.key))
+        return ~np.isnan(final.value(LaneChangeTime.info.key))

@@ -11,29 +11,21 @@ from models.ops import Value
 
 
 class MaxDeceleration(Accumulator):
-    key = "max_deceleration"
-    info = MeasureInfo("m/s²", "higher", "largest deceleration of the ego")
+    info = MeasureInfo("max_deceleration", "m/s²", "higher", "largest deceleration of the ego")
     freeze = Freeze.AT_CLOSE
-
-    def start(self) -> Any:
-        return np.zeros(self.run.size)
 
     def on_applied(self, accel: Value) -> None:
         np.maximum(self.value, -accel, out=self.value)
 
 
 class MaxJerk(Accumulator):
-    key = "max_jerk"
-    info = MeasureInfo("m/s³", "higher", "largest |jerk| of the ego")
+    info = MeasureInfo("max_jerk", "m/s³", "higher", "largest |jerk| of the ego")
     freeze = Freeze.AT_CLOSE
 
     def __init__(self, run: RunInfo) -> None:
         super().__init__(run)
         self.previous = np.zeros(run.size)
         """m/s², the acceleration over the step before (0 before the first step)."""
-
-    def start(self) -> Any:
-        return np.zeros(self.run.size)
 
     def on_applied(self, accel: Value) -> None:
         jerk = np.abs(accel - self.previous) * self.run.freq

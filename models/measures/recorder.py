@@ -58,7 +58,7 @@ REGISTRY: tuple[type[Measure], ...] = (
 )
 """Every measure, in the order of the results (the column order of every table written)."""
 
-MEASURES: dict[str, MeasureInfo] = {m.key: m.info for m in REGISTRY}
+MEASURES: dict[str, MeasureInfo] = {m.info.key: m.info for m in REGISTRY}
 """Unit, critical direction and description of every measure, by key."""
 
 
@@ -96,12 +96,12 @@ class Recorder:
     @property
     def contact(self) -> Bool:
         """Contact so far."""
-        return self.running(Contact.key)
+        return self.running(Contact.info.key)
 
     @property
     def robustness(self) -> Value:
         """m, the robustness so far (not frozen: the worlds' early exits compare with it)."""
-        return self.running(Robustness.key)
+        return self.running(Robustness.info.key)
 
     def running(self, key: str) -> Any:
         """The running value of accumulator ``key`` (not frozen; the worlds' early exits)."""

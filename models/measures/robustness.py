@@ -12,8 +12,7 @@ from models.measures.base import BIG, Accumulator, Freeze, MeasureInfo, Sample
 class Robustness(Accumulator):
     """min over samples and other vehicles of max(lon_sep, lat_gap), m (see the package)."""
 
-    key = "robustness"
-    info = MeasureInfo("m", "lower", "min over samples of max(lon_sep, lat_gap)")
+    info = MeasureInfo("robustness", "m", "lower", "min over samples of max(lon_sep, lat_gap)")
     freeze = Freeze.AT_CLOSE
     symbolic = True
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from models.base import EgoObs, TargetObs
@@ -42,12 +40,9 @@ def reference_ttc_2d(ego: EgoObs, t: TargetObs, rel_lon: Value, rel_lat: Value) 
 
 
 class MinTTC2D(Accumulator):
-    key = "min_ttc_2d"
-    info = MeasureInfo("s", "lower", "minimum 2-D TTC max(TTC_lon, TTC_lat)")
+    info = MeasureInfo("min_ttc_2d", "s", "lower", "minimum 2-D TTC max(TTC_lon, TTC_lat)")
     freeze = Freeze.IF_STOP_AT_CONTACT
-
-    def start(self) -> Any:
-        return np.full(self.run.size, np.nan)
+    initial = np.nan
 
     def on_sample(self, s: Sample) -> None:
         ego = s.ego

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
@@ -10,12 +10,10 @@ from models.measures.base import Accumulator, Freeze, MeasureInfo, Verdict
 
 
 class FirstUnsafeTime(Accumulator):
-    key = "first_unsafe_time"
-    info = MeasureInfo("s", "lower", "time of the model's first unsafe verdict (NaN if never)")
+    info = MeasureInfo("first_unsafe_time", "s", "lower",
+                       "time of the model's first unsafe verdict (NaN if never)")
     freeze = Freeze.IF_STOP_AT_CONTACT
-
-    def start(self) -> Any:
-        return np.full(self.run.size, np.nan)
+    initial = np.nan
 
     def on_verdict(self, v: Verdict) -> None:
         first = v.unsafe & ~v.was_latched & ~v.closed
@@ -30,9 +28,6 @@ class _FuzzyMax(Accumulator):
     metric: ClassVar[str]
     """The Verdict field it follows."""
 
-    def start(self) -> Any:
-        return np.zeros(self.run.size)
-
     def on_verdict(self, v: Verdict) -> None:
         value = getattr(v, self.metric)
         if value is not None:
@@ -40,12 +35,10 @@ class _FuzzyMax(Accumulator):
 
 
 class MaxPFS(_FuzzyMax):
-    key = "max_pfs"
-    info = MeasureInfo("-", "higher", "FSM: maximum proactive fuzzy safety metric")
+    info = MeasureInfo("max_pfs", "-", "higher", "FSM: maximum proactive fuzzy safety metric")
     metric = "pfs"
 
 
 class MaxCFS(_FuzzyMax):
-    key = "max_cfs"
-    info = MeasureInfo("-", "higher", "FSM: maximum critical fuzzy safety metric")
+    info = MeasureInfo("max_cfs", "-", "higher", "FSM: maximum critical fuzzy safety metric")
     metric = "cfs"
