@@ -128,6 +128,7 @@ class Controller:
         self.profile = profile
         self.freq = freq
         if hasattr(model, "control_period"):
+            # A planner that predicts one step ahead (the MPC) needs the simulator's step.
             model.control_period = 1.0 / freq
         # Told apart once here: the step runs every sample (a protocol check is not free).
         self._rule: SafetyRule | None = None
