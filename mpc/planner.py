@@ -62,7 +62,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from models.base import EgoObs, ReactionParams, SafetyModel, TargetObs
+from models.base import DirectController, EgoObs, ReactionParams, TargetObs
 from models.ops import Bool, Ops, Value
 from models.profile import Profile
 from mpc.options import (
@@ -191,7 +191,7 @@ def _warm_keys(kind: str, opt: Option) -> tuple[str, str, str]:
 
 
 @dataclass
-class MPC(SafetyModel):
+class MPC(DirectController):
     name: ClassVar[str] = "MPC"
     direct: ClassVar[bool] = True
     numeric_only: ClassVar[bool] = True
