@@ -3,7 +3,7 @@
 Over a step of length dt with constant commanded acceleration a from speed v >= 0, a vehicle
 moves ``v·dt + a·dt²/2`` unless it comes to rest within the step, in which case it moves the
 exact stopping distance ``v²/(2|a|)`` and stays at rest: no negative speed, no creep
-(spec/models.md, "Time and integration").  For v >= 0 (the only speeds the simulator produces)
+(docs/profiles.md, integration).  For v >= 0 (the only speeds the simulator produces)
 both the displacement and the new speed are non-decreasing in v and in a, and the displacement
 beyond v·dt is non-increasing in v and non-decreasing in a, which the interval backend uses
 (``ops.monotone``).

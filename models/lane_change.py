@@ -22,7 +22,7 @@ from models.ops import Ops, Value
 @dataclass(frozen=True)
 class LaneChangeParams:
     lateral_distance: float = LANE_WIDTH
-    """m, one lane (spec/models.md: lanes 3.5 m wide)."""
+    """m, one lane (lanes are 3.5 m wide, models.base.LANE_WIDTH)."""
     max_lateral_accel: float = 3.0
     """m/s², ours: about 0.3 g, a firm but controlled evasive lane change (comfort lane
     changes stay near 1 m/s²; tyres allow about 8 m/s² on dry asphalt)."""

@@ -1,6 +1,6 @@
 """The array-operations namespace every model and case is written against.
 
-One model definition runs under three arithmetics (DESIGN.md §2):
+One model definition runs under three arithmetics:
 
 =========  ===========================================  =========================================
 backend    values are                                   used for

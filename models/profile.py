@@ -1,7 +1,7 @@
 """Profiles: configurations of the same models and worlds.
 
-``default`` is the physically consistent semantics of ``spec/models.md``; ``jrc`` reproduces the
-JRC-FSM reference implementation bit for bit (``spec/jrc-profile.md``).  A profile is
+``default`` is the physically consistent semantics (docs/profiles.md); ``jrc`` reproduces the
+JRC-FSM reference implementation bit for bit (its rules written out in docs/profiles.md).  A profile is
 configuration, not a fork: every model reads the few flags below, and the case builds the world
 the profile names.  Every flag is listed, with its effect, in the README's difference table.
 """

@@ -55,7 +55,7 @@ def r157_time_gap(ops: Ops, speed: Value) -> Value:
 @dataclass(frozen=True)
 class RBAParams:
     lateral_safe_dist: float = 0.5
-    """m, D_lat,safe: the lateral gap of R157 §5.2.5.2 (the spec's suggestion)."""
+    """m, D_lat,safe: the lateral gap of R157 §5.2.5.2."""
     buffer: float = 2.0
     """m, safety buffer of eq. 2 (ours: FSM's margin m_s, Mattas et al. 2020)."""
     ttc_safe: float = 3.0

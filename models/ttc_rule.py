@@ -24,7 +24,7 @@ from models.profile import Profile
 @dataclass(frozen=True)
 class TTCRuleParams:
     ttc_threshold: float = 2.0
-    """s, TTC_thr: the R157 competent-driver value (Annex 4 App. 3), as the spec suggests."""
+    """s, TTC_thr: the R157 competent-driver value (Annex 4 App. 3)."""
     lateral_margin: float = 0.5
     """m, lateral gap within which the other vehicle counts (R157 §5.2.5.2's 0.5 m)."""
     reaction_time: float = 0.35

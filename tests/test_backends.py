@@ -1,5 +1,5 @@
 """One model definition, three arithmetics: CasADi equals numpy; intervals enclose numpy and
-are tight (spec: DESIGN.md §2; issue "core engine", Deliver 2)."""
+are tight."""
 
 from __future__ import annotations
 

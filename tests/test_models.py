@@ -1,4 +1,4 @@
-"""Model equations against hand-worked values and closed forms (spec/models.md)."""
+"""Model equations against hand-worked values and closed forms (docs/models.md)."""
 
 from __future__ import annotations
 
@@ -42,7 +42,7 @@ def test_rss_distance_hand_worked() -> None:
 
 
 def test_rss_lateral_distance_at_rest_is_0_8625() -> None:
-    # μ + (ρ a_lat) ρ / 2 + (ρ a_lat)² / (2 a_lat) = 0.3 + 0.28125 + 0.28125 (spec)
+    # μ + (ρ a_lat) ρ / 2 + (ρ a_lat)² / (2 a_lat) = 0.3 + 0.28125 + 0.28125
     assert lateral_safe_distance(0.0) == pytest.approx(0.8625)
 
 

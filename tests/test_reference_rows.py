@@ -1,4 +1,4 @@
-"""The jrc profile reproduces the JRC reference implementation (spec/jrc-profile.md)."""
+"""The jrc profile reproduces the JRC reference implementation (docs/profiles.md)."""
 
 from __future__ import annotations
 

@@ -1,7 +1,6 @@
 """RSS's safe longitudinal distance against an independent implementation: Intel's ad-rss
-C++ library (the one CARLA uses), through its Python bindings (spec/models.md: "The
-closed-form d_lon must agree with the published RSS formula (an independent implementation
-exists; we check against it)")."""
+C++ library (the one CARLA uses), through its Python bindings: our closed-form d_lon must agree
+with the published RSS formula as an independent implementation computes it."""
 
 from __future__ import annotations
 

@@ -88,7 +88,7 @@ def test_lag_is_the_plan_minus_the_travelled_distance() -> None:
 
 
 def test_reference_lateral_profile_counts() -> None:
-    """spec/jrc-profile.md items 4-5: main-profile samples and ramp lengths for k = 1..17."""
+    """The jrc profile: main-profile samples and ramp lengths for k = 1..17."""
     durations, ramps = [], []
     for v in JRC_LAT_SPEEDS[1:]:
         _, vy, n_ramp = _reference_lateral(v, 350, 10)
