@@ -217,10 +217,10 @@ def same_start_family(case: Any, point: dict[str, float], hidden: str, values: F
     the other vehicle's initial gap one for one, as cut_in's dx0, defined at the lane
     crossing) is set so that every scenario starts with the same gap.  Display units.
     Returns the world and its values of ``hidden`` (sorted, point's own included)."""
-    from models import MODELS
     from models.profile import DEFAULT
+    from models.rss import RSS
 
-    rss = MODELS["RSS"]()  # the world does not depend on the ego's model
+    rss = RSS()  # the world does not depend on the ego's model
 
     def build(pts: dict[str, F64]) -> Any:
         return case.build(NUMPY, DEFAULT, rss, case.space.to_si(pts), None, freq, n_steps)

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from cases import CASES
-from models import MODELS
 from models.controller import Controller
 from models.interval import BoolInterval, Interval
 from models.ops import CASADI, INTERVAL, NUMPY
 from models.profile import DEFAULT
 from models.simulate import run_world
+from verify.registry import MODELS
 
 CASE = CASES["cut_in"]
 NAMES = CASE.space.names

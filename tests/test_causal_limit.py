@@ -9,13 +9,13 @@ import numpy as np
 
 from cases import CASES
 from cases.cut_in import LATERAL_ACCEL
-from models import MODELS
 from models.base import VehicleShape
 from models.ops import NUMPY, Ops
 from models.profile import DEFAULT
 from models.world import ScriptedVehicle
 from mpc.causal_limit import _samples, family_limit, same_start_family, shared_steps
 from mpc.oracle import oracle
+from verify.registry import MODELS
 
 
 def _cut_in(pts: dict[str, np.ndarray]) -> Any:

@@ -19,10 +19,13 @@ from hypothesis import strategies as st
 from cases import CASES, InputError
 from models import interval as iv
 from models.profile import DEFAULT as DEFAULT_PROFILE
-from verify import certify as ct
+from verify.box import case_box, certify_box
+from verify.certify.certificate import FORMAT, Certificate, check, document
+from verify.certify.kernel import REASONS, UNDECIDED, UNSAFE, prove, settings_for
+from verify.certify.search import _split, certify
+from verify.certify.spot_check import sample_in, simulate_points, spot_check
 from verify.cli import main
-from verify.falsify import case_box
-from verify.prove import REASONS, UNDECIDED, UNSAFE, prove
+from verify.registry import make_model
 
 CASE = CASES["cut_in"]
 
@@ -91,60 +94,60 @@ def test_an_exact_zero_stays_exact() -> None:
 
 
 @pytest.fixture(scope="module")
-def rss_certificate() -> ct.Certificate:
+def rss_certificate() -> Certificate:
     # Fast ego, slow cut-in, short gaps: the region with both verdicts and their boundary.
-    return ct.certify(CASE, "RSS", {"v_ego": (90.0, 130.0), "v_cut": (10.0, 70.0),
+    return certify(CASE, "RSS", {"v_ego": (90.0, 130.0), "v_cut": (10.0, 70.0),
                                     "dx0": (1.0, 60.0)}, time_limit=8.0, workers=1)
 
 
-def test_rss_certificate_is_sound_at_a_million_points(rss_certificate: ct.Certificate) -> None:
+def test_rss_certificate_is_sound_at_a_million_points(rss_certificate: Certificate) -> None:
     cert = rss_certificate
     # A real partition with all three verdicts, SAFE proven by every argument.
     assert abs(sum(cert.volume(v) for v in ("safe", "unsafe", "undecided")) - 1) < 1e-12
     assert cert.count("safe") > 100 and cert.count("unsafe") > 10
     reasons = {REASONS[r] for r in cert.reasons["safe"]}
     assert {"invariant", "passed"} <= reasons, reasons
-    spot = ct.spot_check(cert, 1_000_000, seed=7)
+    spot = spot_check(cert, 1_000_000, seed=7)
     assert spot["points"] == 1_000_000
     assert spot["safe"]["violations"] == 0, spot["safe"]
     assert spot["unsafe"]["violations"] == 0, spot["unsafe"]
 
 
-def test_boxes_of_each_proof_argument_hold_numerically(rss_certificate: ct.Certificate) -> None:
+def test_boxes_of_each_proof_argument_hold_numerically(rss_certificate: Certificate) -> None:
     """Every argument (horizon, receding, passed, the invariants, contact, crossing)
     checked apart: 2,000 points in the boxes each one decided, faces and corners included."""
     cert = rss_certificate
     rng = np.random.default_rng(11)
-    model = ct.make_model("RSS")
+    model = make_model("RSS")
     for verdict, want in (("safe", False), ("unsafe", True)):
         for code in np.unique(cert.reasons[verdict]):
             rows = cert.boxes[verdict][cert.reasons[verdict] == code]
-            pts = ct.sample_in(rows, 2000, rng, faces=0.5)
-            contact = ct.simulate_points(CASE, model, pts, cert.settings)
+            pts = sample_in(rows, 2000, rng, faces=0.5)
+            contact = simulate_points(CASE, model, pts, cert.settings)
             assert np.all(contact == want), (verdict, REASONS[code])
 
 
 def test_other_models_certify_soundly() -> None:
     rng = np.random.default_rng(4)
     for name in ("FSM", "TTC_rule", "Reg157", "RBA"):
-        cert = ct.certify(CASE, name, time_limit=2.5, workers=1)
+        cert = certify(CASE, name, time_limit=2.5, workers=1)
         assert cert.volume("safe") + cert.volume("unsafe") > 0.05, name
         reasons = {REASONS[r] for r in cert.reasons["safe"]}
         assert "receding" in reasons
-        spot = ct.spot_check(cert, 60_000, seed=2)
+        spot = spot_check(cert, 60_000, seed=2)
         assert spot["sound"], (name, spot)
         if name == "TTC_rule":  # its invariants, checked apart at 20,000 points
             assert "invariant" in reasons
             rows = cert.boxes["safe"][cert.reasons["safe"] == REASONS.index("invariant")]
-            pts = ct.sample_in(rows, 20_000, rng, faces=0.5)
-            assert not ct.simulate_points(CASE, ct.make_model(name), pts, cert.settings).any()
+            pts = sample_in(rows, 20_000, rng, faces=0.5)
+            assert not simulate_points(CASE, make_model(name), pts, cert.settings).any()
 
 
 def test_bisection_covers_the_parent_exactly() -> None:
     rng = np.random.default_rng(0)
     lo = rng.uniform(0, 1, (50, 4))
     hi = lo + rng.uniform(0, 1, (50, 4))
-    a, b, c, d, axis = ct._split(lo, hi, np.ones(4), np.array([1.0, 0.5, 2.0, 1.0]))
+    a, b, c, d, axis = _split(lo, hi, np.ones(4), np.array([1.0, 0.5, 2.0, 1.0]))
     rows = np.arange(50)
     assert np.all(b[rows, axis] == c[rows, axis])  # the shared face
     assert np.all(a == lo) and np.all(d == hi)
@@ -155,10 +158,10 @@ def test_bisection_covers_the_parent_exactly() -> None:
 def test_the_kernel_agrees_with_the_simulator_on_point_boxes() -> None:
     """Degenerate boxes are single scenarios: the verdict is the simulator's contact flag."""
     rng = np.random.default_rng(5)
-    box = ct.certify_box(CASE, None)
+    box = certify_box(CASE, None)
     pts = box.lo + rng.uniform(0, 1, (400, 4)) * (box.hi - box.lo)
-    verdict, _ = prove(CASE, ct.make_model("RSS"), pts, pts)
-    contact = ct.simulate_points(CASE, ct.make_model("RSS"), pts, ct.settings_for(CASE))
+    verdict, _ = prove(CASE, make_model("RSS"), pts, pts)
+    contact = simulate_points(CASE, make_model("RSS"), pts, settings_for(CASE))
     decided = verdict != UNDECIDED
     assert decided.mean() > 0.97
     assert np.all((verdict[decided] == UNSAFE) == contact[decided])
@@ -169,7 +172,7 @@ def test_a_verdict_does_not_depend_on_the_batch() -> None:
     """The checker re-proves boxes in other batches than the search made them in: a box's
     verdict must depend on the box alone (branching, merging and retirement are per box)."""
     rng = np.random.default_rng(21)
-    box = ct.certify_box(CASE, None)
+    box = certify_box(CASE, None)
     width = (box.hi - box.lo) / 32
     lo = box.lo + rng.uniform(0, 1, (240, 4)) * (box.hi - box.lo - width)
     hi = lo + width
@@ -178,7 +181,7 @@ def test_a_verdict_does_not_depend_on_the_batch() -> None:
     pair = np.array([[[60.0, 10.0, 67.9375, 0.3], [61.09375, 13.75, 69.796875, 0.35]],
                      [[121.25, 85.0, 23.3125, 0.3], [122.34375, 88.75, 25.171875, 0.325]]])
     lo, hi = np.concatenate([pair[:, 0], lo[2:]]), np.concatenate([pair[:, 1], hi[2:]])
-    model = ct.make_model("RSS")
+    model = make_model("RSS")
     together, _ = prove(CASE, model, lo, hi)
     order = rng.permutation(240)
     shuffled = np.empty_like(together)
@@ -193,15 +196,15 @@ def test_a_verdict_does_not_depend_on_the_batch() -> None:
 
 @pytest.fixture(scope="module")
 def small_doc() -> dict:
-    cert = ct.certify(CASE, "RSS", {"v_ego": (100.0, 130.0), "v_cut": (10.0, 40.0),
+    cert = certify(CASE, "RSS", {"v_ego": (100.0, 130.0), "v_cut": (10.0, 40.0),
                                     "dx0": (1.0, 60.0)}, time_limit=3.0, workers=1)
-    doc = json.loads(json.dumps(ct.document(cert)))  # through JSON: floats round-trip
+    doc = json.loads(json.dumps(document(cert)))  # through JSON: floats round-trip
     assert doc["boxes"]["safe"] and doc["boxes"]["unsafe"]
     return doc
 
 
 def test_checker_accepts_the_certificate(small_doc: dict) -> None:
-    report = ct.check(small_doc)
+    report = check(small_doc)
     assert report.ok, report.problems
     assert report.checked["safe"] == len(small_doc["boxes"]["safe"])
     assert report.checked["unsafe"] == len(small_doc["boxes"]["unsafe"])
@@ -210,7 +213,7 @@ def test_checker_accepts_the_certificate(small_doc: dict) -> None:
 def test_checker_rejects_a_swapped_verdict(small_doc: dict) -> None:
     doc = copy.deepcopy(small_doc)
     doc["boxes"]["safe"].append(doc["boxes"]["unsafe"].pop(0))
-    report = ct.check(doc)
+    report = check(doc)
     assert not report.ok
     assert any("safe box(es) not re-proven" in p for p in report.problems), report.problems
 
@@ -222,7 +225,7 @@ def test_checker_rejects_a_tampered_bound(small_doc: dict) -> None:
     box, bad = doc["boxes"]["safe"][0], doc["boxes"]["unsafe"][0]
     box[0] = [min(a, b) for a, b in zip(box[0], bad[0])]
     box[1] = [max(a, b) for a, b in zip(box[1], bad[1])]
-    report = ct.check(doc)
+    report = check(doc)
     assert not report.ok
     assert any("not re-proven" in p for p in report.problems), report.problems
     assert report.failed["safe"] == [0]
@@ -231,12 +234,12 @@ def test_checker_rejects_a_tampered_bound(small_doc: dict) -> None:
 def test_checker_rejects_a_changed_model_parameter_and_version(small_doc: dict) -> None:
     doc = copy.deepcopy(small_doc)
     doc["model_params"]["response_time"] = 0.5
-    report = ct.check(doc)
+    report = check(doc)
     assert not report.ok
     assert any("model parameter response_time" in p for p in report.problems)
     doc = copy.deepcopy(small_doc)
     doc["version"] = "0.0.0"
-    assert any("version" in p for p in ct.check(doc).problems)
+    assert any("version" in p for p in check(doc).problems)
 
 
 @pytest.mark.parametrize("field, value, culprit", [
@@ -249,7 +252,7 @@ def test_checker_refuses_settings_that_prove_nothing(small_doc: dict, field: str
     doc = copy.deepcopy(small_doc)
     doc["settings"][field] = value
     with pytest.raises(InputError, match=culprit):
-        ct.check(doc)
+        check(doc)
 
 
 def test_checker_refuses_boxes_outside_the_case(small_doc: dict) -> None:
@@ -258,11 +261,11 @@ def test_checker_refuses_boxes_outside_the_case(small_doc: dict) -> None:
     doc = copy.deepcopy(small_doc)
     doc["root"]["lo"][0] = -40.0
     with pytest.raises(InputError, match="outside the case's bounds"):
-        ct.check(doc)
+        check(doc)
     doc = copy.deepcopy(small_doc)
     doc["steps"] = 100
     with pytest.raises(InputError, match="steps"):
-        ct.check(doc)
+        check(doc)
 
 
 def test_certify_and_check_at_the_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -305,7 +308,7 @@ def test_bad_input_is_one_line(argv: list[str], culprit: str, tmp_path: Path,
 def test_a_malformed_certificate_is_bad_input(tmp_path: Path,
                                               capsys: pytest.CaptureFixture[str]) -> None:
     bad = tmp_path / "bad.json"
-    bad.write_text(json.dumps({"format": ct.FORMAT, "case": "cut_in"}))
+    bad.write_text(json.dumps({"format": FORMAT, "case": "cut_in"}))
     assert main(["check-certificate", str(bad)]) == 2
     assert "certificate" in capsys.readouterr().err
 
@@ -320,10 +323,10 @@ def test_the_reaction_never_accelerates(name: str) -> None:
     from models.simulate import run_world
 
     rng = np.random.default_rng(3)
-    box = ct.certify_box(CASE, None)
+    box = certify_box(CASE, None)
     pts = box.lo + rng.uniform(0, 1, (1500, 4)) * (box.hi - box.lo)
     display = {k: pts[:, i] for i, k in enumerate(CASE.space.names)}
-    model = ct.make_model(name)
+    model = make_model(name)
     world = CASE.build(NUMPY, DEFAULT, model, CASE.space.to_si(display), None, 10.0, 360)
     _, trace = run_world(world, Controller(model, DEFAULT, 10.0), DEFAULT, record=True)
     assert trace is not None
@@ -340,7 +343,7 @@ def test_a_vehicle_behind_the_ego_is_judged_safe(name: str) -> None:
     from models.ops import INTERVAL
     from models.profile import DEFAULT
 
-    model = ct.make_model(name)
+    model = make_model(name)
     assert model.safe_when_ahead
     n = 64
     rng = np.random.default_rng(7)
@@ -381,10 +384,10 @@ def test_the_cut_in_vehicle_approaches_monotonically(case_name: str) -> None:
 
     case = CASES[case_name]
     rng = np.random.default_rng(5)
-    box = ct.certify_box(case, None) if "certify" in case.boxes else case_box(case, None)
+    box = certify_box(case, None) if "certify" in case.boxes else case_box(case, None)
     pts = box.lo + rng.uniform(0, 1, (5000, box.dim)) * (box.hi - box.lo)
     display = {k: pts[:, i] for i, k in enumerate(box.names)}
-    world = case.build(NUMPY, DEFAULT_PROFILE, ct.make_model("RSS"), case.space.to_si(display),
+    world = case.build(NUMPY, DEFAULT_PROFILE, make_model("RSS"), case.space.to_si(display),
                        None, 10.0, 360)
     other = world.others[0]
     assert other.lateral_monotone and other.approach_monotone
@@ -414,11 +417,11 @@ def test_the_passed_bound_follows_the_reaction() -> None:
     from types import SimpleNamespace
 
     from models.base import VehicleShape
-    from verify.prove import _Run
+    from verify.certify.kernel import _Run
 
     n = 1
     run = object.__new__(_Run)
-    run.model, run.dt = ct.make_model("CC_human_driver"), 0.1
+    run.model, run.dt = make_model("CC_human_driver"), 0.1
     assert run.model.reaction.hold_decel == pytest.approx(0.4)
     shape = VehicleShape()
     world = SimpleNamespace(ego_shape=shape, others=[SimpleNamespace(shape=shape)],
@@ -444,7 +447,7 @@ def test_the_previous_sample_follows_its_rows(monkeypatch: pytest.MonkeyPatch) -
     lemma's "held at k − 1") through retirement, forks and merges: at every step each row's
     values bound the closed form at t − dt of that row's box."""
     from models.ops import INTERVAL
-    from verify import prove as pv
+    from verify.certify import kernel as pv
 
     seen = {"steps": 0, "forked": 0}
     forever = pv._Run._forever
@@ -466,9 +469,9 @@ def test_the_previous_sample_follows_its_rows(monkeypatch: pytest.MonkeyPatch) -
 
     monkeypatch.setattr(pv._Run, "_forever", checked)
     rng = np.random.default_rng(9)
-    box = ct.certify_box(CASE, None)
+    box = certify_box(CASE, None)
     width = (box.hi - box.lo) / 16
     lo = box.lo + rng.uniform(0, 1, (400, 4)) * (box.hi - box.lo - width)
     with np.errstate(all="ignore"):
-        prove(CASE, ct.make_model("RSS"), lo, lo + width, ct.settings_for(CASE))
+        prove(CASE, make_model("RSS"), lo, lo + width, settings_for(CASE))
     assert seen["steps"] > 20 and seen["forked"] > 0

@@ -220,7 +220,7 @@ def test_outputs_are_ordinary_files(tmp_path: Path, capsys: pytest.CaptureFixtur
 
 def test_python_api_errors_are_input_errors() -> None:
     from cases import InputError
-    from verify.run import simulate
+    from verify.api import simulate
 
     base = {"v_ego": [90.0, 80.0], "v_cut": [40.0, 30.0, 20.0], "dx0": [21.0], "v_lat": [1.0]}
     with pytest.raises(InputError, match="different lengths"):
@@ -233,8 +233,8 @@ def test_python_api_errors_are_input_errors() -> None:
 
 def test_bench_mpc_json_contract_and_replay(tmp_path: Path,
                                             capsys: pytest.CaptureFixture[str]) -> None:
-    from verify.bench_mpc import SETS, set_points
-    from verify.run import simulate
+    from verify.api import simulate
+    from verify.bench.mpc import SETS, set_points
 
     code, out, _ = run(["bench", "mpc", "--timing", "3", "--sample", "12", "--processes", "1",
                         "--out", str(tmp_path), "--json"], capsys)
@@ -283,13 +283,14 @@ def test_bench_mpc_on_one_set(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_run_sets_the_mpc_beside_the_models_on_a_sample(monkeypatch: pytest.MonkeyPatch) -> None:
     from cases import CASES
-    from verify import cli
-    from verify.run import get_profile, simulate, sweep
+    from verify import job
+    from verify.api import simulate, sweep
+    from verify.registry import get_profile
 
     pts = {k: v[::100] for k, v in CASES["cut_in"].grids["jrc-low"].points().items()}
     result = sweep("cut_in", pts, ["RBA"], grid_name="jrc-low")
-    monkeypatch.setattr(cli, "MPC_RUN_SAMPLE", 15)
-    sample = cli.mpc_on_sample(result, get_profile("default"))
+    monkeypatch.setattr(job, "MPC_RUN_SAMPLE", 15)
+    sample = job.mpc_on_sample(result, get_profile("default"))
     assert list(sample.summary) == ["RBA", "MPC"] and sample.summary["MPC"]["n"] == 15
     idx = np.unique(np.linspace(0, pts["v_ego"].size - 1, 15).round().astype(int))
     np.testing.assert_array_equal(sample.measures["RBA"]["contact"],

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import DATA
-from verify import counterexample as cx
+from verify.falsify import counterexample as cx
 
 FILES = sorted((DATA / "counterexamples").glob("*.json"))
 

@@ -12,9 +12,11 @@ import numpy as np
 import pytest
 
 from cases import InputError
-from verify import counterexample as cx
 from verify.cli import main
-from verify.falsify import falsify, objective_values
+from verify.falsify import counterexample as cx
+from verify.falsify import falsify
+from verify.falsify.objectives import objective_values
+from verify.falsify.xosc import validate_xosc
 
 # A synthetic logical scenario with a known narrow failure region: a ball of radius 0.02 (in
 # box units) around a point in 5-D, 2.6e-8 of the volume — uniform sampling essentially never
@@ -74,7 +76,7 @@ def test_gradient_evaluations_are_counted_and_timed_as_simulations(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """Every CasADi evaluation (value and gradient) is one counted simulation, and its time
     is simulation time."""
-    import verify.falsify as fz
+    import verify.falsify.gradient as fz
 
     real = fz.symbolic_robustness
     calls = [0]
@@ -137,7 +139,7 @@ def test_gradient_values_are_the_numeric_simulator_s() -> None:
     simulator gives the same at the same points."""
     res = falsify("cut_in", "RSS", None, budget=40, seed=1, method="gradient", replay=True)
     assert "gradient" in res.history.stages
-    from verify.run import simulate
+    from verify.api import simulate
 
     idx = [i for i, s in enumerate(res.history.stages) if s == "gradient"][:15]
     pts = np.array([res.history.params[i] for i in idx])
@@ -159,7 +161,7 @@ def test_gradient_is_refused_where_it_cannot_apply() -> None:
 def test_smoothing_changes_the_gradient_not_the_recorded_values() -> None:
     res = falsify("cut_in", "TTC_rule", None, budget=12, seed=1, method="gradient",
                   smooth=0.2, replay=False)
-    from verify.run import simulate
+    from verify.api import simulate
 
     pts = np.array(res.history.params)
     num = simulate("cut_in", "TTC_rule", {k: pts[:, j] for j, k in enumerate(res.box.names)})
@@ -169,7 +171,8 @@ def test_smoothing_changes_the_gradient_not_the_recorded_values() -> None:
 def test_avoidable_counterexample_is_a_preventable_collision() -> None:
     res = falsify("cut_in", "RSS", None, "avoidable", budget=40, seed=1)
     assert res.falsified
-    from verify.run import get_case, get_profile, oracle_columns
+    from verify.api import oracle_columns
+    from verify.registry import get_case, get_profile
 
     pts = {k: np.array([v]) for k, v in res.best_params.items()}
     margin = oracle_columns(get_case("cut_in"), "RSS", pts, get_profile("default"), 10.0,
@@ -239,7 +242,7 @@ def test_xosc_export_validates_against_the_shipped_schema(tmp_path: Path) -> Non
     cx.write(path, cx.document(res))
     target = tmp_path / "ce.xosc"
     assert main(["export-xosc", str(path), "--out", str(target)]) == 0
-    valid, _ = cx.validate_xosc(target)
+    valid, _ = validate_xosc(target)
     assert valid
     text = target.read_text()
     assert text.count("<ScenarioObject ") == 3
@@ -247,7 +250,7 @@ def test_xosc_export_validates_against_the_shipped_schema(tmp_path: Path) -> Non
     broken = tmp_path / "broken.xosc"
     start, end = text.index("<Storyboard>"), text.index("</Storyboard>") + len("</Storyboard>")
     broken.write_text(text[:start] + text[end:])
-    assert not cx.validate_xosc(broken)[0]
+    assert not validate_xosc(broken)[0]
 
 
 def test_cli_falsify_writes_replayable_files(tmp_path: Path,
@@ -309,9 +312,9 @@ def test_bench_falsify_rows(capsys: pytest.CaptureFixture[str], tmp_path: Path) 
             assert row["median_sims"] == (float(np.median(firsts)) if firsts else None)
             assert row["best"] == min(min(r.history.values[:budget]) for r in runs)
     # The dense minimum is that of the 4,096 Sobol points, simulated independently.
-    from verify.falsify import case_box
-    from verify.inputs import sample_box
-    from verify.run import get_case, simulate
+    from verify.api import simulate
+    from verify.box import case_box, sample_box
+    from verify.registry import get_case
 
     box = case_box(get_case("cut_in"), None)
     pts = sample_box(dict(zip(box.names, zip(box.lo, box.hi))), 4096, seed=12345)
@@ -359,9 +362,10 @@ def test_bench_falsify_resumes_from_the_runs_it_saved(
 
 
 def test_avoidable_objective_uses_the_sweeps_oracle_margin() -> None:
-    from verify.falsify import CaseSimulator, case_box
-    from verify.inputs import sample_box
-    from verify.run import get_case, get_profile, oracle_columns
+    from verify.api import oracle_columns
+    from verify.box import case_box, sample_box
+    from verify.falsify.simulator import CaseSimulator
+    from verify.registry import get_case, get_profile
 
     case = get_case("cut_in_brake")
     box = case_box(case, None)
@@ -378,9 +382,9 @@ def test_the_oracle_stops_where_the_avoidable_value_is_decided(
     """The objective asks the oracle only whether its margin reaches m − robustness: the
     oracle skips LPs there, and the objective's values stay those of the exact margin."""
     from mpc import oracle as om
-    from verify.falsify import CaseSimulator, case_box
-    from verify.inputs import sample_box
-    from verify.run import get_case
+    from verify.box import case_box, sample_box
+    from verify.falsify.simulator import CaseSimulator
+    from verify.registry import get_case
 
     case = get_case("cut_in_traffic")
     box = case_box(case, None)
@@ -417,7 +421,8 @@ def test_mpc_runs_do_not_depend_on_earlier_runs_and_its_counterexample_replays(
         tmp_path: Path) -> None:
     """OSQP keeps its adaptive rho and last iterate between solves: the planner starts every
     run with fresh solvers, so a scenario replays the same whatever ran before it."""
-    from verify.run import get_model, simulate
+    from verify.api import simulate
+    from verify.registry import get_model
 
     mpc = get_model("MPC")
     point = {"v_ego": [118.9], "v_cut": [64.7], "dx0": [59.0], "v_lat": [1.29],
@@ -442,8 +447,9 @@ def test_the_prior_of_a_lane_changing_model_ranks_by_its_immediate_escape() -> N
     lane).  The first two points are of the same kind; the MPC avoids them since it also
     plans a lane change started later (one was its collision then)."""
     from mpc.oracle import OracleParams, oracle
-    from verify.falsify import CaseSimulator, case_box
-    from verify.run import get_case
+    from verify.box import case_box
+    from verify.falsify.simulator import CaseSimulator
+    from verify.registry import get_case
 
     res = falsify("cut_in_traffic", "MPC", None, budget=4, seed=2)
     assert res.falsified and res.first_falsification == 3

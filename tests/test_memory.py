@@ -9,8 +9,8 @@ import sys
 SCRIPT = """
 import json, resource
 from cases import CASES
-from verify.inputs import sample_box
-from verify.run import simulate
+from verify.box import sample_box
+from verify.api import simulate
 pts = sample_box(CASES["cut_in"].boxes["jrc"], 1_000_000, seed=1)
 m = simulate("cut_in", "RSS", pts).measures
 print(json.dumps({"n": int(m["contact"].shape[0]), "crashes": int(m["contact"].sum()),

@@ -135,7 +135,7 @@ def test_reaction_delays() -> None:
 
 
 def test_ego_ahead_is_safe_for_every_model() -> None:
-    from models import MODELS
+    from verify.registry import MODELS
 
     for name, make in MODELS.items():
         model = make()
@@ -163,8 +163,15 @@ def test_following_distances() -> None:
 def test_every_model_declares_the_profiles_it_runs_in() -> None:
     """Only the reference's four models run in jrc; asking any other for jrc is refused."""
     from cases import CASES
-    from models import MODELS, PLANNERS, REFERENCE_MODELS, VARIANTS
-    from verify.run import get_model, get_profile, model_names
+    from verify.registry import (
+        MODELS,
+        PLANNERS,
+        REFERENCE_MODELS,
+        VARIANTS,
+        get_model,
+        get_profile,
+        model_names,
+    )
 
     everything = {**MODELS, **VARIANTS, **PLANNERS}
     for name, make in everything.items():

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from cases import CASES
-from models import MODELS, kinematics
+from models import kinematics
 from models.base import GRAVITY, LANE_WIDTH, EgoObs, TargetObs, VehicleShape
 from models.ops import NUMPY
 from models.profile import DEFAULT
@@ -28,7 +28,8 @@ from mpc.qp import (
     row_values,
 )
 from mpc.reference import solve_reference
-from verify.run import simulate
+from verify.api import simulate
+from verify.registry import MODELS
 
 P = MPCParams()
 
@@ -524,7 +525,7 @@ def test_mpc_failed_solves_fall_back_to_maximum_braking() -> None:
 
 
 def test_sweep_counts_crashes_in_avoidable_scenarios() -> None:
-    from verify.run import sweep
+    from verify.api import sweep
 
     pts = CASES["cut_in"].grids["jrc-high"].points()
     sub = {k: v[::20] for k, v in pts.items()}

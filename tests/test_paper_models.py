@@ -12,7 +12,7 @@ from models.idm import IDM
 from models.ops import NUMPY
 from models.profile import DEFAULT
 from models.rba import RBA, RBAParams, r157_time_gap
-from verify.run import simulate
+from verify.api import simulate
 
 
 def _obs(gap: float, v_ego: float, v_other: float, lat_gap: float = 0.0,

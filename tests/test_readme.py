@@ -57,8 +57,8 @@ def _check(command: str, capsys: pytest.CaptureFixture[str]) -> None:
 
 @pytest.mark.parametrize("block", _blocks("python"))
 def test_readme_python(block: str, tmp_path: Path) -> None:
+    from verify.api import SimResult, package_version
     from verify.falsify import FalsifyResult
-    from verify.run import SimResult, package_version
 
     cwd = os.getcwd()
     namespace: dict[str, object] = {}

@@ -12,7 +12,7 @@ import pytest
 from cases import CASES
 from cases.cut_in import JRC_LAT_SPEEDS
 from tests.conftest import DATA
-from verify.run import simulate
+from verify.api import simulate
 
 RANGES = {"high": "jrc-high", "low": "jrc-low"}
 

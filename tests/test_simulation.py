@@ -11,11 +11,12 @@ from hypothesis import strategies as st
 
 from cases import CASES
 from cases.cut_in import JRC_LAT_SPEEDS, LATERAL_ACCEL, _reference_lateral
-from models import MODELS, REFERENCE_MODELS, kinematics
+from models import kinematics
 from models.controller import Command
 from models.ops import NUMPY
 from models.profile import DEFAULT as DEFAULT_PROFILE
-from verify.run import simulate
+from verify.api import simulate
+from verify.registry import MODELS, REFERENCE_MODELS
 
 
 def test_exact_kinematics() -> None:
@@ -244,7 +245,7 @@ def test_chunked_runs_equal_one_batch() -> None:
 def test_cut_in_traffic_braking_parameters_default_and_match_cut_in_brake() -> None:
     """cut_in_traffic's a_brake and t_brake default to 0 (the case as it was), and with a far,
     slow escape-lane vehicle a braking cut-in is cut_in_brake's."""
-    from verify.run import simulate
+    from verify.api import simulate
 
     base = {"v_ego": [90.0, 120.0, 70.0], "v_cut": [40.0, 60.0, 20.0],
             "dx0": [21.0, 35.0, 9.0], "v_lat": [1.0, 1.5, 0.6]}

@@ -1,4 +1,4 @@
-"""User-defined grids and boxes: inline at the CLI or in a TOML file.
+"""User-defined grids (and boxes, see :mod:`verify.box`): inline at the CLI or in a TOML file.
 
 Inline values: ``"v_ego=70,90;v_cut=40;dx0=1:59:2;v_lat=0:1.7:0.1"`` — a list, a single value,
 or ``start:stop:step`` with ``stop`` included.
@@ -28,13 +28,11 @@ from typing import Any
 import numpy as np
 
 from cases.base import (
-    MAX_SCENARIOS,
     Case,
     Grid,
     InputError,
     ParameterSpace,
     grid_from_values,
-    parse_box,
 )
 
 if sys.version_info >= (3, 11):
@@ -99,7 +97,7 @@ def parse_values(text: str, space: ParameterSpace, name: str = "custom") -> Grid
     return grid_from_values(name, values, space)
 
 
-def _toml_values(raw: Any, key: str) -> list[float]:
+def toml_values(raw: Any, key: str) -> list[float]:
     if isinstance(raw, bool):
         raise InputError(f"{key}: expected numbers, got a boolean")
     if isinstance(raw, (int, float)):
@@ -159,51 +157,5 @@ def grid_from_toml(path: str, case: Case) -> Grid:
     name = table.get("name", Path(path).stem)
     if not isinstance(name, str):
         raise InputError(f"{path}: grid name must be a string")
-    values = {k: _toml_values(v, f"{path}: grid.{k}") for k, v in table.items() if k != "name"}
+    values = {k: toml_values(v, f"{path}: grid.{k}") for k, v in table.items() if k != "name"}
     return grid_from_values(name, values, case.space)
-
-
-def box_from_toml(path: str, case: Case) -> dict[str, tuple[float, float]]:
-    doc = load_toml(path)
-    table = doc.get("box")
-    if not isinstance(table, dict):
-        raise InputError(f"{path}: no [box] table")
-    text = []
-    for key, raw in table.items():
-        vals = _toml_values(raw, f"{path}: box.{key}")
-        if len(vals) != 2:
-            raise InputError(f"{path}: box.{key} must be [low, high]")
-        text.append(f"{key}={vals[0]!r}:{vals[1]!r}")
-    return parse_box(",".join(text), case.space)
-
-
-def resolve_box(spec: str, case: Case) -> dict[str, tuple[float, float]]:
-    """A named box of the case, or ``NAME=LOW:HIGH,...`` (the rest keep the case's bounds)."""
-    if spec in case.boxes:
-        return dict(case.boxes[spec])
-    if "=" not in spec:
-        raise InputError(
-            f"unknown box {spec!r} for case {case.name}; named boxes: "
-            f"{', '.join(case.boxes) or 'none'}, or give NAME=LOW:HIGH,..."
-        )
-    return parse_box(spec, case.space)
-
-
-def sample_box(box: dict[str, tuple[float, float]], n: int, seed: int) -> dict[str, np.ndarray]:
-    """``n`` scrambled-Sobol points in the box (display units), reproducible by ``seed``."""
-    from scipy.stats import qmc
-
-    if n <= 0:
-        raise InputError(f"--samples: {n} must be positive")
-    if n > MAX_SCENARIOS:
-        raise InputError(f"--samples: {n:,} is more than {MAX_SCENARIOS:,} scenarios")
-    if seed < 0:
-        raise InputError(f"--seed: {seed} must be 0 or more")
-    names = list(box)
-    lo = np.array([box[k][0] for k in names])
-    hi = np.array([box[k][1] for k in names])
-    sampler = qmc.Sobol(d=len(names), scramble=True, seed=seed)
-    m = int(np.ceil(np.log2(n)))
-    u = sampler.random_base2(m)[:n]
-    pts = lo + u * (hi - lo)
-    return {k: pts[:, i] for i, k in enumerate(names)}

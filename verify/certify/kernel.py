@@ -60,6 +60,7 @@ from models.base import SafetyModel
 from models.controller import Controller
 from models.ops import INTERVAL
 from models.profile import DEFAULT
+from models.simulate import steps_for
 
 UNDECIDED, SAFE, UNSAFE = 0, 1, 2
 VERDICTS = {SAFE: "safe", UNSAFE: "unsafe", UNDECIDED: "undecided"}
@@ -100,6 +101,12 @@ class ProofSettings:
             raise ValueError(f"latch_block {self.latch_block!r}: expected an integer ≥ 1")
         if not isinstance(self.fork, bool):
             raise ValueError(f"fork {self.fork!r}: expected a boolean")
+
+
+def settings_for(case: Case, dt: float = 0.1) -> ProofSettings:
+    """The proof settings of ``case`` at time step ``dt`` (s), over the case's horizon."""
+    freq = 1.0 / dt
+    return ProofSettings(freq=freq, n_steps=steps_for(case.horizon, freq))
 
 
 def si_box(case: Case, lo: np.ndarray, hi: np.ndarray) -> dict[str, iv.Interval]:

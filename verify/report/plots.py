@@ -14,7 +14,7 @@ from matplotlib.patches import Rectangle
 
 from cases.base import Case
 from models.base import LANE_WIDTH
-from verify.io import atomic_path
+from verify.report.files import atomic_path
 
 TTC_DISPLAY_CAP = 6.0
 """s, colour scale of TTC maps (larger values, including infinity, share the top colour)."""
@@ -269,7 +269,7 @@ def plot_mpc_run(target: Path, case_name: str = "cut_in_traffic",
     decision drawn from where it was made (position relative to the cut-in vehicle, speed),
     the top view and the option chosen at each control step."""
     from mpc.planner import MPC, OPTION_NAMES
-    from verify.run import simulate
+    from verify.api.simulate import simulate
 
     scenario = scenario or MPC_RUN_SCENARIO
     model = MPC()
@@ -447,20 +447,14 @@ def plot_falsify_bench(rows: list[dict[str, Any]], budget: int, target: Path) ->
 VERDICT_COLOURS = {"safe": "#4caf50", "unsafe": "#e53935", "undecided": "#bdbdbd"}
 
 
-def certificate_slices(cert: Any, per_axis: int = 3) -> list[tuple[float, float]]:
-    """(first, second) parameter values of the map's slices: quarter points of the root box."""
-    lo, hi = cert.root.lo, cert.root.hi
-    fr = (np.arange(per_axis) + 0.5) / per_axis
-    return [(float(lo[0] + a * (hi[0] - lo[0])), float(lo[1] + b * (hi[1] - lo[1])))
-            for a in fr for b in fr]
-
-
 def plot_certificate_map(cert: Any, target: Path, crashes: list[np.ndarray] | None = None,
                          slices: list[tuple[float, float]] | None = None) -> None:
     """Per (first, second) parameter slice (v_ego, v_cut for the cut-ins): the plane of the
     third and fourth (gap × lateral speed) with the boxes that contain the slice coloured by
     verdict, and the sweep's crash points of that slice on top (black)."""
     from matplotlib.collections import PatchCollection
+
+    from verify.certify.slices import certificate_slices
 
     slices = slices or certificate_slices(cert)
     names, units = cert.names, cert.units

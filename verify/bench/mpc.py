@@ -18,21 +18,21 @@ The simulations of the comparison are spread over ``--processes`` worker process
 
 from __future__ import annotations
 
-import json
 import multiprocessing
 import sys
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from cases import CASES, InputError
 from models.profile import DEFAULT
-from verify import run as api
+from verify.api.oracle import oracle_columns
+from verify.api.simulate import simulate
+from verify.api.summary import add_cc_avoided, summarize
 from verify.inputs import name_list
-from verify.io import check_writable, json_ready, staged, write_json
+from verify.registry import get_model, model_names
 
 SETS: dict[str, tuple[str, tuple[str, ...]]] = {
     "jrc-high": ("cut_in", ("jrc-high",)),
@@ -87,7 +87,7 @@ def time_decisions(count: int, sets: list[str] | None = None) -> Timing:
         idx = np.unique(np.linspace(0, n - 1, share).round().astype(int))
         model = MPC()
         # chunk=1: every scenario its own world of batch size 1.
-        api.simulate(SETS[name][0], model, _take(pts, idx), chunk=1)
+        simulate(SETS[name][0], model, _take(pts, idx), chunk=1)
         tel = model.telemetry
         seconds.extend(tel.decision_seconds)
         iterations.extend(tel.iterations)
@@ -112,8 +112,8 @@ def _run_task(task: tuple[str, str, np.ndarray]) -> tuple[str, str, np.ndarray, 
     set_name, model, idx = task
     pts = _take(set_points(set_name), idx)
     case = SETS[set_name][0]
-    m = api.get_model(model)
-    res = api.simulate(case, m, pts)
+    m = get_model(model)
+    res = simulate(case, m, pts)
     tel = getattr(m, "telemetry", None)
     counts = ({"solves": tel.solves, "failed_solves": tel.failed_solves,
                "fallbacks": tel.fallbacks} if tel is not None else {})
@@ -150,7 +150,7 @@ def compare(sample: int | None, seed: int, processes: int, models: list[str] | N
             rng.choice(n, size=sample, replace=False))
         chosen[name] = idx
         case = CASES[SETS[name][0]]
-        set_models[name] = [*(models or api.model_names("all", case)), "MPC"]
+        set_models[name] = [*(models or model_names("all", case)), "MPC"]
         for model in set_models[name]:
             size = TASK_SIZE if model == "MPC" else idx.size
             tasks.extend((name, model, idx[i:i + size]) for i in range(0, idx.size, size))
@@ -187,16 +187,16 @@ def compare(sample: int | None, seed: int, processes: int, models: list[str] | N
         case = CASES[SETS[name][0]]
         pts = _take(set_points(name), chosen[name])
         params[name] = pts
-        oracle = api.oracle_columns(case, "MPC", pts, DEFAULT, 10.0, None)
+        oracle = oracle_columns(case, "MPC", pts, DEFAULT, 10.0, None)
         measures[name], summary[name] = {}, {}
         for model in set_models[name]:
             pieces = sorted(parts[(name, model)], key=lambda p: int(p[0][0]))
             m = {k: np.concatenate([p[1][k] for p in pieces]) for k in pieces[0][1]}
             m.update(oracle)
             measures[name][model] = m
-            summary[name][model] = api.summarize(m, DEFAULT)
+            summary[name][model] = summarize(m, DEFAULT)
         if "CC_human_driver" in measures[name]:
-            api.add_cc_avoided(summary[name], measures[name],
+            add_cc_avoided(summary[name], measures[name],
                                measures[name]["CC_human_driver"]["contact"])
         if "MPC" in measures[name] and case.name == "cut_in":  # (its v_lat / dx0 family)
             mpc = summary[name]["MPC"]
@@ -257,23 +257,23 @@ def _case_rows(summary: dict[str, Any]) -> dict[str, Any]:
     return {k: summary[k] for k in (*CONTRACT_KEYS, *extra) if k in summary}
 
 
-def cmd_bench_mpc(args: Any) -> int:
-    if args.timing < 1:
-        raise InputError(f"--timing: {args.timing} must be at least 1 scenario")
-    if args.sample is not None and args.sample < 1:
-        raise InputError(f"--sample: {args.sample} must be at least 1 scenario per set")
-    if args.processes < 1:
-        raise InputError(f"--processes: {args.processes} must be at least 1")
-    out_dir = None
-    if args.out is not None:
-        if not args.out.strip():
-            raise InputError("--out: empty folder name")
-        out_dir = Path(args.out)
-        check_writable(out_dir, "--out")
-    sets = None if args.sets is None else name_list(args.sets, SETS, "--sets", "set")
-    timing = time_decisions(args.timing, sets)
-    sample = None if args.full else (args.sample or DEFAULT_SAMPLE)
-    comparison = compare(sample, args.seed, args.processes, sets=sets)
+def check_options(timing_count: int, sample_size: int | None, processes: int) -> None:
+    if timing_count < 1:
+        raise InputError(f"--timing: {timing_count} must be at least 1 scenario")
+    if sample_size is not None and sample_size < 1:
+        raise InputError(f"--sample: {sample_size} must be at least 1 scenario per set")
+    if processes < 1:
+        raise InputError(f"--processes: {processes} must be at least 1")
+
+
+def bench_mpc(timing_count: int, sample_size: int | None, full: bool, sets_spec: str | None,
+              seed: int, processes: int) -> tuple[dict[str, Any], Comparison]:
+    """Both measurements; the payload (a JSON contract) and the comparison's rows."""
+    check_options(timing_count, sample_size, processes)
+    sets = None if sets_spec is None else name_list(sets_spec, SETS, "--sets", "set")
+    timing = time_decisions(timing_count, sets)
+    sample = None if full else (sample_size or DEFAULT_SAMPLE)
+    comparison = compare(sample, seed, processes, sets=sets)
     payload: dict[str, Any] = {
         "decision_ms": timing.decision_ms,
         "decisions": timing.decisions,
@@ -288,91 +288,9 @@ def cmd_bench_mpc(args: Any) -> int:
         "comparison_solver": comparison.solver,
         "sample": sample,
         "sets": list(comparison.params),
-        "seed": args.seed,
+        "seed": seed,
         "sample_indices": None if sample is None else
         {name: idx.tolist() for name, idx in comparison.indices.items()},
         "comparison_seconds": comparison.seconds,
     }
-    if out_dir is not None:
-        payload["files"] = write_bench(comparison, out_dir, payload)
-    if args.json:
-        print(json.dumps(json_ready(payload)))
-        return 0
-    print_bench(payload, comparison)
-    return 0
-
-
-def write_bench(comparison: Comparison, out_dir: Path, payload: dict[str, Any]
-                ) -> dict[str, str]:
-    """The rows of every set (one per model and scenario, with the oracle's columns, to replay
-    any of them), the summary JSON, one closed-loop run of the MPC, and MPC-against-RBA crash
-    maps."""
-    from verify.cli import write_sweep
-    from verify.plots import plot_avoidability_maps, plot_mpc_run
-
-    files: dict[str, str] = {}
-    with staged() as stage:
-        for name in comparison.params:
-            result = api.SweepResult(SETS[name][0], name, DEFAULT.name, comparison.params[name],
-                                     comparison.measures[name], comparison.summary[name], {},
-                                     {"bench": "mpc", "seed": payload["seed"]})
-            rows = write_sweep(result, out_dir, "parquet", stage, plots=False,
-                               tag=f"bench_mpc_{name}")
-            files[f"rows_{name}"] = rows["rows"]
-            files[f"summary_{name}"] = rows["summary"]
-            png = out_dir / f"mpc_vs_rba_{name}.png"
-            plot_avoidability_maps(CASES[SETS[name][0]], comparison.params[name],
-                                   {m: comparison.measures[name][m] for m in ("MPC", "RBA")},
-                                   f"{name}: crashes of MPC and RBA, oracle-unavoidable "
-                                   "region shaded", stage.path(png))
-            files[f"crash_maps_{name}"] = str(png)
-        run_png = out_dir / "mpc_closed_loop.png"
-        plot_mpc_run(stage.path(run_png))
-        files["closed_loop"] = str(run_png)
-        summary = out_dir / "bench_mpc.json"
-        write_json(stage.path(summary), {**payload, "files": files})
-        files["summary"] = str(summary)
-    return files
-
-
-def print_bench(payload: dict[str, Any], comparison: Comparison) -> None:
-    d = payload["decision_ms"]
-    print(f"MPC decision time per control step (all options), {payload['decisions']:,} decisions "
-          f"in {payload['timing_scenarios']} scenarios, batch size 1:")
-    print(f"  median {d['median']:.3f} ms, p95 {d['p95']:.3f} ms, p99 {d['p99']:.3f} ms, "
-          f"max {d['max']:.3f} ms")
-    it = payload["iterations"]
-    print(f"  {payload['solves']:,} OSQP solves (median {it['median']:.0f} iterations, p99 "
-          f"{it['p99']:.0f}, max {it['max']:.0f}), {payload['failed_solves']} not solved, "
-          f"{payload['fallbacks']} fallbacks to maximum braking")
-    what = "whole grids" if payload["sample"] is None else \
-        f"{payload['sample']} scenarios per set (seed {payload['seed']})"
-    print(f"Comparison on {what}, {comparison.seconds:.0f} s:")
-    for name, rows in payload["cases"].items():
-        print(f"  {name}")
-        print(f"    {'model':<16} {'n':>6} {'crashes':>7} {'avoid.':>6} {'≥0.5 m':>6} "
-              f"{'causal':>6} {'harsh %':>7} {'max jerk':>8} {'lane ch.':>8}")
-        for model, s in rows.items():
-            print(f"    {model:<16} {s['n']:>6,} {s['crashes']:>7,} {s['avoidable_crashes']:>6,} "
-                  f"{s['avoidable_crashes_margin_0_5']:>6,} "
-                  f"{s.get('causal_avoidable_crashes_margin_0_5', 0):>6,} "
-                  f"{100 * s['harsh_braking_share']:>7.1f} {s['max_jerk']:>8.1f} "
-                  f"{s['lane_changes']:>8,}")
-    for name, rows in payload["escape"].items():
-        mpc = rows["MPC"]
-        print(f"  {name}: {mpc['braking_unavoidable']} scenarios where only a lane change "
-              f"avoids the collision: MPC changed lane in {mpc['changed_lane']}, crashed in "
-              f"{mpc['crashed']}; lane-change crashes {mpc['lane_change_crashes']} (RBA: "
-              f"{rows['RBA']['changed_lane']} changes, {rows['RBA']['crashed']} crashes)")
-    print("  avoid. = crashes in scenarios the oracle avoids (margin ≥ 0), ≥0.5 m = with margin "
-          "≥ 0.5 m, causal = ≥ 0.5 m for a controller acting one step late")
-    for name, rows in payload["cases"].items():
-        if "causal_family_avoidable_crashes" in rows.get("MPC", {}):
-            print(f"  {name}: of the MPC's {rows['MPC']['avoidable_crashes_margin_0_5']} crashes "
-                  "in ≥0.5 m scenarios, one causal controller could avoid "
-                  f"{rows['MPC']['causal_family_avoidable_crashes']} together with every "
-                  "other ≥0.5 m scenario of the same start (v_lat unknown; "
-                  "mpc.causal_limit), and one that does not act before the cut-in moves "
-                  f"{rows['MPC']['reactive_family_avoidable_crashes']}")
-    for f in payload.get("files", {}).values():
-        print(f"  wrote {f}")
+    return payload, comparison

@@ -14,19 +14,17 @@ import multiprocessing
 import resource
 import shlex
 import subprocess
-import sys
 import time
 from typing import Any
 
 import numpy as np
 
 from cases import CASES, InputError
-from models import MODELS, REFERENCE_MODELS
 from models.controller import Controller
 from models.ops import NUMPY
 from models.profile import JRC
 from models.simulate import run_world
-from verify.io import json_ready
+from verify.registry import REFERENCE_MODELS, get_model
 
 GRIDS = ("jrc-high", "jrc-low")
 
@@ -48,7 +46,7 @@ def run_task(task: tuple[str, str, int, int]) -> tuple[str, str, int, int]:
     n = pts["v_ego"].shape[0]
     sel = slice(part * n // parts, (part + 1) * n // parts)
     pts = {k: v[sel] for k, v in pts.items()}
-    model = MODELS[model_name]()
+    model = get_model(model_name)
     world = case.build(NUMPY, JRC, model, case.space.to_si(pts), pts, 10.0, 0)
     measures, _ = run_world(world, Controller(model, JRC, 10.0), JRC)
     return grid, model_name, int(pts["v_ego"].shape[0]), int(np.sum(measures["contact"]))
@@ -112,18 +110,21 @@ def _reference(cmd: str) -> dict[str, float]:
     raise InputError('--reference-cmd: printed no JSON line with "simulations" and "seconds"')
 
 
-def cmd_bench_sweep(args: Any) -> int:
-    if args.processes < 1:
-        raise InputError(f"--processes: {args.processes} must be at least 1")
-    if args.repeat < 1:
-        raise InputError(f"--repeat: {args.repeat} must be at least 1")
+def bench_sweep(processes: int, repeat: int, reference_cmd: str | None = None
+                ) -> dict[str, Any]:
+    """The comparison timed in one process and over ``processes`` (best of ``repeat``), and
+    the reference's rate beside it if ``reference_cmd`` runs it."""
+    if processes < 1:
+        raise InputError(f"--processes: {processes} must be at least 1")
+    if repeat < 1:
+        raise InputError(f"--repeat: {repeat} must be at least 1")
     run_task(("jrc-low", "RSS", 0, 8))  # warm-up: imports, first allocations
-    single_s, total, crashes = _time_single(args.repeat)
+    single_s, total, crashes = _time_single(repeat)
     out: dict[str, Any] = {"single_process_seconds": single_s,
                            "single_process_simulations_per_second": total / single_s}
     seconds = single_s
-    if args.processes > 1:
-        par_s, total_p, crashes_p = _time_parallel(args.repeat, args.processes)
+    if processes > 1:
+        par_s, total_p, crashes_p = _time_parallel(repeat, processes)
         if crashes_p != crashes or total_p != total:
             raise RuntimeError("parallel and single-process runs disagree")
         out["parallel_seconds"] = par_s
@@ -134,32 +135,14 @@ def cmd_bench_sweep(args: Any) -> int:
         "seconds": seconds,
         "simulations_per_second": total / seconds,
         "peak_rss_mb": _peak_rss_mb(),
-        "processes": args.processes,
+        "processes": processes,
         **out,
         "crashes": crashes,
     }
-    if args.reference_cmd:
-        ref = _reference(args.reference_cmd)
+    if reference_cmd:
+        ref = _reference(reference_cmd)
         ref_rate = ref["simulations"] / ref["seconds"]
         out["reference_simulations_per_second"] = ref_rate
         out["speedup"] = out["simulations_per_second"] / ref_rate
         out["speedup_single_process"] = out["single_process_simulations_per_second"] / ref_rate
-    if args.json:
-        print(json.dumps(json_ready(out)))
-        return 0
-    print(f"JRC cut-in comparison: {total:,} simulations (4 models × 29,970 scenarios, jrc)")
-    print(f"  one process:      {single_s:.3f} s  "
-          f"{out['single_process_simulations_per_second']:,.0f} simulations/s")
-    if "parallel_seconds" in out:
-        print(f"  {args.processes} processes:      {out['parallel_seconds']:.3f} s  "
-              f"{out['parallel_simulations_per_second']:,.0f} simulations/s")
-    print(f"  peak RSS {out['peak_rss_mb']:.0f} MB")
-    if "speedup" in out:
-        print(f"  reference:        {out['reference_simulations_per_second']:,.0f} "
-              f"simulations/s → speed-up {out['speedup']:.0f}× "
-              f"({out['speedup_single_process']:.0f}× in one process)")
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(0)
+    return out

@@ -17,11 +17,9 @@ mixed into the rows.
 
 from __future__ import annotations
 
-import argparse
 import functools
 import hashlib
 import json
-import os
 import sys
 import time
 from collections.abc import Iterable
@@ -32,7 +30,14 @@ from typing import Any
 import numpy as np
 
 from cases import InputError
+from verify.box import case_box, sample_box
+from verify.falsify import counterexample as cx
+from verify.falsify.objectives import get_objective
+from verify.falsify.search import falsify
+from verify.falsify.simulator import CaseSimulator
 from verify.inputs import name_list
+from verify.registry import MODELS, PLANNERS, get_case
+from verify.report.files import write_json
 
 CASES = ("cut_in", "cut_in_brake", "cut_in_traffic")
 METHODS = ("auto", "random")
@@ -41,28 +46,6 @@ DENSE = 2**20
 MPC_SEEDS, MPC_DENSE = 3, 2**11
 """The MPC solves QPs at every step (about 1 ms a decision): its runs and its dense reference
 are scaled down (the rows say how many)."""
-
-
-def add_arguments(bf: argparse.ArgumentParser) -> None:
-    bf.add_argument("--models", default="all",
-                    help="'all' (every model and the MPC) or a comma-separated list")
-    bf.add_argument("--cases", default=",".join(CASES), help="comma-separated cases")
-    bf.add_argument("--objectives", default="robustness",
-                    help="comma-separated objectives (robustness, avoidable, impact, ttc)")
-    bf.add_argument("--seeds", type=int, default=20, help="runs per method (default 20)")
-    bf.add_argument("--budgets", default="300,1500", help="budgets (default 300,1500)")
-    bf.add_argument("--dense", type=int, default=DENSE,
-                    help=f"points of the dense reference (default {DENSE:,})")
-    bf.add_argument("--mpc-seeds", type=int, default=MPC_SEEDS,
-                    help=f"runs per method for the MPC (default {MPC_SEEDS})")
-    bf.add_argument("--mpc-dense", type=int, default=MPC_DENSE,
-                    help=f"dense points for the MPC (default {MPC_DENSE:,})")
-    bf.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
-    bf.add_argument("--out", help="folder for the rows, the counterexamples and a plot; "
-                                  "each run is saved there as it finishes (DIR/runs/)")
-    bf.add_argument("--resume", action="store_true",
-                    help="reuse the runs saved in --out by the same code; compute the rest")
-    bf.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 RunTask = tuple[str, str, str, str, int, int]
@@ -115,8 +98,6 @@ class RunStore:
     def save(self, task: tuple[Any, ...], result: dict[str, Any]) -> None:
         """Saves ``result`` unless the source changed since the bench began (a worker imports
         modules as it needs them: its result may come from either version)."""
-        from verify.io import write_json
-
         if source_digest() != self.digest:
             print(f"  not saved (the source changed during the bench): {task}",
                   file=sys.stderr, flush=True)
@@ -148,9 +129,6 @@ class RunStore:
 
 
 def _run(task: RunTask, store: RunStore | None = None) -> dict[str, Any]:
-    from verify import counterexample as cx
-    from verify.falsify import falsify
-
     case, model, objective, method, budget, seed = task
     t0 = time.perf_counter()
     r = falsify(case, model, None, objective, budget, seed, method, replay=False)
@@ -164,12 +142,8 @@ def _run(task: RunTask, store: RunStore | None = None) -> dict[str, Any]:
 
 
 def _dense(task: DenseTask, store: RunStore | None = None) -> dict[str, Any]:
-    from verify import run as api
-    from verify.falsify import CaseSimulator, case_box
-    from verify.inputs import sample_box
-
     case, model, objective, n = task
-    c = api.get_case(case)
+    c = get_case(case)
     box = case_box(c, None)
     pts = sample_box({k: (float(a), float(b)) for k, a, b in zip(box.names, box.lo, box.hi)},
                      n, seed=12345)
@@ -227,15 +201,14 @@ def _rows(runs: list[dict[str, Any]], dense: dict[tuple[str, str, str], dict[str
     return rows
 
 
-def _models(spec: str) -> list[str]:
-    from models import MODELS, PLANNERS
-
+def model_list(spec: str) -> list[str]:
+    """``--models``: ``all`` (every model and the MPC) or a comma-separated list."""
     if spec == "all":
         return [*MODELS, *PLANNERS]
     return name_list(spec, {**MODELS, **PLANNERS}, "--models", "model")
 
 
-def _positive_ints(text: str, what: str) -> list[int]:
+def positive_ints(text: str, what: str) -> list[int]:
     try:
         vals = sorted({int(s) for s in text.split(",") if s.strip()})
     except ValueError:
@@ -280,11 +253,8 @@ def bench(models: list[str], cases: list[str], objectives: list[str], seeds: int
           budgets: list[int], dense: int, mpc_seeds: int, mpc_dense: int,
           processes: int, store: RunStore | None = None, resume: bool = False
           ) -> dict[str, Any]:
-    from verify import run as api
-    from verify.falsify import get_objective
-
     for c in cases:
-        api.get_case(c)
+        get_case(c)
     for o in objectives:
         get_objective(o)
     top = max(budgets)
@@ -314,81 +284,8 @@ def bench(models: list[str], cases: list[str], objectives: list[str], seeds: int
             "runs": runs, "dense": dense_out}
 
 
-def cmd_bench_falsify(args: argparse.Namespace) -> int:
-    from verify.cli import _out_path
-    from verify.io import check_writable, json_ready
-
-    models = _models(args.models)
-    cases = [s.strip() for s in args.cases.split(",") if s.strip()]
-    objectives = [s.strip() for s in args.objectives.split(",") if s.strip()]
-    budgets = _positive_ints(args.budgets, "--budgets")
-    for name, v in (("--seeds", args.seeds), ("--dense", args.dense),
-                    ("--mpc-seeds", args.mpc_seeds), ("--mpc-dense", args.mpc_dense),
-                    ("--processes", args.processes)):
-        if v < 1:
-            raise InputError(f"{name}: {v} must be at least 1")
-    out = _out_path(args.out, "--out") if args.out else None
-    if args.resume and out is None:
-        raise InputError("--resume: needs --out (the folder whose runs/ it reuses)")
-    if out is not None:
-        check_writable(out, "--out")
-    store = RunStore(out / "runs", source_digest()) if out is not None else None
-    result = bench(models, cases, objectives, args.seeds, budgets, args.dense,
-                   args.mpc_seeds, args.mpc_dense, min(args.processes, os.cpu_count() or 1),
-                   store, args.resume)
-    rows = result["rows"]
-    summary = {"rows": rows, "seconds": result["seconds"], "seeds": args.seeds,
-               "mpc_seeds": args.mpc_seeds, "budgets": budgets}
-    if out is not None:
-        written = _write_out(out, result, budgets)
-        summary["files"] = written
-    if args.json:
-        print(json.dumps(json_ready(summary)))
-        return 0
-    _print_rows(rows)
-    print(f"  {result['seconds']:.0f} s")
-    return 0
-
-
-def _write_out(out: Path, result: dict[str, Any], budgets: list[int]) -> dict[str, str]:
-    """Rows (JSON), and per (model, case, objective) the best point over all runs (as its run
-    replayed it) as a counterexample file; a plot of the simulations to first falsification."""
-    from verify import counterexample as cx
-    from verify.io import staged, write_json
-    from verify.plots import plot_falsify_bench
-
-    best: dict[tuple[str, str, str], dict[str, Any]] = {}
-    for r in result["runs"]:
-        key = tuple(r["task"][:3])  # (case, model, objective)
-        if key not in best or r["values"].min() < best[key]["values"].min():
-            best[key] = r
-    files: dict[str, str] = {}
-    with staged() as stage:
-        write_json(stage.path(out / "bench_falsify.json"),
-                   {"rows": result["rows"], "seconds": result["seconds"],
-                    "dense": {"/".join(k): v for k, v in result["dense"].items()}})
-        files["rows"] = str(out / "bench_falsify.json")
-        for (case, model, objective), r in sorted(best.items()):
-            target = out / "counterexamples" / f"{case}_{model}_{objective}.json"
-            target.parent.mkdir(parents=True, exist_ok=True)
-            cx.write(stage.path(target), r["counterexample"])
-            files[f"{case}/{model}/{objective}"] = str(target)
-        plot_falsify_bench(result["rows"], max(budgets), stage.path(out / "bench_falsify.png"))
-        files["plot"] = str(out / "bench_falsify.png")
-    return files
-
-
-def _print_rows(rows: list[dict[str, Any]]) -> None:
-    def f(x: Any, fmt: str) -> str:
-        return "-" if x is None else format(x, fmt)
-
-    print(f"{'model':16} {'case':15} {'objective':10} {'method':7} {'budget':>6} "
-          f"{'falsified':>9} {'median':>7} {'mean':>7} {'ratio':>6} {'best':>8} "
-          f"{'dense min':>9} {'dense %':>7}")
-    for r in rows:
-        frac = r["dense_failure_fraction"]
-        print(f"{r['model']:16} {r['case']:15} {r['objective']:10} {r['method']:7} "
-              f"{r['budget']:>6} {r['falsified']:>4}/{r['runs']:<4} "
-              f"{f(r['median_sims'], '7.1f')} {f(r['mean_sims'], '7.1f')} "
-              f"{f(r.get('median_sims_ratio_vs_random'), '6.2f')} {f(r['best'], '8.3f')} "
-              f"{f(r['dense_min'], '9.3f')} {f(None if frac is None else 100 * frac, '7.3f')}")
+def summary(result: dict[str, Any], seeds: int, mpc_seeds: int, budgets: list[int]
+            ) -> dict[str, Any]:
+    """What ``cutin bench falsify`` prints as JSON (its files added by the caller)."""
+    return {"rows": result["rows"], "seconds": result["seconds"], "seeds": seeds,
+            "mpc_seeds": mpc_seeds, "budgets": budgets}

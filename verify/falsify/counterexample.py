@@ -1,5 +1,5 @@
-"""Counterexamples: written as JSON with exact floats, replayed bit for bit, exported as
-OpenSCENARIO.
+"""Counterexamples: written as JSON with exact floats, replayed bit for bit (exported as
+OpenSCENARIO by :mod:`verify.falsify.xosc`).
 
 A counterexample file holds what it takes to rerun the scenario and what the run gave: the
 case, model (with its parameters), profile, dt and horizon, the parameter vector (each float
@@ -19,6 +19,15 @@ from typing import Any
 import numpy as np
 
 from cases import InputError
+from verify.api.provenance import provenance
+from verify.api.simulate import SimResult
+from verify.box import Box
+from verify.falsify.objectives import OBJECTIVES
+from verify.falsify.search import FalsifyResult
+from verify.falsify.simulator import CaseSimulator
+from verify.inputs import load_json_object
+from verify.registry import get_case, get_model, get_profile
+from verify.report.files import write_json
 
 FORMAT = "cutin-counterexample/1"
 RECORDED = ("robustness", "contact_time", "impact_speed", "min_ttc", "max_deceleration")
@@ -41,12 +50,13 @@ def _from_exact(entry: Any, what: str) -> float:
     raise InputError(f"{what}: expected a number or {{\"value\", \"hex\"}}")
 
 
-def document(result: Any) -> dict[str, Any]:
-    """The counterexample file of a :class:`verify.falsify.FalsifyResult` (its best point,
-    already replayed by the numeric simulator)."""
+def document(result: FalsifyResult) -> dict[str, Any]:
+    """The counterexample file of a falsification's result (its best point, already replayed
+    by the numeric simulator)."""
     if result.replay is None:
         raise InputError("a black-box result has no numeric replay to write as a "
                          "counterexample")
+    assert result.replayed_value is not None  # set with the replay
     row = result.replay.row(0)
     prov = result.provenance
     return {
@@ -72,15 +82,11 @@ def document(result: Any) -> dict[str, Any]:
 
 
 def write(path: Path, doc: dict[str, Any]) -> None:
-    from verify.io import write_json
-
     write_json(path, doc)
 
 
 def load(path: str | Path) -> dict[str, Any]:
     """Reads and checks a counterexample file; one-line errors name the culprit."""
-    from verify.inputs import load_json_object
-
     p = Path(path)
     doc = load_json_object(p)
     if doc.get("format") != FORMAT:
@@ -91,8 +97,6 @@ def load(path: str | Path) -> dict[str, Any]:
 
 def _check_document(doc: dict[str, Any], where: str) -> None:
     """Types and ranges of every field replay reads; one-line errors name the field."""
-    from verify.falsify import OBJECTIVES
-
     for key in ("case", "model", "profile", "dt", "params", "objective", "measures"):
         if key not in doc:
             raise InputError(f"{where}: missing {key!r}")
@@ -131,20 +135,17 @@ def params_of(doc: dict[str, Any]) -> dict[str, float]:
     return {k: _from_exact(v, f"params.{k}") for k, v in doc["params"].items()}
 
 
-def replay(doc: dict[str, Any], trace: bool = False) -> tuple[Any, dict[str, Any]]:
+def replay(doc: dict[str, Any], trace: bool = False) -> tuple[SimResult, dict[str, Any]]:
     """Simulates the counterexample again (numeric backend) and compares bit for bit.
 
     Returns the simulation result and ``{"identical": bool, "differences": {name: (recorded,
     replayed)}, "objective": value}``."""
-    from verify import run as api
-    from verify.falsify import Box, CaseSimulator
-
-    case = api.get_case(doc["case"])
-    profile = api.get_profile(doc["profile"])
-    model = api.get_model(doc["model"], case, profile)
+    case = get_case(doc["case"])
+    profile = get_profile(doc["profile"])
+    model = get_model(doc["model"], case, profile)
     recorded_params = doc.get("model_params") or {}
     # (as JSON has them: tuples read back as lists)
-    current = json.loads(json.dumps(api.provenance(case, model, profile, 10.0, None)
+    current = json.loads(json.dumps(provenance(case, model, profile, 10.0, None)
                                     ["model_params"]))
     if recorded_params and current != recorded_params:
         changed = sorted(k for k in set(current) | set(recorded_params)
@@ -179,117 +180,3 @@ def replay(doc: dict[str, Any], trace: bool = False) -> tuple[Any, dict[str, Any
 
 def _same(a: float, b: float) -> bool:
     return (math.isnan(a) and math.isnan(b)) or a == b
-
-
-# --- OpenSCENARIO --------------------------------------------------------------------------------
-
-
-def export_xosc(doc: dict[str, Any], target: Path) -> dict[str, Any]:
-    """Writes the counterexample as an OpenSCENARIO 1.2 file (scenariogeneration) and
-    validates it against the schema that package ships.
-
-    Every vehicle — the ego included — follows the trajectory the numeric replay gave (world
-    coordinates, x along the road, y to the left, the ego starting at the origin; polyline
-    vertices at every sample with their times), so a player reproduces the counterexample;
-    to test another driving function, replace the ego's trajectory action by its controller.
-    The straight road of the cases is described by the file's header (no road network file:
-    the positions are world positions)."""
-    from scenariogeneration import xosc
-
-    from models.base import VehicleShape
-
-    res, check = replay(doc, trace=True)
-    tr = res.trace
-    row = res.row(0)
-    end = len(tr.time) if not row["contact"] else round(row["contact_time"] / doc["dt"]) + 1
-    times = [float(t) for t in tr.time[:end]]
-    shape = VehicleShape()
-    names = ["Ego"] + [f"Other{i}" for i in range(_n_others(tr))]
-    entities = xosc.Entities()
-    catalog = xosc.Catalog()
-    bbox = xosc.BoundingBox(shape.width, shape.length, 1.5, 0.0, 0.0, 0.75)
-    axle = xosc.Axle(0.5, 0.6, 1.8, 3.1, 0.3)
-    for name in names:
-        car = xosc.Vehicle(name.lower(), xosc.VehicleCategory.car, bbox, axle, axle,
-                           70.0, 10.0, 10.0)
-        entities.add_scenario_object(name, car)
-    init = xosc.Init()
-    story_acts = xosc.Story("cut_in_counterexample")
-    act = xosc.Act("replay", xosc.ValueTrigger(
-        "start", 0, xosc.ConditionEdge.none,
-        xosc.SimulationTimeCondition(0, xosc.Rule.greaterThan)))
-    for name, prefix in zip(names, ["ego"] + [f"other{i}" for i in range(len(names) - 1)]):
-        x = tr[f"{prefix}_x"][0, :end]
-        y = tr[f"{prefix}_y"][0, :end]
-        v = tr["ego_v" if prefix == "ego" else f"{prefix}_v"][0, :end]
-        init.add_init_action(name, xosc.TeleportAction(xosc.WorldPosition(
-            float(x[0]), float(y[0]), 0.0, 0.0, 0.0, 0.0)))
-        init.add_init_action(name, xosc.AbsoluteSpeedAction(
-            float(v[0]), xosc.TransitionDynamics(xosc.DynamicsShapes.step,
-                                                 xosc.DynamicsDimension.time, 0.0)))
-        positions = [xosc.WorldPosition(float(xi), float(yi), 0.0, 0.0, 0.0, 0.0)
-                     for xi, yi in zip(x, y)]  # straight road: heading 0
-        trajectory = xosc.Trajectory(f"{prefix}_trajectory", False)
-        trajectory.add_shape(xosc.Polyline(times, positions))
-        follow = xosc.FollowTrajectoryAction(
-            trajectory, xosc.FollowingMode.position, xosc.ReferenceContext.absolute, 1, 0)
-        event = xosc.Event(f"{prefix}_follow", xosc.Priority.override)
-        event.add_action(f"{prefix}_follow", follow)
-        event.add_trigger(xosc.ValueTrigger(
-            f"{prefix}_start", 0, xosc.ConditionEdge.none,
-            xosc.SimulationTimeCondition(0, xosc.Rule.greaterThan)))
-        maneuver = xosc.Maneuver(f"{prefix}_maneuver")
-        maneuver.add_event(event)
-        group = xosc.ManeuverGroup(f"{prefix}_group")
-        group.add_actor(name)
-        group.add_maneuver(maneuver)
-        act.add_maneuver_group(group)
-    story_acts.add_act(act)
-    storyboard = xosc.StoryBoard(init, xosc.ValueTrigger(
-        "stop", 0, xosc.ConditionEdge.rising,
-        xosc.SimulationTimeCondition(times[-1] + 1.0, xosc.Rule.greaterThan), "stop"))
-    storyboard.add_story(story_acts)
-    params = params_of(doc)
-    description = (f"cutin-verifier counterexample: {doc['case']}, {doc['model']} "
-                   f"({doc['profile']}); " + ", ".join(f"{k}={v!r}" for k, v in params.items())
-                   + f"; {doc['objective']['name']} = {check['objective']!r}")
-    road = xosc.RoadNetwork(roadfile="", scenegraph="")
-    scenario = xosc.Scenario(description, "cutin-verifier", xosc.ParameterDeclarations(),
-                             entities, storyboard, road, catalog, osc_minor_version=2)
-    from verify.io import atomic_path
-
-    with atomic_path(target) as tmp:
-        scenario.write_xml(str(tmp))
-        valid, error = validate_xosc(tmp)
-        if not valid:
-            raise InputError(f"export-xosc: the written file fails the OpenSCENARIO schema "
-                             f"({error})")
-    return {"file": str(target), "valid": True, "vehicles": len(names),
-            "samples": len(times), "replay_identical": check["identical"]}
-
-
-def _n_others(trace: Any) -> int:
-    n = 0
-    while f"other{n}_x" in trace.series:
-        n += 1
-    return n
-
-
-def schema_path(minor: int = 2) -> Path:
-    """The OpenSCENARIO 1.x schema shipped with scenariogeneration (its ``schemas``
-    folder, installed beside the package)."""
-    import scenariogeneration
-
-    return Path(scenariogeneration.__file__).parent.parent / "schemas" / \
-        f"OpenSCENARIO_1_{minor}.xsd"
-
-
-def validate_xosc(path: Path) -> tuple[bool, str]:
-    import xmlschema
-
-    schema = xmlschema.XMLSchema(str(schema_path()))
-    try:
-        schema.validate(str(path))
-    except xmlschema.XMLSchemaValidationError as err:
-        return False, str(err.reason)
-    return True, ""

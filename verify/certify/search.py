@@ -1,0 +1,209 @@
+"""``certify()``: branch and bound over parameter boxes.
+
+Each round sends a batch of pending boxes, largest first, to the proof kernel
+(:mod:`verify.certify.kernel`: one interval simulation per batch, outward rounding, exits that
+are proofs), spread over worker processes; undecided boxes are bisected along their widest side
+relative to the root box's ranges, down to ``min_width`` of each range.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from cases.base import Case, InputError
+from verify.api.provenance import model_params, package_version
+from verify.box import certify_box
+from verify.certify.certificate import Certificate, box_volumes
+from verify.certify.kernel import SAFE, UNDECIDED, UNSAFE, ProofSettings, prove, settings_for
+from verify.registry import get_case, make_model
+
+INITIAL_BOXES = 256
+"""The root box is bisected up front into this many boxes (the first rounds would otherwise
+simulate a handful of boxes each, for the same fixed cost per step as thousands)."""
+
+ROUND_SECONDS = (2.0, 8.0)
+"""Target duration of one round, 1/15 of the time limit within these bounds (s): the batch
+size adapts to the measured boxes per second.  Long rounds amortise the interval kernel's
+fixed cost per step (about 4 ms of Python per step, whatever the batch size)."""
+
+MIN_BATCH, MAX_BATCH = 256, 65536
+
+
+def certifiable_model(name: str, flag: str) -> str:
+    """``name`` if certification can run it (a rule-based model, or IDM), else InputError."""
+    try:
+        model = make_model(name)
+    except InputError as err:
+        raise InputError(f"{flag}: {err}") from None
+    if model.direct and name != "IDM":
+        raise InputError(f"{flag} {name}: its planner cannot run under interval arithmetic; "
+                         "certification covers the rule-based models")
+    return name
+
+
+# --- workers ------------------------------------------------------------------------------------
+
+_WORKER: dict[str, Any] = {}
+
+
+def _init_worker(case_name: str, model_name: str, params: dict[str, Any],
+                 settings: ProofSettings) -> None:
+    _WORKER.update(case=get_case(case_name), model=make_model(model_name, params),
+                   settings=settings)
+
+
+def _work(chunk: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    w = _WORKER
+    with np.errstate(all="ignore"):
+        return prove(w["case"], w["model"], chunk[0], chunk[1], w["settings"])
+
+
+def _split(lo: np.ndarray, hi: np.ndarray, span: np.ndarray, weight: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Bisects every box along the side with the largest (width / span) × weight: the two
+    children (lo, hi, lo, hi) and the axis of each split."""
+    score = (hi - lo) / span * weight
+    axis = score.argmax(axis=1)
+    rows = np.arange(lo.shape[0])
+    mid = 0.5 * (lo[rows, axis] + hi[rows, axis])
+    lo2, hi1 = lo.copy(), hi.copy()
+    hi1[rows, axis] = mid
+    lo2[rows, axis] = mid
+    return lo, hi1, lo2, hi, axis
+
+
+def check_settings(time_limit: float, min_width: float, workers: int) -> None:
+    if not (time_limit > 0 and np.isfinite(time_limit)):
+        raise InputError(f"--time-limit: {time_limit:g} s must be a positive number")
+    if not (0 < min_width <= 1):
+        raise InputError(f"--min-width: {min_width:g} must be in (0, 1]")
+    if workers < 1:
+        raise InputError(f"--workers: {workers} must be at least 1")
+
+
+def certify(
+    case: Case,
+    model_name: str,
+    box: dict[str, tuple[float, float]] | None = None,
+    *,
+    time_limit: float = 60.0,
+    min_width: float = 1.0 / 256,
+    workers: int = 1,
+    dt: float = 0.1,
+    params: dict[str, Any] | None = None,
+    progress: Callable[[Certificate, int], None] | None = None,
+) -> Certificate:
+    """Branch and bound until every box is decided, too small, or ``time_limit`` (s) is up."""
+    check_settings(time_limit, min_width, workers)
+    model = make_model(model_name, params)
+    root = certify_box(case, box)
+    settings = settings_for(case, dt)
+    span = np.where(root.hi > root.lo, root.hi - root.lo, 1.0)
+    varying = root.hi > root.lo
+    t0 = time.perf_counter()
+    # Which side to bisect: the widest relative to the root, weighted by how often splitting
+    # that side has decided a child so far (Laplace-smoothed shares, measured as we go: some
+    # parameters matter far more than others, e.g. RSS's speeds more than the lateral speed).
+    split_tried = np.zeros(root.dim)
+    split_decided = np.zeros(root.dim)
+    flat = np.where(varying, span, np.inf)
+    pending_lo, pending_hi = root.lo[None, :].copy(), root.hi[None, :].copy()
+    pending_axis = np.full(1, -1)
+    while pending_lo.shape[0] < INITIAL_BOXES and varying.any():
+        a, b, c, d, axis = _split(pending_lo, pending_hi, flat, np.ones(root.dim))
+        pending_lo, pending_hi = np.concatenate([a, c]), np.concatenate([b, d])
+        pending_axis = np.concatenate([axis, axis])
+    done: dict[int, list[np.ndarray]] = {SAFE: [], UNSAFE: [], UNDECIDED: []}
+    why: dict[int, list[np.ndarray]] = {SAFE: [], UNSAFE: [], UNDECIDED: []}
+    cert = Certificate(case.name, model.name, model_params(model), tuple(root.names),
+                       tuple(case.space[k].unit for k in root.names), root, settings,
+                       {}, {}, 0.0, 0, min_width=min_width, version=package_version())
+    rate = 0.0
+    evaluations = 0
+    volume = {SAFE: 0.0, UNSAFE: 0.0}
+    count = {SAFE: 0, UNSAFE: 0, UNDECIDED: 0}
+    pool = None
+    if workers > 1:
+        ctx = multiprocessing.get_context("fork")
+        pool = ctx.Pool(workers, initializer=_init_worker,
+                        initargs=(case.name, model.name, params or {}, settings))
+    else:
+        _init_worker(case.name, model.name, params or {}, settings)
+    try:
+        while pending_lo.shape[0]:
+            elapsed = time.perf_counter() - t0
+            remaining = time_limit - elapsed
+            if remaining <= 0:
+                break
+            target = min(float(np.clip(time_limit / 15, *ROUND_SECONDS)), max(remaining, 0.5))
+            n = MIN_BATCH if rate == 0 else int(np.clip(rate * target, MIN_BATCH,
+                                                        MAX_BATCH * workers))
+            lo, hi, axis = pending_lo[:n], pending_hi[:n], pending_axis[:n]
+            pending_lo, pending_hi, pending_axis = pending_lo[n:], pending_hi[n:], \
+                pending_axis[n:]
+            started = time.perf_counter()
+            # One chunk per worker: the larger a chunk, the less the kernel's fixed cost per
+            # step weighs (measured: 1.3 M box evaluations in 120 s against 0.93 M with three
+            # chunks per worker).
+            chunks = [(a, b) for a, b in zip(np.array_split(lo, workers),
+                                            np.array_split(hi, workers)) if a.shape[0]]
+            results = pool.map(_work, chunks) if pool is not None else [_work(c) for c in
+                                                                           chunks]
+            verdict = np.concatenate([r[0] for r in results])
+            reason = np.concatenate([r[1] for r in results])
+            rate = lo.shape[0] / max(time.perf_counter() - started, 1e-3)
+            evaluations += lo.shape[0]
+            for v in (SAFE, UNSAFE):
+                sel = verdict == v
+                done[v].append(np.stack([lo[sel], hi[sel]], axis=1))
+                why[v].append(reason[sel])
+            und = verdict == UNDECIDED
+            split_tried += np.bincount(axis[axis >= 0], minlength=root.dim)
+            split_decided += np.bincount(axis[(axis >= 0) & ~und], minlength=root.dim)
+            weight = (split_decided + 1) / (split_tried + 2)
+            u_lo, u_hi = lo[und], hi[und]
+            small = ((u_hi - u_lo) / span)[:, varying].max(axis=1, initial=0.0) <= min_width
+            done[UNDECIDED].append(np.stack([u_lo[small], u_hi[small]], axis=1))
+            why[UNDECIDED].append(np.zeros(int(small.sum()), dtype=np.int8))
+            if (~small).any():
+                a, b, c, d, cut = _split(u_lo[~small], u_hi[~small], flat, weight)
+                pending_lo = np.concatenate([pending_lo, a, c])
+                pending_hi = np.concatenate([pending_hi, b, d])
+                pending_axis = np.concatenate([pending_axis, cut, cut])
+            # Running totals for the progress (the box lists are joined once, at the end).
+            for v in (SAFE, UNSAFE):
+                volume[v] += float(box_volumes(done[v][-1], root).sum())
+                count[v] += done[v][-1].shape[0]
+            count[UNDECIDED] += int(small.sum())
+            cert.seconds, cert.evaluations = time.perf_counter() - t0, evaluations
+            cert.history.append((cert.seconds, volume[SAFE], volume[UNSAFE], count[SAFE],
+                                 count[UNSAFE], count[UNDECIDED] + pending_lo.shape[0]))
+            if progress is not None:
+                progress(cert, pending_lo.shape[0])
+    finally:
+        if pool is not None:
+            pool.terminate()
+    _fill(cert, done, why, pending_lo, pending_hi, time.perf_counter() - t0, evaluations)
+    return cert
+
+
+def _fill(cert: Certificate, done: dict[int, list[np.ndarray]],
+          why: dict[int, list[np.ndarray]], pending_lo: np.ndarray, pending_hi: np.ndarray,
+          seconds: float, evaluations: int) -> None:
+    d = len(cert.names)
+    for v, name in ((SAFE, "safe"), (UNSAFE, "unsafe"), (UNDECIDED, "undecided")):
+        parts = [p for p in done[v] if p.shape[0]]
+        reasons = [r for r in why[v] if r.shape[0]]
+        if v == UNDECIDED and pending_lo.shape[0]:
+            parts.append(np.stack([pending_lo, pending_hi], axis=1))
+            reasons.append(np.zeros(pending_lo.shape[0], dtype=np.int8))
+        cert.boxes[name] = np.concatenate(parts) if parts else np.zeros((0, 2, d))
+        cert.reasons[name] = (np.concatenate(reasons) if reasons
+                              else np.zeros(0, dtype=np.int8))
+    cert.seconds = seconds
+    cert.evaluations = evaluations

@@ -1,0 +1,157 @@
+"""The benchmark commands: ``cutin bench sweep``, ``mpc``, ``falsify`` and ``certify`` (what
+they measure is in :mod:`verify.bench`)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from typing import Any
+
+from cases import InputError
+from verify.bench import certify as bc_
+from verify.bench import falsify as bf_
+from verify.bench import mpc as bm_
+from verify.bench.sweep import bench_sweep
+from verify.box import box_option
+from verify.certify.search import certifiable_model
+from verify.cli.common import Parser, optional_out, out_path, respond
+from verify.registry import get_case
+from verify.report.bench import (
+    print_bench_certify,
+    print_bench_falsify,
+    print_bench_mpc,
+    print_bench_sweep,
+    write_bench_certify,
+    write_bench_falsify,
+    write_bench_mpc,
+)
+
+
+def add_parsers(sub: Any) -> None:
+    bench = sub.add_parser("bench", help="benchmarks, measured side by side in one run")
+    bsub = bench.add_subparsers(dest="bench", required=True, parser_class=Parser)
+    bs = bsub.add_parser("sweep", help="the whole reference cut-in comparison (119,880 runs)")
+    bs.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
+    bs.add_argument("--repeat", type=int, default=3, help="timed repetitions (best is kept)")
+    bs.add_argument("--reference-cmd",
+                    help="a command that runs the JRC reference and prints one JSON line "
+                         '{"simulations": N, "seconds": S}; its rate is set beside ours')
+    bs.add_argument("--json", action="store_true", help="print one JSON object")
+
+    bm = bsub.add_parser("mpc", help="MPC decision time, and the MPC beside every model")
+    bm.add_argument("--timing", type=int, default=240,
+                    help="scenarios timed one at a time (default 240, over the three sets)")
+    bm.add_argument("--sample", type=int,
+                    help="scenarios per set in the comparison (default 300)")
+    bm.add_argument("--full", action="store_true", help="compare on the whole grids")
+    bm.add_argument("--sets", help="comma-separated scenario sets (default all: jrc-high, "
+                                   "jrc-low, cut_in_traffic)")
+    bm.add_argument("--seed", type=int, default=1, help="seed of the sample")
+    bm.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
+    bm.add_argument("--out", help="folder for the summary JSON and the plots")
+    bm.add_argument("--json", action="store_true", help="print one JSON object")
+
+    bf = bsub.add_parser("falsify", help="falsification rate and cost against random search")
+    _falsify_arguments(bf)
+    bc = bsub.add_parser("certify", help="decided volume over time per rule-based model")
+    _certify_arguments(bc)
+    for parser, handler in ((bs, cmd_bench_sweep), (bm, cmd_bench_mpc),
+                            (bf, cmd_bench_falsify), (bc, cmd_bench_certify)):
+        parser.set_defaults(handler=handler)
+
+
+def _falsify_arguments(bf: argparse.ArgumentParser) -> None:
+    bf.add_argument("--models", default="all",
+                    help="'all' (every model and the MPC) or a comma-separated list")
+    bf.add_argument("--cases", default=",".join(bf_.CASES), help="comma-separated cases")
+    bf.add_argument("--objectives", default="robustness",
+                    help="comma-separated objectives (robustness, avoidable, impact, ttc)")
+    bf.add_argument("--seeds", type=int, default=20, help="runs per method (default 20)")
+    bf.add_argument("--budgets", default="300,1500", help="budgets (default 300,1500)")
+    bf.add_argument("--dense", type=int, default=bf_.DENSE,
+                    help=f"points of the dense reference (default {bf_.DENSE:,})")
+    bf.add_argument("--mpc-seeds", type=int, default=bf_.MPC_SEEDS,
+                    help=f"runs per method for the MPC (default {bf_.MPC_SEEDS})")
+    bf.add_argument("--mpc-dense", type=int, default=bf_.MPC_DENSE,
+                    help=f"dense points for the MPC (default {bf_.MPC_DENSE:,})")
+    bf.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
+    bf.add_argument("--out", help="folder for the rows, the counterexamples and a plot; "
+                                  "each run is saved there as it finishes (DIR/runs/)")
+    bf.add_argument("--resume", action="store_true",
+                    help="reuse the runs saved in --out by the same code; compute the rest")
+    bf.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _certify_arguments(bc: argparse.ArgumentParser) -> None:
+    bc.add_argument("--models", default=",".join(bc_.DEFAULT_MODELS),
+                    help="comma-separated models (default: the rule-based ones but IDM, "
+                         "whose feedback law the interval backend cannot enclose tightly)")
+    bc.add_argument("--case", default="cut_in", help="the case (default cut_in)")
+    bc.add_argument("--box", help="NAME=LOW:HIGH,... (default: the case's 'certify' box)")
+    bc.add_argument("--seconds", default="10,30,60,120",
+                    help="checkpoints in seconds (default 10,30,60,120)")
+    bc.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    bc.add_argument("--spot", type=int, default=100_000,
+                    help="points of each run's numeric spot check (default 100,000)")
+    bc.add_argument("--out", help="folder for the certificates, rows and plots")
+    bc.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def cmd_bench_sweep(args: argparse.Namespace) -> int:
+    out = bench_sweep(args.processes, args.repeat, args.reference_cmd)
+    return respond(args.json, out, lambda: print_bench_sweep(out))
+
+
+def cmd_bench_mpc(args: argparse.Namespace) -> int:
+    bm_.check_options(args.timing, args.sample, args.processes)
+    out_dir = out_path(args.out) if args.out is not None else None
+    payload, comparison = bm_.bench_mpc(args.timing, args.sample, args.full, args.sets,
+                                        args.seed, args.processes)
+    if out_dir is not None:
+        payload["files"] = write_bench_mpc(comparison, out_dir, payload)
+    return respond(args.json, payload, lambda: print_bench_mpc(payload, comparison))
+
+
+def cmd_bench_falsify(args: argparse.Namespace) -> int:
+    models = bf_.model_list(args.models)
+    cases = [s.strip() for s in args.cases.split(",") if s.strip()]
+    objectives = [s.strip() for s in args.objectives.split(",") if s.strip()]
+    budgets = bf_.positive_ints(args.budgets, "--budgets")
+    for name, v in (("--seeds", args.seeds), ("--dense", args.dense),
+                    ("--mpc-seeds", args.mpc_seeds), ("--mpc-dense", args.mpc_dense),
+                    ("--processes", args.processes)):
+        if v < 1:
+            raise InputError(f"{name}: {v} must be at least 1")
+    out = optional_out(args.out)
+    if args.resume and out is None:
+        raise InputError("--resume: needs --out (the folder whose runs/ it reuses)")
+    store = bf_.RunStore(out / "runs", bf_.source_digest()) if out is not None else None
+    result = bf_.bench(models, cases, objectives, args.seeds, budgets, args.dense,
+                       args.mpc_seeds, args.mpc_dense, min(args.processes, os.cpu_count() or 1),
+                       store, args.resume)
+    summary = bf_.summary(result, args.seeds, args.mpc_seeds, budgets)
+    if out is not None:
+        summary["files"] = write_bench_falsify(out, result, budgets)
+
+    def show() -> None:
+        print_bench_falsify(result["rows"])
+        print(f"  {result['seconds']:.0f} s")
+
+    return respond(args.json, summary, show)
+
+
+def cmd_bench_certify(args: argparse.Namespace) -> int:
+    case = get_case(args.case)
+    models = [certifiable_model(m.strip(), "--models") for m in args.models.split(",")
+              if m.strip()]
+    checkpoints = bc_.checkpoints(args.seconds)
+    box = box_option(args.box, case)
+    out = optional_out(args.out)
+    rows, certs, files = bc_.bench_certify(case, models, checkpoints, box, args.workers,
+                                           args.spot, out)
+    if out is not None:
+        write_bench_certify(out, rows, certs, files)
+    return respond(args.json, {"rows": rows, "certificates": files},
+                   lambda: print_bench_certify(case, rows, certs, out),
+                   # (with --json the rows say it: the exit code is 0)
+                   0 if args.json or all(r["sound"] for r in rows) else 1)

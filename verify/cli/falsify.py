@@ -1,0 +1,102 @@
+"""The falsification commands: ``cutin falsify``, ``cutin replay``, ``cutin export-xosc``
+(``cutin bench falsify`` is in :mod:`verify.cli.bench`)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from cases import InputError
+from verify.box import box_option
+from verify.cli.common import freq_from_dt, optional_out, plot_path, respond
+from verify.falsify import counterexample as cx
+from verify.falsify.methods import METHODS
+from verify.falsify.objectives import OBJECTIVES
+from verify.falsify.search import falsify
+from verify.falsify.xosc import export_xosc
+from verify.registry import get_case
+from verify.report.falsify import (
+    plot_replay,
+    print_export,
+    print_falsification,
+    print_replay,
+    replay_record,
+    write_falsification,
+)
+from verify.report.files import check_writable
+from verify.report.progress import Progress
+
+
+def add_parsers(sub: Any) -> None:
+    fz = sub.add_parser("falsify", help="search a box for the model's worst case")
+    fz.add_argument("case", help="a case (cutin list)")
+    fz.add_argument("--model", required=True, help="the model under test (MPC included)")
+    fz.add_argument("--objective", default="robustness",
+                    help=f"one of {', '.join(OBJECTIVES)} (default robustness)")
+    fz.add_argument("--method", default="auto", help=f"one of {', '.join(METHODS)}")
+    fz.add_argument("--budget", type=int, default=300, help="simulations (default 300)")
+    fz.add_argument("--seed", type=int, default=1, help="seed (default 1)")
+    fz.add_argument("--box", help="a named box of the case or NAME=LOW:HIGH,... "
+                                  "(other parameters: the case's first named box)")
+    fz.add_argument("--threshold", type=float,
+                    help="falsified iff objective < threshold (objective's default)")
+    fz.add_argument("--stop-at", type=float,
+                    help="stop as soon as a value below this is found (0 works)")
+    fz.add_argument("--margin", type=float, default=0.5,
+                    help="avoidable: the oracle margin (m) a scenario must exceed")
+    fz.add_argument("--smooth", type=float, help="gradient: sigmoid scale of where()")
+    fz.add_argument("--dt", type=float, default=0.1, help="time step (s), default 0.1")
+    fz.add_argument("--out", help="folder for the counterexample, history and plots")
+    fz.add_argument("--json", action="store_true", help="print one JSON object")
+    fz.set_defaults(handler=cmd_falsify)
+
+    rp = sub.add_parser("replay", help="replay a counterexample file bit for bit")
+    rp.add_argument("file", help="a counterexample JSON written by cutin falsify")
+    rp.add_argument("--plot", help="write a PNG of the replayed run")
+    rp.add_argument("--json", action="store_true", help="print one JSON object")
+    rp.set_defaults(handler=cmd_replay)
+
+    xo = sub.add_parser("export-xosc", help="write a counterexample as OpenSCENARIO 1.2")
+    xo.add_argument("file", help="a counterexample JSON written by cutin falsify")
+    xo.add_argument("--out", help="the .xosc file (default: FILE with .xosc)")
+    xo.add_argument("--json", action="store_true", help="print one JSON object")
+    xo.set_defaults(handler=cmd_export_xosc)
+
+
+def cmd_falsify(args: argparse.Namespace) -> int:
+    case = get_case(args.case)
+    freq = freq_from_dt(args.dt)
+    box = box_option(args.box, case)
+    out = optional_out(args.out)
+    bar = Progress(f"{args.model} on {case.name}")
+    result = falsify(case, args.model, box, args.objective, args.budget, args.seed,
+                     args.method, threshold=args.threshold, stop_at=args.stop_at,
+                     margin=args.margin, smooth=args.smooth, freq=freq, progress=bar,
+                     replay=out is not None)
+    summary = result.summary()
+    doc = cx.document(result)
+    files = write_falsification(result, doc, summary, out) if out is not None else {}
+    summary["files"] = files
+    return respond(args.json, summary,
+                   lambda: print_falsification(result, summary, case, files))
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    doc = cx.load(args.file)
+    plot = plot_path(args.plot)
+    res, check = cx.replay(doc, trace=plot is not None)
+    if plot is not None:
+        plot_replay(res, doc, plot)
+    return respond(args.json, replay_record(res, check, plot),
+                   lambda: print_replay(doc, check, plot), 0 if check["identical"] else 1)
+
+
+def cmd_export_xosc(args: argparse.Namespace) -> int:
+    doc = cx.load(args.file)
+    target = Path(args.out) if args.out else Path(args.file).with_suffix(".xosc")
+    if target.suffix != ".xosc":
+        raise InputError(f"--out {str(target)!r}: expected a .xosc file name")
+    check_writable(target.parent if str(target.parent) else Path("."), "--out")
+    info = export_xosc(doc, target)
+    return respond(args.json, info, lambda: print_export(target, info))

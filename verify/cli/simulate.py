@@ -1,0 +1,52 @@
+"""``cutin simulate``: one concrete scenario."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from cases import CASES, InputError
+from models.profile import PROFILES
+from verify.api.simulate import simulate
+from verify.cli.common import all_parameters, freq_from_dt, plot_path, respond
+from verify.registry import MODELS, get_case, get_model, get_profile
+from verify.report.simulate import plot_simulation, print_simulation, simulation_record
+
+
+def add_parsers(sub: Any) -> None:
+    sim = sub.add_parser("simulate", help="simulate one concrete scenario")
+    sim.add_argument("case", help=f"one of {', '.join(CASES)}")
+    sim.add_argument("--model", required=True, help=f"one of {', '.join(MODELS)}")
+    sim.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILES)}")
+    for name, text in all_parameters().items():
+        sim.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, help=text)
+    sim.add_argument("--dt", type=float, default=0.1, help="time step (s), default 0.1")
+    sim.add_argument("--horizon", type=float, help="simulated time (s), default profile")
+    sim.add_argument("--plot", help="write a PNG of trajectories, speeds, gaps and TTC")
+    sim.add_argument("--json", action="store_true", help="print one JSON object")
+    sim.set_defaults(handler=cmd_simulate)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    case = get_case(args.case)
+    profile = get_profile(args.profile)
+    model = get_model(args.model, case, profile)
+    freq = freq_from_dt(args.dt)
+    given = {n: getattr(args, n) for n in all_parameters() if getattr(args, n) is not None}
+    foreign = [n for n in given if n not in case.space.names]
+    if foreign:
+        raise InputError(f"--{foreign[0].replace('_', '-')} is not a parameter of {case.name} "
+                         f"(its parameters: {', '.join(case.space.names)})")
+    missing = [n for n in case.space.names if n not in given and case.space[n].default is None]
+    if missing:
+        flags = ", ".join("--" + n.replace("_", "-") for n in missing)
+        raise InputError(f"missing parameter(s) {flags} for case {case.name}")
+    plot = plot_path(args.plot)
+    res = simulate(case, model, given, profile=profile, freq=freq, horizon=args.horizon,
+                   trace=plot is not None)
+    out = simulation_record(res, model)
+    if plot is not None:
+        plot_simulation(res, case, model, profile, plot)
+        out["plot"] = str(plot)
+    return respond(args.json, out,
+                   lambda: print_simulation(out, res, case, model, profile, plot))

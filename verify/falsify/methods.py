@@ -1,0 +1,15 @@
+"""The falsification methods by name (all seeded and reproducible); ``auto`` first, the
+default."""
+
+from __future__ import annotations
+
+from verify.falsify import auto, cmaes, gradient, random, sobol
+from verify.falsify.optimiser import Optimiser
+
+METHODS: dict[str, Optimiser] = {
+    "auto": auto.search,
+    "random": random.search,
+    "sobol": sobol.search,
+    "cmaes": cmaes.search,
+    "gradient": gradient.search,
+}

@@ -1,0 +1,1 @@
+"""What the tool writes and prints: files written atomically, plots, tables, progress."""

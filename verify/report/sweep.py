@@ -1,0 +1,120 @@
+"""A sweep's files (rows, summary, crash maps, the comparison plot) and its tables."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from verify.api.summary import headline_ttc
+from verify.api.sweep import SweepResult
+from verify.registry import get_case, get_profile
+from verify.report.files import Stage, write_json, write_table
+
+
+def sweep_document(result: SweepResult, **extra: Any) -> dict[str, Any]:
+    """A sweep's summary as JSON data (``extra`` before its provenance)."""
+    return {"case": result.case, "grid": result.grid, "profile": result.profile,
+            "models": result.summary, "seconds": result.seconds, **extra,
+            "provenance": result.provenance}
+
+
+def write_sweep(result: SweepResult, out_dir: Path, fmt: str, stage: Stage,
+                plots: bool = True, tag: str | None = None,
+                comparison: bool = False) -> dict[str, str]:
+    """Rows (Parquet or CSV), summary JSON, one crash map per model (for grids, not for
+    scattered samples) and, for a comparison, the models side by side against ego and cut-in
+    speed.  Files go through ``stage``: they appear together once all are written."""
+    case = get_case(result.case)
+    profile = get_profile(result.profile)
+    stem = tag or f"{result.case}_{safe_name(result.grid)}_{result.profile}"
+    files: dict[str, str] = {}
+    columns: dict[str, np.ndarray] = {}
+    n = next(iter(result.params.values())).shape[0]
+    names = list(result.measures)
+    columns["model"] = np.repeat(np.array(names), n)
+    for p, v in result.params.items():
+        columns[p] = np.tile(v, len(names))
+    keys = list(next(iter(result.measures.values())))
+    for k in keys:
+        columns[k] = np.concatenate([result.measures[m][k] for m in names])
+    table = out_dir / f"{stem}.{fmt}"
+    write_table(stage.path(table), columns, fmt)
+    files["rows"] = str(table)
+    summary = out_dir / f"{stem}_summary.json"
+    write_json(stage.path(summary), sweep_document(result))
+    files["summary"] = str(summary)
+    if plots:
+        from verify.report.plots import crash_map_panels, plot_crash_maps, plot_model_comparison
+
+        if crash_map_panels(case, result.params) is not None:
+            for m in names:
+                png = out_dir / f"{stem}_{m}_crash_map.png"
+                s = result.summary[m]
+                plot_crash_maps(case, result.params, result.measures[m],
+                                headline_ttc(result.measures[m], profile),
+                                f"{case.name} {result.grid}, {m} ({profile.name} profile): "
+                                f"{s['crash_pct']:.2f}% crashes", stage.path(png))
+                files[f"crash_map_{m}"] = str(png)
+        if comparison:
+            png = out_dir / f"{stem}_comparison.png"
+            plot_model_comparison(
+                case, result.params, result.measures,
+                {m: headline_ttc(result.measures[m], profile) for m in names},
+                f"{case.name} {result.grid} ({profile.name} profile): models side by side",
+                stage.path(png))
+            files["comparison"] = str(png)
+    return files
+
+
+def safe_name(name: str) -> str:
+    """``name`` as part of a file name (letters, digits, - _ . kept; the rest: _)."""
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
+
+
+AVOIDABLE_LEGEND = ("  avoid. = crashes in scenarios the avoidability oracle avoids "
+                    "(margin ≥ 0); ≥0.5 m = margin ≥ 0.5 m")
+
+
+def _avoidable_cells(result: SweepResult) -> tuple[str, Callable[[dict[str, Any]], str]]:
+    """The avoidable-crash columns of a table (header, row), empty without the oracle."""
+    if "avoidable_crashes" not in next(iter(result.summary.values())):
+        return "", lambda s: ""
+    return (f" {'avoid.':>7} {'≥0.5 m':>7}",
+            lambda s: f" {s['avoidable_crashes']:>7,} {s['avoidable_crashes_margin_0_5']:>7,}")
+
+
+def _table(result: SweepResult, header: str, row: Callable[[str, dict[str, Any]], str]
+           ) -> None:
+    """The sweep's heading, then ``header`` and a ``row`` per model, each followed by the
+    avoidable-crash columns (and their legend) where the oracle ran."""
+    print(f"{result.case} / grid {result.grid} / profile {result.profile}")
+    head, cells = _avoidable_cells(result)
+    print(header + head)
+    for m, s in result.summary.items():
+        print(row(m, s) + cells(s))
+    if head:
+        print(AVOIDABLE_LEGEND)
+
+
+def _ttc(s: dict[str, Any], key: str) -> str:
+    return "-" if s[key] is None else f"{s[key]:.3f}"
+
+
+def print_summary(result: SweepResult) -> None:
+    _table(result, f"  {'model':<16} {'n':>8} {'crashes':>8} {'crash %':>8} {'TTC mean':>9} "
+                   f"{'TTC std':>8} {'time (s)':>9}",
+           lambda m, s: f"  {m:<16} {s['n']:>8,} {s['crashes']:>8,} {s['crash_pct']:>8.2f} "
+                        f"{_ttc(s, 'min_ttc_mean'):>9} {_ttc(s, 'min_ttc_std'):>8} "
+                        f"{result.seconds[m]:>9.2f}")
+
+
+def print_comparison(result: SweepResult) -> None:
+    _table(result, f"  {'model':<16} {'n':>7} {'crash %':>8} {'TTC mean':>9} {'TTC std':>8} "
+                   f"{'harsh %':>8} {'max jerk':>9} {'lane ch.':>8} {'LC crash':>8}",
+           lambda m, s: f"  {m:<16} {s['n']:>7,} {s['crash_pct']:>8.2f} "
+                        f"{_ttc(s, 'min_ttc_mean'):>9} {_ttc(s, 'min_ttc_std'):>8} "
+                        f"{100 * s['harsh_braking_share']:>8.1f} {s['max_jerk']:>9.1f} "
+                        f"{s['lane_changes']:>8,} {s['lane_change_crashes']:>8,}")
