@@ -14,17 +14,9 @@ from verify.bench import mpc as bm_
 from verify.bench.sweep import bench_sweep
 from verify.box import box_option
 from verify.certify.search import certifiable_model
-from verify.cli.common import Parser, optional_out, out_path, respond
+from verify.cli.common import Parser, finish, optional_out, out_path, respond
 from verify.registry import get_case
-from verify.report.bench import (
-    print_bench_certify,
-    print_bench_falsify,
-    print_bench_mpc,
-    print_bench_sweep,
-    write_bench_certify,
-    write_bench_falsify,
-    write_bench_mpc,
-)
+from verify.report import bench as report
 
 
 def add_parsers(sub: Any) -> None:
@@ -36,7 +28,6 @@ def add_parsers(sub: Any) -> None:
     bs.add_argument("--reference-cmd",
                     help="a command that runs the JRC reference and prints one JSON line "
                          '{"simulations": N, "seconds": S}; its rate is set beside ours')
-    bs.add_argument("--json", action="store_true", help="print one JSON object")
 
     bm = bsub.add_parser("mpc", help="MPC decision time, and the MPC beside every model")
     bm.add_argument("--timing", type=int, default=240,
@@ -49,15 +40,15 @@ def add_parsers(sub: Any) -> None:
     bm.add_argument("--seed", type=int, default=1, help="seed of the sample")
     bm.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
     bm.add_argument("--out", help="folder for the summary JSON and the plots")
-    bm.add_argument("--json", action="store_true", help="print one JSON object")
 
     bf = bsub.add_parser("falsify", help="falsification rate and cost against random search")
     _falsify_arguments(bf)
     bc = bsub.add_parser("certify", help="decided volume over time per rule-based model")
     _certify_arguments(bc)
-    for parser, handler in ((bs, cmd_bench_sweep), (bm, cmd_bench_mpc),
-                            (bf, cmd_bench_falsify), (bc, cmd_bench_certify)):
-        parser.set_defaults(handler=handler)
+    finish(bs, cmd_bench_sweep)
+    finish(bm, cmd_bench_mpc)
+    finish(bf, cmd_bench_falsify)
+    finish(bc, cmd_bench_certify)
 
 
 def _falsify_arguments(bf: argparse.ArgumentParser) -> None:
@@ -79,7 +70,6 @@ def _falsify_arguments(bf: argparse.ArgumentParser) -> None:
                                   "each run is saved there as it finishes (DIR/runs/)")
     bf.add_argument("--resume", action="store_true",
                     help="reuse the runs saved in --out by the same code; compute the rest")
-    bf.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def _certify_arguments(bc: argparse.ArgumentParser) -> None:
@@ -94,12 +84,11 @@ def _certify_arguments(bc: argparse.ArgumentParser) -> None:
     bc.add_argument("--spot", type=int, default=100_000,
                     help="points of each run's numeric spot check (default 100,000)")
     bc.add_argument("--out", help="folder for the certificates, rows and plots")
-    bc.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def cmd_bench_sweep(args: argparse.Namespace) -> int:
     out = bench_sweep(args.processes, args.repeat, args.reference_cmd)
-    return respond(args.json, out, lambda: print_bench_sweep(out))
+    return respond(args.json, out, lambda: report.print_bench_sweep(out))
 
 
 def cmd_bench_mpc(args: argparse.Namespace) -> int:
@@ -108,8 +97,8 @@ def cmd_bench_mpc(args: argparse.Namespace) -> int:
     payload, comparison = bm_.bench_mpc(args.timing, args.sample, args.full, args.sets,
                                         args.seed, args.processes)
     if out_dir is not None:
-        payload["files"] = write_bench_mpc(comparison, out_dir, payload)
-    return respond(args.json, payload, lambda: print_bench_mpc(payload, comparison))
+        payload["files"] = report.write_bench_mpc(comparison, out_dir, payload)
+    return respond(args.json, payload, lambda: report.print_bench_mpc(payload, comparison))
 
 
 def cmd_bench_falsify(args: argparse.Namespace) -> int:
@@ -131,10 +120,10 @@ def cmd_bench_falsify(args: argparse.Namespace) -> int:
                        store, args.resume)
     summary = bf_.summary(result, args.seeds, args.mpc_seeds, budgets)
     if out is not None:
-        summary["files"] = write_bench_falsify(out, result, budgets)
+        summary["files"] = report.write_bench_falsify(out, result, budgets)
 
     def show() -> None:
-        print_bench_falsify(result["rows"])
+        report.print_bench_falsify(result["rows"])
         print(f"  {result['seconds']:.0f} s")
 
     return respond(args.json, summary, show)
@@ -150,8 +139,8 @@ def cmd_bench_certify(args: argparse.Namespace) -> int:
     rows, certs, files = bc_.bench_certify(case, models, checkpoints, box, args.workers,
                                            args.spot, out)
     if out is not None:
-        write_bench_certify(out, rows, certs, files)
+        report.write_bench_certify(out, rows, certs, files)
     return respond(args.json, {"rows": rows, "certificates": files},
-                   lambda: print_bench_certify(case, rows, certs, out),
+                   lambda: report.print_bench_certify(case, rows, certs, out),
                    # (with --json the rows say it: the exit code is 0)
                    0 if args.json or all(r["sound"] for r in rows) else 1)

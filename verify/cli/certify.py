@@ -10,7 +10,7 @@ from typing import Any
 from verify.box import box_option, certify_box
 from verify.certify.certificate import check
 from verify.certify.search import certifiable_model, certify, check_settings
-from verify.cli.common import freq_from_dt, optional_out, respond
+from verify.cli.common import finish, freq_from_dt, optional_out, respond
 from verify.inputs import load_json_object
 from verify.registry import get_case
 from verify.report.certify import print_certification, print_check, write_outputs
@@ -30,14 +30,12 @@ def add_parsers(sub: Any) -> None:
                     help="smallest box side, as a fraction of the box's range (default 1/256)")
     ce.add_argument("--dt", type=float, default=0.1, help="time step (s), default 0.1")
     ce.add_argument("--out", help="folder for certificate.json, summary.json and the plots")
-    ce.add_argument("--json", action="store_true", help="print one JSON object")
-    ce.set_defaults(handler=cmd_certify)
+    finish(ce, cmd_certify)
 
     ck = sub.add_parser("check-certificate",
                         help="re-prove every SAFE and UNSAFE box of a certificate")
     ck.add_argument("file", help="a certificate JSON written by cutin certify")
-    ck.add_argument("--json", action="store_true", help="print one JSON object")
-    ck.set_defaults(handler=cmd_check)
+    finish(ck, cmd_check)
 
 
 def cmd_certify(args: argparse.Namespace) -> int:

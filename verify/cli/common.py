@@ -69,6 +69,15 @@ def all_parameters() -> dict[str, str]:
     return names
 
 
+Handler = Callable[[argparse.Namespace], int]
+
+
+def finish(parser: argparse.ArgumentParser, handler: Handler) -> None:
+    """Every command's last flag, ``--json``, and the function that runs it."""
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.set_defaults(handler=handler)
+
+
 def respond(as_json: bool, payload: Any, show: Callable[[], None], code: int = 0) -> int:
     """One JSON object on stdout with ``--json``, else the text ``show`` prints; the exit
     code."""

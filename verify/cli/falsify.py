@@ -9,7 +9,7 @@ from typing import Any
 
 from cases import InputError
 from verify.box import box_option
-from verify.cli.common import freq_from_dt, optional_out, plot_path, respond
+from verify.cli.common import finish, freq_from_dt, optional_out, plot_path, respond
 from verify.falsify import counterexample as cx
 from verify.falsify.methods import METHODS
 from verify.falsify.objectives import OBJECTIVES
@@ -48,20 +48,17 @@ def add_parsers(sub: Any) -> None:
     fz.add_argument("--smooth", type=float, help="gradient: sigmoid scale of where()")
     fz.add_argument("--dt", type=float, default=0.1, help="time step (s), default 0.1")
     fz.add_argument("--out", help="folder for the counterexample, history and plots")
-    fz.add_argument("--json", action="store_true", help="print one JSON object")
-    fz.set_defaults(handler=cmd_falsify)
+    finish(fz, cmd_falsify)
 
     rp = sub.add_parser("replay", help="replay a counterexample file bit for bit")
     rp.add_argument("file", help="a counterexample JSON written by cutin falsify")
     rp.add_argument("--plot", help="write a PNG of the replayed run")
-    rp.add_argument("--json", action="store_true", help="print one JSON object")
-    rp.set_defaults(handler=cmd_replay)
+    finish(rp, cmd_replay)
 
     xo = sub.add_parser("export-xosc", help="write a counterexample as OpenSCENARIO 1.2")
     xo.add_argument("file", help="a counterexample JSON written by cutin falsify")
     xo.add_argument("--out", help="the .xosc file (default: FILE with .xosc)")
-    xo.add_argument("--json", action="store_true", help="print one JSON object")
-    xo.set_defaults(handler=cmd_export_xosc)
+    finish(xo, cmd_export_xosc)
 
 
 def cmd_falsify(args: argparse.Namespace) -> int:

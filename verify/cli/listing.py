@@ -5,14 +5,13 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from verify.cli.common import respond
+from verify.cli.common import finish, respond
 from verify.report.catalog import catalog, print_catalog
 
 
 def add_parsers(sub: Any) -> None:
     ls = sub.add_parser("list", help="cases, grids, boxes, models and profiles")
-    ls.add_argument("--json", action="store_true", help="print one JSON object")
-    ls.set_defaults(handler=cmd_list)
+    finish(ls, cmd_list)
 
 
 def cmd_list(args: argparse.Namespace) -> int:

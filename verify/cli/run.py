@@ -7,7 +7,7 @@ from typing import Any
 
 from models.profile import PROFILES
 from verify import job
-from verify.cli.common import out_path, respond
+from verify.cli.common import finish, out_path, respond
 from verify.registry import get_profile
 
 
@@ -15,8 +15,7 @@ def add_parsers(sub: Any) -> None:
     rn = sub.add_parser("run", help="the main job: the reference cut-in comparison")
     rn.add_argument("--out", default="results", help="output folder (default results/)")
     rn.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILES)}")
-    rn.add_argument("--json", action="store_true", help="print one JSON object")
-    rn.set_defaults(handler=cmd_run)
+    finish(rn, cmd_run)
 
 
 def cmd_run(args: argparse.Namespace) -> int:

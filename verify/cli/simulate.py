@@ -8,7 +8,7 @@ from typing import Any
 from cases import CASES, InputError
 from models.profile import PROFILES
 from verify.api.simulate import simulate
-from verify.cli.common import all_parameters, freq_from_dt, plot_path, respond
+from verify.cli.common import all_parameters, finish, freq_from_dt, plot_path, respond
 from verify.registry import MODELS, get_case, get_model, get_profile
 from verify.report.simulate import plot_simulation, print_simulation, simulation_record
 
@@ -23,8 +23,7 @@ def add_parsers(sub: Any) -> None:
     sim.add_argument("--dt", type=float, default=0.1, help="time step (s), default 0.1")
     sim.add_argument("--horizon", type=float, help="simulated time (s), default profile")
     sim.add_argument("--plot", help="write a PNG of trajectories, speeds, gaps and TTC")
-    sim.add_argument("--json", action="store_true", help="print one JSON object")
-    sim.set_defaults(handler=cmd_simulate)
+    finish(sim, cmd_simulate)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:

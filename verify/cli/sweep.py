@@ -12,7 +12,7 @@ from cases import CASES, Case, InputError
 from models.profile import PROFILES
 from verify.api.sweep import sweep
 from verify.box import resolve_box, sample_box
-from verify.cli.common import freq_from_dt, optional_out, respond
+from verify.cli.common import finish, freq_from_dt, optional_out, respond
 from verify.inputs import grid_from_toml, parse_values
 from verify.registry import get_case, get_profile, model_names
 from verify.report.files import staged
@@ -41,8 +41,7 @@ def add_parsers(sub: Any) -> None:
         sw.add_argument("--out", help="folder for the rows, the summary and the plots")
         sw.add_argument("--format", choices=("parquet", "csv"), default="parquet")
         sw.add_argument("--no-plots", action="store_true", help="skip the plots")
-        sw.add_argument("--json", action="store_true", help="print one JSON object")
-        sw.set_defaults(handler=functools.partial(cmd_sweep, compare=name == "compare"))
+        finish(sw, functools.partial(cmd_sweep, compare=name == "compare"))
 
 
 def points_for(args: argparse.Namespace, case: Case) -> tuple[str, dict[str, np.ndarray]]:
