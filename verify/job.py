@@ -47,7 +47,8 @@ def run(out_dir: Path, profile: Profile, quiet: bool = False) -> dict[str, Any]:
         if not quiet:
             print_comparison(sample)
     certificate = run_certification(out_dir, quiet) if profile.name == "default" else None
-    from verify.report.plots import plot_avoidability_maps, plot_comparison_bars, plot_mpc_run
+    from verify.report.plots.maps import plot_avoidability_maps, plot_comparison_bars
+    from verify.report.plots.mpc import plot_mpc_run
 
     bars = out_dir / f"cut_in_crash_rates_{profile.name}.png"
     with staged() as stage:  # nothing is written unless every file is

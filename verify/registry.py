@@ -3,7 +3,8 @@
 Models are looked up by name in one function, :func:`model_factory`, so that every command
 accepts the same names and says the same thing about an unknown one.  The model classes live in
 ``models`` and the planner in ``mpc``; the names are given here, above both, because ``models``
-must not import the planner that builds on it.
+must not import the planner that builds on it.  The cases' and profiles' tables (``CASES``,
+``PROFILES``) are read from here too.
 """
 
 from __future__ import annotations

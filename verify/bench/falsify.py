@@ -145,8 +145,7 @@ def _dense(task: DenseTask, store: RunStore | None = None) -> dict[str, Any]:
     case, model, objective, n = task
     c = get_case(case)
     box = case_box(c, None)
-    pts = sample_box({k: (float(a), float(b)) for k, a, b in zip(box.names, box.lo, box.hi)},
-                     n, seed=12345)
+    pts = sample_box(box.ranges(), n, seed=12345)
     x = np.stack([pts[k] for k in box.names], axis=1)
     sim = CaseSimulator(c, model, objective, box)
     t0 = time.perf_counter()

@@ -26,13 +26,13 @@ from typing import Any
 
 import numpy as np
 
-from cases import CASES, InputError
+from cases import InputError
 from models.profile import DEFAULT
 from verify.api.oracle import oracle_columns
 from verify.api.simulate import simulate
 from verify.api.summary import add_cc_avoided, summarize
 from verify.inputs import name_list
-from verify.registry import get_model, model_names
+from verify.registry import get_case, get_model, model_names
 
 SETS: dict[str, tuple[str, tuple[str, ...]]] = {
     "jrc-high": ("cut_in", ("jrc-high",)),
@@ -49,7 +49,7 @@ TASK_SIZE = 500
 
 def set_points(name: str) -> dict[str, np.ndarray]:
     case_name, grids = SETS[name]
-    case = CASES[case_name]
+    case = get_case(case_name)
     parts = [case.grids[g].points() for g in grids]
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
@@ -149,7 +149,7 @@ def compare(sample: int | None, seed: int, processes: int, models: list[str] | N
         idx = np.arange(n) if sample is None or sample >= n else np.sort(
             rng.choice(n, size=sample, replace=False))
         chosen[name] = idx
-        case = CASES[SETS[name][0]]
+        case = get_case(SETS[name][0])
         set_models[name] = [*(models or model_names("all", case)), "MPC"]
         for model in set_models[name]:
             size = TASK_SIZE if model == "MPC" else idx.size
@@ -184,7 +184,7 @@ def compare(sample: int | None, seed: int, processes: int, models: list[str] | N
     summary: dict[str, dict[str, dict[str, Any]]] = {}
     escape: dict[str, dict[str, dict[str, int]]] = {}
     for name in names:
-        case = CASES[SETS[name][0]]
+        case = get_case(SETS[name][0])
         pts = _take(set_points(name), chosen[name])
         params[name] = pts
         oracle = oracle_columns(case, "MPC", pts, DEFAULT, 10.0, None)

@@ -19,12 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from cases import CASES, InputError
+from cases import InputError
 from models.controller import Controller
 from models.ops import NUMPY
 from models.profile import JRC
 from models.simulate import run_world
-from verify.registry import REFERENCE_MODELS, get_model
+from verify.registry import REFERENCE_MODELS, get_case, get_model
 
 GRIDS = ("jrc-high", "jrc-low")
 
@@ -41,7 +41,7 @@ def _tasks(parts: int) -> list[tuple[str, str, int, int]]:
 def run_task(task: tuple[str, str, int, int]) -> tuple[str, str, int, int]:
     """Simulates one share of one (grid, model) pair; returns (grid, model, n, crashes)."""
     grid, model_name, part, parts = task
-    case = CASES["cut_in"]
+    case = get_case("cut_in")
     pts = case.grids[grid].points()
     n = pts["v_ego"].shape[0]
     sel = slice(part * n // parts, (part + 1) * n // parts)

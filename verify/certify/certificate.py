@@ -21,13 +21,12 @@ from typing import Any
 
 import numpy as np
 
-from cases import CASES
 from cases.base import Case, InputError
 from models.base import SafetyModel
 from verify.api.provenance import model_params, package_version
 from verify.box import Box
 from verify.certify.kernel import REASONS, SAFE, UNSAFE, ProofSettings, prove, settings_for
-from verify.registry import make_model
+from verify.registry import get_case, make_model
 from verify.report.files import atomic_path, json_ready
 
 FORMAT = "cutin-certificate/1"
@@ -153,9 +152,10 @@ def parse(doc: Any) -> tuple[Case, SafetyModel, Box, ProofSettings, dict[str, np
     if doc.get("format") != FORMAT:
         raise InputError(f"certificate: format {doc.get('format')!r} is not {FORMAT!r}")
     case_name = _expect(doc, "case", str)
-    if case_name not in CASES:
-        raise InputError(f"certificate: unknown case {case_name!r}")
-    case = CASES[case_name]
+    try:
+        case = get_case(case_name)
+    except InputError:
+        raise InputError(f"certificate: unknown case {case_name!r}") from None
     model_name = _expect(doc, "model", str)
     try:
         make_model(model_name)

@@ -11,7 +11,8 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from cases import CASES, InputError
+from cases import InputError
+from verify.registry import CASES
 from verify.report.files import check_writable, json_ready
 
 EXIT_BAD_INPUT = 2

@@ -5,10 +5,9 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from models.profile import PROFILES
 from verify import job
 from verify.cli.common import finish, out_path, respond
-from verify.registry import get_profile
+from verify.registry import PROFILES, get_profile
 
 
 def add_parsers(sub: Any) -> None:

@@ -5,11 +5,10 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from cases import CASES, InputError
-from models.profile import PROFILES
+from cases import InputError
 from verify.api.simulate import simulate
 from verify.cli.common import all_parameters, finish, freq_from_dt, plot_path, respond
-from verify.registry import MODELS, get_case, get_model, get_profile
+from verify.registry import CASES, MODELS, PROFILES, get_case, get_model, get_profile
 from verify.report.simulate import plot_simulation, print_simulation, simulation_record
 
 

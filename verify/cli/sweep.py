@@ -8,13 +8,12 @@ from typing import Any
 
 import numpy as np
 
-from cases import CASES, Case, InputError
-from models.profile import PROFILES
+from cases import Case, InputError
 from verify.api.sweep import sweep
 from verify.box import resolve_box, sample_box
 from verify.cli.common import finish, freq_from_dt, optional_out, respond
 from verify.inputs import grid_from_toml, parse_values
-from verify.registry import get_case, get_profile, model_names
+from verify.registry import CASES, PROFILES, get_case, get_profile, model_names
 from verify.report.files import staged
 from verify.report.progress import sweep_progress
 from verify.report.sweep import print_comparison, print_summary, sweep_document, write_sweep

@@ -5,12 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from cases import CASES, Case
+from cases import Case
 from models.profile import DEFAULT
 from verify.api.sweep import SweepResult
 from verify.bench.mpc import SETS, Comparison
 from verify.certify.certificate import Certificate
 from verify.falsify.counterexample import write as write_counterexample
+from verify.registry import get_case
 from verify.report.files import staged, write_json
 from verify.report.sweep import write_sweep
 
@@ -40,7 +41,8 @@ def write_bench_mpc(comparison: Comparison, out_dir: Path, payload: dict[str, An
     """The rows of every set (one per model and scenario, with the oracle's columns, to replay
     any of them), the summary JSON, one closed-loop run of the MPC, and MPC-against-RBA crash
     maps."""
-    from verify.report.plots import plot_avoidability_maps, plot_mpc_run
+    from verify.report.plots.maps import plot_avoidability_maps
+    from verify.report.plots.mpc import plot_mpc_run
 
     files: dict[str, str] = {}
     with staged() as stage:
@@ -53,7 +55,7 @@ def write_bench_mpc(comparison: Comparison, out_dir: Path, payload: dict[str, An
             files[f"rows_{name}"] = rows["rows"]
             files[f"summary_{name}"] = rows["summary"]
             png = out_dir / f"mpc_vs_rba_{name}.png"
-            plot_avoidability_maps(CASES[SETS[name][0]], comparison.params[name],
+            plot_avoidability_maps(get_case(SETS[name][0]), comparison.params[name],
                                    {m: comparison.measures[name][m] for m in ("MPC", "RBA")},
                                    f"{name}: crashes of MPC and RBA, oracle-unavoidable "
                                    "region shaded", stage.path(png))
@@ -116,7 +118,7 @@ def print_bench_mpc(payload: dict[str, Any], comparison: Comparison) -> None:
 def write_bench_falsify(out: Path, result: dict[str, Any], budgets: list[int]) -> dict[str, str]:
     """Rows (JSON), and per (model, case, objective) the best point over all runs (as its run
     replayed it) as a counterexample file; a plot of the simulations to first falsification."""
-    from verify.report.plots import plot_falsify_bench
+    from verify.report.plots.falsify import plot_falsify_bench
 
     best: dict[tuple[str, str, str], dict[str, Any]] = {}
     for r in result["runs"]:
@@ -161,7 +163,7 @@ def print_bench_falsify(rows: list[dict[str, Any]]) -> None:
 def write_bench_certify(out: Path, rows: list[dict[str, Any]], certs: list[Certificate],
                         files: dict[str, str]) -> None:
     """rows.json (the rows and each model's certificate) and the progress plot of all runs."""
-    from verify.report.plots import plot_certify_progress
+    from verify.report.plots.certify import plot_certify_progress
 
     with staged() as stage:
         write_json(stage.path(out / "rows.json"), {"rows": rows, "certificates": files})

@@ -5,9 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from cases import CASES
-from models.profile import PROFILES
-from verify.registry import MODELS, PLANNERS, VARIANTS
+from verify.registry import CASES, MODELS, PLANNERS, PROFILES, VARIANTS
 
 
 def catalog() -> dict[str, Any]:

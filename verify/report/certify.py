@@ -13,7 +13,7 @@ from verify.report.files import staged, write_json
 
 def write_outputs(cert: Certificate, out: Path, summary: dict[str, Any]) -> dict[str, str]:
     """certificate.json, summary.json, map.png and progress.png in ``out`` (all or none)."""
-    from verify.report.plots import plot_certificate_map, plot_certify_progress
+    from verify.report.plots.certify import plot_certificate_map, plot_certify_progress
 
     slices = certificate_slices(cert)
     crashes = slice_crashes(cert, slices)

@@ -18,7 +18,7 @@ def write_falsification(result: FalsifyResult, doc: dict[str, Any], summary: dic
                         out: Path) -> dict[str, str]:
     """The counterexample (or the best point), the history, the summary and two plots in
     ``out`` (all or none); the files by role."""
-    from verify.report.plots import plot_falsification
+    from verify.report.plots.falsify import plot_falsification
 
     assert result.replay is not None
     name = "counterexample.json" if result.falsified else "best.json"
@@ -67,7 +67,7 @@ def _title(doc: dict[str, Any]) -> str:
 
 
 def plot_replay(res: SimResult, doc: dict[str, Any], target: Path) -> None:
-    from verify.report.plots import plot_trace
+    from verify.report.plots.trace import plot_trace
 
     assert res.trace is not None
     row = res.row(0)

@@ -47,7 +47,7 @@ def _parameters(res: SimResult, case: Case) -> str:
 
 def plot_simulation(res: SimResult, case: Case, model: SafetyModel, profile: Profile,
                     target: Path) -> None:
-    from verify.report.plots import plot_trace
+    from verify.report.plots.trace import plot_trace
 
     assert res.trace is not None
     row = res.row(0)

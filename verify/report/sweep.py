@@ -47,7 +47,11 @@ def write_sweep(result: SweepResult, out_dir: Path, fmt: str, stage: Stage,
     write_json(stage.path(summary), sweep_document(result))
     files["summary"] = str(summary)
     if plots:
-        from verify.report.plots import crash_map_panels, plot_crash_maps, plot_model_comparison
+        from verify.report.plots.maps import (
+            crash_map_panels,
+            plot_crash_maps,
+            plot_model_comparison,
+        )
 
         if crash_map_panels(case, result.params) is not None:
             for m in names:
