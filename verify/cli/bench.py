@@ -8,9 +8,9 @@ import os
 from typing import Any
 
 from cases import InputError
-from verify.bench import certify as bc_
-from verify.bench import falsify as bf_
-from verify.bench import mpc as bm_
+from verify.bench import certify as certify_bench
+from verify.bench import falsify as falsify_bench
+from verify.bench import mpc as mpc_bench
 from verify.bench.sweep import bench_sweep
 from verify.box import box_option
 from verify.certify.search import certifiable_model
@@ -54,17 +54,17 @@ def add_parsers(sub: Any) -> None:
 def _falsify_arguments(bf: argparse.ArgumentParser) -> None:
     bf.add_argument("--models", default="all",
                     help="'all' (every model and the MPC) or a comma-separated list")
-    bf.add_argument("--cases", default=",".join(bf_.CASES), help="comma-separated cases")
+    bf.add_argument("--cases", default=",".join(falsify_bench.CASES), help="comma-separated cases")
     bf.add_argument("--objectives", default="robustness",
                     help="comma-separated objectives (robustness, avoidable, impact, ttc)")
     bf.add_argument("--seeds", type=int, default=20, help="runs per method (default 20)")
     bf.add_argument("--budgets", default="300,1500", help="budgets (default 300,1500)")
-    bf.add_argument("--dense", type=int, default=bf_.DENSE,
-                    help=f"points of the dense reference (default {bf_.DENSE:,})")
-    bf.add_argument("--mpc-seeds", type=int, default=bf_.MPC_SEEDS,
-                    help=f"runs per method for the MPC (default {bf_.MPC_SEEDS})")
-    bf.add_argument("--mpc-dense", type=int, default=bf_.MPC_DENSE,
-                    help=f"dense points for the MPC (default {bf_.MPC_DENSE:,})")
+    bf.add_argument("--dense", type=int, default=falsify_bench.DENSE,
+                    help=f"points of the dense reference (default {falsify_bench.DENSE:,})")
+    bf.add_argument("--mpc-seeds", type=int, default=falsify_bench.MPC_SEEDS,
+                    help=f"runs per method for the MPC (default {falsify_bench.MPC_SEEDS})")
+    bf.add_argument("--mpc-dense", type=int, default=falsify_bench.MPC_DENSE,
+                    help=f"dense points for the MPC (default {falsify_bench.MPC_DENSE:,})")
     bf.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
     bf.add_argument("--out", help="folder for the rows, the counterexamples and a plot; "
                                   "each run is saved there as it finishes (DIR/runs/)")
@@ -73,7 +73,7 @@ def _falsify_arguments(bf: argparse.ArgumentParser) -> None:
 
 
 def _certify_arguments(bc: argparse.ArgumentParser) -> None:
-    bc.add_argument("--models", default=",".join(bc_.DEFAULT_MODELS),
+    bc.add_argument("--models", default=",".join(certify_bench.DEFAULT_MODELS),
                     help="comma-separated models (default: the rule-based ones but IDM, "
                          "whose feedback law the interval backend cannot enclose tightly)")
     bc.add_argument("--case", default="cut_in", help="the case (default cut_in)")
@@ -92,9 +92,9 @@ def cmd_bench_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_mpc(args: argparse.Namespace) -> int:
-    bm_.check_options(args.timing, args.sample, args.processes)
+    mpc_bench.check_options(args.timing, args.sample, args.processes)
     out_dir = out_path(args.out) if args.out is not None else None
-    payload, comparison = bm_.bench_mpc(args.timing, args.sample, args.full, args.sets,
+    payload, comparison = mpc_bench.bench_mpc(args.timing, args.sample, args.full, args.sets,
                                         args.seed, args.processes)
     if out_dir is not None:
         payload["files"] = report.write_bench_mpc(comparison, out_dir, payload)
@@ -102,10 +102,10 @@ def cmd_bench_mpc(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_falsify(args: argparse.Namespace) -> int:
-    models = bf_.model_list(args.models)
+    models = falsify_bench.model_list(args.models)
     cases = [s.strip() for s in args.cases.split(",") if s.strip()]
     objectives = [s.strip() for s in args.objectives.split(",") if s.strip()]
-    budgets = bf_.positive_ints(args.budgets, "--budgets")
+    budgets = falsify_bench.positive_ints(args.budgets, "--budgets")
     for name, v in (("--seeds", args.seeds), ("--dense", args.dense),
                     ("--mpc-seeds", args.mpc_seeds), ("--mpc-dense", args.mpc_dense),
                     ("--processes", args.processes)):
@@ -114,11 +114,11 @@ def cmd_bench_falsify(args: argparse.Namespace) -> int:
     out = optional_out(args.out)
     if args.resume and out is None:
         raise InputError("--resume: needs --out (the folder whose runs/ it reuses)")
-    store = bf_.RunStore(out / "runs", bf_.source_digest()) if out is not None else None
-    result = bf_.bench(models, cases, objectives, args.seeds, budgets, args.dense,
+    store = falsify_bench.RunStore(out / "runs", falsify_bench.source_digest()) if out is not None else None
+    result = falsify_bench.bench(models, cases, objectives, args.seeds, budgets, args.dense,
                        args.mpc_seeds, args.mpc_dense, min(args.processes, os.cpu_count() or 1),
                        store, args.resume)
-    summary = bf_.summary(result, args.seeds, args.mpc_seeds, budgets)
+    summary = falsify_bench.summary(result, args.seeds, args.mpc_seeds, budgets)
     if out is not None:
         summary["files"] = report.write_bench_falsify(out, result, budgets)
 
@@ -133,10 +133,10 @@ def cmd_bench_certify(args: argparse.Namespace) -> int:
     case = get_case(args.case)
     models = [certifiable_model(m.strip(), "--models") for m in args.models.split(",")
               if m.strip()]
-    checkpoints = bc_.checkpoints(args.seconds)
+    checkpoints = certify_bench.checkpoints(args.seconds)
     box = box_option(args.box, case)
     out = optional_out(args.out)
-    rows, certs, files = bc_.bench_certify(case, models, checkpoints, box, args.workers,
+    rows, certs, files = certify_bench.bench_certify(case, models, checkpoints, box, args.workers,
                                            args.spot, out)
     if out is not None:
         report.write_bench_certify(out, rows, certs, files)
