@@ -95,7 +95,7 @@ def cmd_bench_mpc(args: argparse.Namespace) -> int:
     mpc_bench.check_options(args.timing, args.sample, args.processes)
     out_dir = out_path(args.out) if args.out is not None else None
     payload, comparison = mpc_bench.bench_mpc(args.timing, args.sample, args.full, args.sets,
-                                        args.seed, args.processes)
+                                              args.seed, args.processes)
     if out_dir is not None:
         payload["files"] = report.write_bench_mpc(comparison, out_dir, payload)
     return respond(args.json, payload, lambda: report.print_bench_mpc(payload, comparison))
@@ -114,10 +114,11 @@ def cmd_bench_falsify(args: argparse.Namespace) -> int:
     out = optional_out(args.out)
     if args.resume and out is None:
         raise InputError("--resume: needs --out (the folder whose runs/ it reuses)")
-    store = falsify_bench.RunStore(out / "runs", falsify_bench.source_digest()) if out is not None else None
+    store = (falsify_bench.RunStore(out / "runs", falsify_bench.source_digest())
+             if out is not None else None)
     result = falsify_bench.bench(models, cases, objectives, args.seeds, budgets, args.dense,
-                       args.mpc_seeds, args.mpc_dense, min(args.processes, os.cpu_count() or 1),
-                       store, args.resume)
+                                 args.mpc_seeds, args.mpc_dense,
+                                 min(args.processes, os.cpu_count() or 1), store, args.resume)
     summary = falsify_bench.summary(result, args.seeds, args.mpc_seeds, budgets)
     if out is not None:
         summary["files"] = report.write_bench_falsify(out, result, budgets)
@@ -136,8 +137,8 @@ def cmd_bench_certify(args: argparse.Namespace) -> int:
     checkpoints = certify_bench.checkpoints(args.seconds)
     box = box_option(args.box, case)
     out = optional_out(args.out)
-    rows, certs, files = certify_bench.bench_certify(case, models, checkpoints, box, args.workers,
-                                           args.spot, out)
+    rows, certs, files = certify_bench.bench_certify(case, models, checkpoints, box,
+                                                     args.workers, args.spot, out)
     if out is not None:
         report.write_bench_certify(out, rows, certs, files)
     return respond(args.json, {"rows": rows, "certificates": files},
