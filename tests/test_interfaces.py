@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from cases import CASES, InputError
-from models import MODELS, PLANNERS, VARIANTS
 from models.base import (
     Assessment,
     DirectController,
@@ -29,6 +28,7 @@ from models.reference_world import ReferenceWorld
 from models.rss import RSS
 from models.simulate import run_world, steps_for
 from models.world import ExactWorld
+from verify.registry import MODELS, PLANNERS, VARIANTS
 
 EVERY_MODEL = {**MODELS, **VARIANTS, **PLANNERS}
 
