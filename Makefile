@@ -14,17 +14,19 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 
 # pip upgrades itself from the lock with the rest; the project is then installed from its
-# source with the locked setuptools (no build isolation, so nothing unpinned is fetched).
-$(STAMP): $(BIN)/python $(LOCK) pyproject.toml
+# source with the locked setuptools (no build isolation, so nothing unpinned is fetched), and
+# so are the example plug-ins of examples/, whose entry points the tests and docs/plugins.md use.
+$(STAMP): $(BIN)/python $(LOCK) pyproject.toml examples/pyproject.toml
 	$(PIP) install --require-hashes -r $(LOCK)
 	$(PIP) install --no-deps --no-build-isolation -e .
+	$(PIP) install --no-deps --no-build-isolation -e examples
 	touch $(STAMP)
 
 run: $(STAMP)
 	$(BIN)/cutin run --out results
 
 lint: $(STAMP)
-	$(BIN)/ruff check models cases verify mpc tests
+	$(BIN)/ruff check models cases verify mpc tests examples
 	$(BIN)/mypy
 
 # Test processes (pytest-xdist); 0 runs the suite in this process.

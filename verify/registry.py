@@ -1,7 +1,9 @@
 """The one registry of cases, models and profiles: every name given to the tool is resolved here.
 
 Models are looked up by name in one function, :func:`model_factory`, so that every command
-accepts the same names and says the same thing about an unknown one.  The model classes live in
+accepts the same names and says the same thing about an unknown one; a name that is no
+built-in model's is a plug-in's (``package.module:Name`` or a ``cutin.models`` entry point,
+:mod:`verify.plugins`), so every command runs plug-ins too.  The model classes live in
 ``models`` and the planner in ``mpc``; the names are given here, above both, because ``models``
 must not import the planner that builds on it.  The cases' and profiles' tables (``CASES``,
 ``PROFILES``) are read from here too.
@@ -10,6 +12,7 @@ must not import the planner that builds on it.  The cases' and profiles' tables 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable, Mapping
 from typing import Any, TypeVar
 
@@ -24,6 +27,7 @@ from models.rba import RBA, RBAParams
 from models.reg157 import Reg157
 from models.rss import RSS
 from models.ttc_rule import TTCRule
+from verify import plugins
 
 ModelFactory = Callable[[], SafetyModel]
 
@@ -71,8 +75,60 @@ def _named(table: Mapping[str, T], name: str, what: str) -> T:
 
 def model_factory(name: str, known: Mapping[str, ModelFactory] = KNOWN_MODELS) -> ModelFactory:
     """What makes the model called ``name``, among ``known`` (a command that runs only some
-    models passes those); an unknown name is an InputError listing the choices."""
-    return _named(known, name, "model")
+    models passes those) or a plug-in (loaded and checked here, so that a broken one fails
+    before anything runs); an unknown name is an InputError listing the choices."""
+    if name in known:
+        return known[name]
+    if name not in KNOWN_MODELS and plugins.is_spec(name):
+        plugin_model(name)
+        return functools.partial(plugin_model, name)
+    installed = plugins.entry_point_names()
+    raise InputError(f"unknown model {name!r}; expected one of {', '.join(known)}"
+                     + (f", an installed plug-in ({', '.join(installed)})" if installed else "")
+                     + " or package.module:Name")
+
+
+def plugin_model(spec: str) -> SafetyModel:
+    """A fresh model of the plug-in ``spec`` (see :mod:`verify.plugins`), whose name may not
+    be a built-in model's: evidence names a model by its name."""
+    model = plugins.load(spec)
+    if model.name in KNOWN_MODELS:
+        raise InputError(f"{plugins.FLAG} {spec}: name {model.name!r} is a built-in model's "
+                         "name; choose another")
+    return model
+
+
+def with_plugins(spec: str, known: Mapping[str, ModelFactory]) -> list[str]:
+    """The names of ``known`` and the plug-ins of the comma-separated ``spec`` (each one
+    loaded, so a broken one fails here): the choices of a list of models."""
+    names = list(known)
+    for name in dict.fromkeys(s.strip() for s in spec.split(",")):
+        if name and name not in names and name not in KNOWN_MODELS and plugins.is_spec(name):
+            model_factory(name, known)
+            names.append(name)
+    return names
+
+
+def model_for_file(recorded: Any, given: str | None, model: str, where: str) -> str:
+    """The name to run a file (a counterexample, a certificate) with: the file's own built-in
+    ``model``, or ``given`` (``--model``) when the file's plug-in record ``recorded`` names
+    it and its source digest is the recorded one.  Code named inside a file is never
+    imported: a name that is not a built-in's is refused unless the command line gives it."""
+    if recorded is None:
+        if given is not None and given != model:
+            raise InputError(f"{where}: made with the built-in model {model}, not a plug-in; "
+                             f"run it without {plugins.FLAG}")
+        if model not in KNOWN_MODELS:
+            raise InputError(f"{where}: unknown model {model!r} (a plug-in is named on the "
+                             f"command line with {plugins.FLAG}, and its file records it)")
+        return model
+    spec, digest = plugins.check_record(recorded, given, where)
+    loaded = plugin_model(spec)
+    plugins.check_digest(spec, digest, where)
+    if loaded.name != model:
+        raise InputError(f"{where}: plug-in {spec} is model {loaded.name}, the file's is "
+                         f"{model}")
+    return spec
 
 
 def get_model(name: str | SafetyModel, case: Case | None = None,
@@ -92,14 +148,16 @@ def get_model(name: str | SafetyModel, case: Case | None = None,
 
 
 def make_model(name: str, params: dict[str, Any] | None = None) -> SafetyModel:
-    """One of the seven models with some of its parameters replaced (certificates record
-    them): planners and variants are not made with other parameters."""
-    model = model_factory(name, MODELS)()
+    """One of the seven models, or a plug-in, with some of its parameters replaced
+    (certificates record them): planners and variants are not made with other parameters."""
+    made = model_factory(name, MODELS)()
+    model = made
     if params:
         p = getattr(model, "params", None)
         if p is None or not dataclasses.is_dataclass(p):
             raise InputError(f"model {name} has no parameters to set")
         model = dataclasses.replace(model, params=dataclasses.replace(p, **params))  # type: ignore[type-var]
+        plugins.derive(model, plugins.spec_of(made))  # (still the plug-in, for its evidence)
     return model
 
 

@@ -12,6 +12,7 @@ import numpy as np
 from cases import Case
 from models.base import SafetyModel
 from models.profile import Profile
+from verify import plugins
 
 
 def package_version() -> str:
@@ -31,6 +32,8 @@ def model_params(model: SafetyModel) -> dict[str, Any]:
 
 def provenance(case: Case, model: SafetyModel, profile: Profile, freq: float,
                n_steps: int | None, **extra: Any) -> dict[str, Any]:
+    """Where a run's numbers come from; a plug-in adds its record under ``plugin`` (spec,
+    module, version, source digest), a built-in model nothing, so its keys stay as they are."""
     return {
         "package": "cutin-verifier",
         "version": package_version(),
@@ -42,5 +45,6 @@ def provenance(case: Case, model: SafetyModel, profile: Profile, freq: float,
         "steps": n_steps,
         "python": sys.version.split()[0],
         "numpy": np.__version__,
+        **plugins.evidence(model),
         **extra,
     }

@@ -53,6 +53,7 @@ def sweep(
     measures, summary, seconds = {}, {}, {}
     prov: dict[str, Any] = {}
     model_params: dict[str, Any] = {}
+    plugin_records: dict[str, Any] = {}
     oracles: dict[str, dict[str, np.ndarray]] = {}
     with_oracle = oracle and prof.world == "exact"
     cc_contact = None
@@ -79,12 +80,17 @@ def sweep(
         if name == "CC_human_driver":
             cc_contact = res.measures["contact"]
         summary[name] = summarize(res.measures, prof)
-        prov = {k: v for k, v in res.provenance.items() if k not in ("model", "model_params")}
+        prov = {k: v for k, v in res.provenance.items()
+                if k not in ("model", "model_params", "plugin")}
         model_params[name] = res.provenance["model_params"]
+        if "plugin" in res.provenance:
+            plugin_records[name] = res.provenance["plugin"]
     if with_oracle and cc_contact is not None:
         add_cc_avoided(summary, measures, cc_contact)
     prov["grid"] = grid_name
     prov["models"] = model_params
+    if plugin_records:  # (a sweep of built-in models keeps its keys)
+        prov["plugins"] = plugin_records
     if with_oracle:
         from mpc.oracle import OracleParams
 

@@ -21,6 +21,7 @@ from verify.certify.search import certify
 from verify.certify.spot_check import spot_check
 from verify.report.certify import write_outputs
 from verify.report.progress import VolumeProgress
+from verify.report.sweep import safe_name
 
 RULE_BASED = ("RSS", "FSM", "CC_human_driver", "Reg157", "IDM", "TTC_rule", "RBA")
 """The models certification covers (IDM's feedback law encloses loosely: not by default)."""
@@ -64,7 +65,9 @@ def bench_certify(case: Case, models: list[str], seconds: list[float],
                        progress=bar)
         bar.close()
         certs.append(cert)
-        report = check(document(cert))
+        # (its own certificate: a plug-in's is checked with the spec it records)
+        report = check(document(cert),
+                       plugin=cert.model_spec if cert.plugin is not None else None)
         spotted = spot_check(cert, spot, seed=1)
         print(f"  {model}: decided {1 - cert.volume('undecided'):.1%}; checker "
               f"{'accepts' if report.ok else 'REJECTS'}; spot check {spotted['points']:,} "
@@ -81,5 +84,6 @@ def bench_certify(case: Case, models: list[str], seconds: list[float],
                          + spotted["unsafe"]["violations"],
                          "checker": report.ok, "evaluations": cert.evaluations})
         if out is not None:
-            files[model] = write_outputs(cert, out / model, cert.summary())["certificate"]
+            files[model] = write_outputs(cert, out / safe_name(model),
+                                         cert.summary())["certificate"]
     return rows, certs, files

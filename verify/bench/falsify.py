@@ -30,13 +30,14 @@ from typing import Any
 import numpy as np
 
 from cases import InputError
+from verify import plugins
 from verify.box import case_box, sample_box
 from verify.falsify import counterexample as cx
 from verify.falsify.objectives import get_objective
 from verify.falsify.search import falsify
 from verify.falsify.simulator import CaseSimulator
 from verify.inputs import name_list
-from verify.registry import MODELS, PLANNERS, get_case
+from verify.registry import MODELS, PLANNERS, get_case, with_plugins
 from verify.report.files import write_json
 
 CASES = ("cut_in", "cut_in_brake", "cut_in_traffic")
@@ -80,6 +81,9 @@ def source_digest() -> str:
         for f in sorted(root.rglob("*.py")):
             h.update(f.relative_to(root.parent).as_posix().encode())
             h.update(f.read_bytes())
+    # The plug-ins this process runs, by spec and source digest ("" without any, so that the
+    # digest of the built-in models' runs stays as it was).
+    h.update(plugins.loaded_digest().encode())
     return h.hexdigest()
 
 
@@ -201,10 +205,11 @@ def _rows(runs: list[dict[str, Any]], dense: dict[tuple[str, str, str], dict[str
 
 
 def model_list(spec: str) -> list[str]:
-    """``--models``: ``all`` (every model and the MPC) or a comma-separated list."""
+    """``--models``: ``all`` (every model and the MPC) or a comma-separated list (plug-ins
+    too)."""
     if spec == "all":
         return [*MODELS, *PLANNERS]
-    return name_list(spec, {**MODELS, **PLANNERS}, "--models", "model")
+    return name_list(spec, with_plugins(spec, {**MODELS, **PLANNERS}), "--models", "model")
 
 
 def positive_ints(text: str, what: str) -> list[int]:

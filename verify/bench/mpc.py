@@ -32,7 +32,7 @@ from verify.api.oracle import oracle_columns
 from verify.api.simulate import simulate
 from verify.api.summary import add_cc_avoided, summarize
 from verify.inputs import name_list
-from verify.registry import get_case, get_model, model_names
+from verify.registry import MODELS, VARIANTS, get_case, get_model, model_names, with_plugins
 
 SETS: dict[str, tuple[str, tuple[str, ...]]] = {
     "jrc-high": ("cut_in", ("jrc-high",)),
@@ -267,13 +267,17 @@ def check_options(timing_count: int, sample_size: int | None, processes: int) ->
 
 
 def bench_mpc(timing_count: int, sample_size: int | None, full: bool, sets_spec: str | None,
-              seed: int, processes: int) -> tuple[dict[str, Any], Comparison]:
-    """Both measurements; the payload (a JSON contract) and the comparison's rows."""
+              seed: int, processes: int, models_spec: str | None = None
+              ) -> tuple[dict[str, Any], Comparison]:
+    """Both measurements; the payload (a JSON contract) and the comparison's rows.
+    ``models_spec``: the models beside the MPC (comma-separated, plug-ins too; None: all)."""
     check_options(timing_count, sample_size, processes)
     sets = None if sets_spec is None else name_list(sets_spec, SETS, "--sets", "set")
+    models = None if models_spec is None else name_list(
+        models_spec, with_plugins(models_spec, {**MODELS, **VARIANTS}), "--models", "model")
     timing = time_decisions(timing_count, sets)
     sample = None if full else (sample_size or DEFAULT_SAMPLE)
-    comparison = compare(sample, seed, processes, sets=sets)
+    comparison = compare(sample, seed, processes, models=models, sets=sets)
     payload: dict[str, Any] = {
         "decision_ms": timing.decision_ms,
         "decisions": timing.decisions,

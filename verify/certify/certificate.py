@@ -23,10 +23,11 @@ import numpy as np
 
 from cases.base import Case, InputError
 from models.base import SafetyModel
+from verify import plugins
 from verify.api.provenance import model_params, package_version
 from verify.box import Box
 from verify.certify.kernel import REASONS, SAFE, UNSAFE, ProofSettings, prove, settings_for
-from verify.registry import get_case, make_model
+from verify.registry import get_case, make_model, model_for_file
 from verify.report.files import atomic_path, json_ready
 
 FORMAT = "cutin-certificate/1"
@@ -53,6 +54,13 @@ class Certificate:
     pending) after every round."""
     min_width: float = 1.0 / 256
     version: str = ""
+    plugin: dict[str, Any] | None = None
+    """The plug-in's record (:func:`verify.plugins.record`); None for a built-in model."""
+
+    @property
+    def model_spec(self) -> str:
+        """What makes the model again: a plug-in's spec, else the built-in model's name."""
+        return self.model if self.plugin is None else str(self.plugin["spec"])
 
     def volume(self, verdict: str) -> float:
         """Share of the root box's volume (sides of zero width count as 1)."""
@@ -87,6 +95,7 @@ def document(cert: Certificate) -> dict[str, Any]:
         "case": cert.case,
         "model": cert.model,
         "model_params": cert.model_params,
+        **({"plugin": cert.plugin} if cert.plugin is not None else {}),
         "profile": "default",
         "dt": 1.0 / cert.settings.freq,
         "freq": cert.settings.freq,
@@ -145,8 +154,11 @@ def _expect(doc: dict[str, Any], key: str, kind: type | tuple[type, ...]) -> Any
     return value
 
 
-def parse(doc: Any) -> tuple[Case, SafetyModel, Box, ProofSettings, dict[str, np.ndarray]]:
-    """Validates the structure of a certificate document (malformed → InputError)."""
+def parse(doc: Any, plugin: str | None = None
+          ) -> tuple[Case, SafetyModel, Box, ProofSettings, dict[str, np.ndarray]]:
+    """Validates the structure of a certificate document (malformed → InputError).
+    ``plugin``: the spec of the plug-in a certificate made with one records, from the command
+    line (never taken from the file; its source digest is checked)."""
     if not isinstance(doc, dict):
         raise InputError("certificate: expected a JSON object")
     if doc.get("format") != FORMAT:
@@ -156,7 +168,8 @@ def parse(doc: Any) -> tuple[Case, SafetyModel, Box, ProofSettings, dict[str, np
         case = get_case(case_name)
     except InputError:
         raise InputError(f"certificate: unknown case {case_name!r}") from None
-    model_name = _expect(doc, "model", str)
+    model_name = model_for_file(plugins.recorded(doc), plugin, _expect(doc, "model", str),
+                                "certificate")
     try:
         make_model(model_name)
     except InputError:
@@ -208,17 +221,19 @@ def parse(doc: Any) -> tuple[Case, SafetyModel, Box, ProofSettings, dict[str, np
     return case, model, Box(tuple(names), lo, hi), settings, boxes
 
 
-def check(doc: dict[str, Any], *, batch: int = 4096) -> CheckReport:
-    """Re-proves the certificate; never trusts its verdicts, volumes or reasons."""
+def check(doc: dict[str, Any], *, batch: int = 4096, plugin: str | None = None
+          ) -> CheckReport:
+    """Re-proves the certificate; never trusts its verdicts, volumes or reasons.
+    ``plugin``: as :func:`parse`'s."""
     t0 = time.perf_counter()
-    case, model, root, settings, boxes = parse(doc)
+    case, model, root, settings, boxes = parse(doc, plugin)
     problems: list[str] = []
     version = package_version()
     if doc.get("version") != version:
         problems.append(f"version {doc.get('version')!r} is not this package's {version!r}")
     if doc.get("profile") != "default":
         problems.append(f"profile {doc.get('profile')!r}: certificates are made on 'default'")
-    current = model_params(make_model(model.name))
+    current = model_params(make_model(plugins.spec_of(model) or model.name))
     for key in sorted(set(current) | set(doc["model_params"])):
         mine, theirs = current.get(key), doc["model_params"].get(key)
         if mine != theirs:

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from cases.base import Case, InputError
+from verify import plugins
 from verify.api.provenance import model_params, package_version
 from verify.box import certify_box
 from verify.certify.certificate import Certificate, box_volumes
@@ -35,11 +36,18 @@ MIN_BATCH, MAX_BATCH = 256, 65536
 
 
 def certifiable_model(name: str, flag: str) -> str:
-    """``name`` if certification can run it (a rule-based model, or IDM), else InputError."""
+    """``name`` if certification can run it (a rule-based model, or IDM; a plug-in that is a
+    rule written with ``ops``), else InputError."""
     try:
         model = make_model(name)
     except InputError as err:
         raise InputError(f"{flag}: {err}") from None
+    if plugins.spec_of(model) is not None and (model.direct or model.numeric_only):
+        # Certification runs the model under interval arithmetic and its proofs' exits rest
+        # on the common reaction: a controller's feedback law has neither.
+        raise InputError(f"{flag} {name}: certification needs a rule (models.base.SafetyRule) "
+                         "written with ops; this plug-in is "
+                         + ("a direct controller" if model.direct else "numeric_only"))
     if model.direct and name != "IDM":
         raise InputError(f"{flag} {name}: its planner cannot run under interval arithmetic; "
                          "certification covers the rule-based models")
@@ -122,7 +130,8 @@ def certify(
     why: dict[int, list[np.ndarray]] = {SAFE: [], UNSAFE: [], UNDECIDED: []}
     cert = Certificate(case.name, model.name, model_params(model), tuple(root.names),
                        tuple(case.space[k].unit for k in root.names), root, settings,
-                       {}, {}, 0.0, 0, min_width=min_width, version=package_version())
+                       {}, {}, 0.0, 0, min_width=min_width, version=package_version(),
+                       plugin=plugins.evidence(model).get("plugin"))
     rate = 0.0
     evaluations = 0
     volume = {SAFE: 0.0, UNSAFE: 0.0}
@@ -131,9 +140,9 @@ def certify(
     if workers > 1:
         ctx = multiprocessing.get_context("fork")
         pool = ctx.Pool(workers, initializer=_init_worker,
-                        initargs=(case.name, model.name, params or {}, settings))
+                        initargs=(case.name, cert.model_spec, params or {}, settings))
     else:
-        _init_worker(case.name, model.name, params or {}, settings)
+        _init_worker(case.name, cert.model_spec, params or {}, settings)
     try:
         while pending_lo.shape[0]:
             elapsed = time.perf_counter() - t0

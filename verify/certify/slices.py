@@ -23,7 +23,7 @@ def slice_crashes(cert: Certificate, slices: list[tuple[float, float]],
     """The sweep of each map slice: a grid over the last two parameters at the slice's first
     two values, simulated numerically; the crash points of each slice."""
     case = get_case(cert.case)
-    model = make_model(cert.model, cert.model_params)
+    model = make_model(cert.model_spec, cert.model_params)
     g2 = np.linspace(cert.root.lo[2], cert.root.hi[2], n[0])
     g3 = np.linspace(cert.root.lo[3], cert.root.hi[3], n[1])
     m2, m3 = np.meshgrid(g2, g3, indexing="ij")

@@ -52,7 +52,7 @@ def spot_check(cert: Certificate, n_points: int, seed: int = 0,
     verdict's share in its smallest ``boundary_boxes`` boxes, the ones along the decision
     boundary): no SAFE point may collide, every UNSAFE point must."""
     case = get_case(cert.case)
-    model = make_model(cert.model, cert.model_params)
+    model = make_model(cert.model_spec, cert.model_params)
     rng = np.random.default_rng(seed)
     out: dict[str, Any] = {"points": 0}
     for verdict, want in (("safe", False), ("unsafe", True)):

@@ -14,7 +14,7 @@ from verify.bench import mpc as mpc_bench
 from verify.bench.sweep import bench_sweep
 from verify.box import box_option
 from verify.certify.search import certifiable_model
-from verify.cli.common import Parser, finish, optional_out, out_path, respond
+from verify.cli.common import PLUGIN_HELP, Parser, finish, optional_out, out_path, respond
 from verify.registry import get_case
 from verify.report import bench as report
 
@@ -38,6 +38,8 @@ def add_parsers(sub: Any) -> None:
     bm.add_argument("--sets", help="comma-separated scenario sets (default all: jrc-high, "
                                    "jrc-low, cut_in_traffic)")
     bm.add_argument("--seed", type=int, default=1, help="seed of the sample")
+    bm.add_argument("--models", help=f"comma-separated models beside the MPC (default: every "
+                                     f"model; each a model or {PLUGIN_HELP})")
     bm.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
     bm.add_argument("--out", help="folder for the summary JSON and the plots")
 
@@ -53,7 +55,8 @@ def add_parsers(sub: Any) -> None:
 
 def _falsify_arguments(bf: argparse.ArgumentParser) -> None:
     bf.add_argument("--models", default="all",
-                    help="'all' (every model and the MPC) or a comma-separated list")
+                    help=f"'all' (every model and the MPC) or a comma-separated list (each a "
+                         f"model or {PLUGIN_HELP})")
     bf.add_argument("--cases", default=",".join(falsify_bench.CASES), help="comma-separated cases")
     bf.add_argument("--objectives", default="robustness",
                     help="comma-separated objectives (robustness, avoidable, impact, ttc)")
@@ -95,7 +98,7 @@ def cmd_bench_mpc(args: argparse.Namespace) -> int:
     mpc_bench.check_options(args.timing, args.sample, args.processes)
     out_dir = out_path(args.out) if args.out is not None else None
     payload, comparison = mpc_bench.bench_mpc(args.timing, args.sample, args.full, args.sets,
-                                              args.seed, args.processes)
+                                              args.seed, args.processes, args.models)
     if out_dir is not None:
         payload["files"] = report.write_bench_mpc(comparison, out_dir, payload)
     return respond(args.json, payload, lambda: report.print_bench_mpc(payload, comparison))

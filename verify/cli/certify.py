@@ -10,7 +10,14 @@ from typing import Any
 from verify.box import box_option, certify_box
 from verify.certify.certificate import check
 from verify.certify.search import certifiable_model, certify, check_settings
-from verify.cli.common import finish, freq_from_dt, optional_out, respond
+from verify.cli.common import (
+    FILE_PLUGIN_HELP,
+    PLUGIN_HELP,
+    finish,
+    freq_from_dt,
+    optional_out,
+    respond,
+)
 from verify.inputs import load_json_object
 from verify.registry import get_case
 from verify.report.certify import print_certification, print_check, write_outputs
@@ -20,7 +27,9 @@ from verify.report.progress import VolumeProgress
 def add_parsers(sub: Any) -> None:
     ce = sub.add_parser("certify", help="prove regions of a box collision-free or colliding")
     ce.add_argument("case", help="a case (cutin list)")
-    ce.add_argument("--model", required=True, help="a rule-based model (IDM too; not the MPC)")
+    ce.add_argument("--model", required=True,
+                    help=f"a rule-based model (IDM too; not the MPC), or {PLUGIN_HELP} that is "
+                         "a rule")
     ce.add_argument("--box", help="a named box of the case or NAME=LOW:HIGH,... (the others: "
                                   "the case's 'certify' box, else its first)")
     ce.add_argument("--time-limit", type=float, default=120.0,
@@ -35,6 +44,7 @@ def add_parsers(sub: Any) -> None:
     ck = sub.add_parser("check-certificate",
                         help="re-prove every SAFE and UNSAFE box of a certificate")
     ck.add_argument("file", help="a certificate JSON written by cutin certify")
+    ck.add_argument("--model", help=FILE_PLUGIN_HELP)
     finish(ck, cmd_check)
 
 
@@ -61,7 +71,7 @@ def cmd_certify(args: argparse.Namespace) -> int:
 def cmd_check(args: argparse.Namespace) -> int:
     doc = load_json_object(args.file)
     t0 = time.perf_counter()
-    report = check(doc)
+    report = check(doc, plugin=args.model)
     out = report.as_dict() | {"file": args.file, "seconds": time.perf_counter() - t0}
     return respond(args.json, out, lambda: print_check(args.file, report, out["seconds"]),
                    0 if report.ok else 1)

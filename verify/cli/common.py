@@ -70,6 +70,14 @@ def all_parameters() -> dict[str, str]:
     return names
 
 
+PLUGIN_HELP = "package.module:Name or a cutin.models entry point (a plug-in)"
+"""How a plug-in is named, in the help of every flag that takes a model."""
+
+FILE_PLUGIN_HELP = ("the plug-in (package.module:Name) a file made with one records; its source "
+                    "is checked against the file's digest")
+"""``--model`` of the commands that read a file (code named in a file is never imported)."""
+
+
 Handler = Callable[[argparse.Namespace], int]
 
 

@@ -9,7 +9,15 @@ from typing import Any
 
 from cases import InputError
 from verify.box import box_option
-from verify.cli.common import finish, freq_from_dt, optional_out, plot_path, respond
+from verify.cli.common import (
+    FILE_PLUGIN_HELP,
+    PLUGIN_HELP,
+    finish,
+    freq_from_dt,
+    optional_out,
+    plot_path,
+    respond,
+)
 from verify.falsify import counterexample as cx
 from verify.falsify.methods import METHODS
 from verify.falsify.objectives import OBJECTIVES
@@ -31,7 +39,8 @@ from verify.report.progress import Progress
 def add_parsers(sub: Any) -> None:
     fz = sub.add_parser("falsify", help="search a box for the model's worst case")
     fz.add_argument("case", help="a case (cutin list)")
-    fz.add_argument("--model", required=True, help="the model under test (MPC included)")
+    fz.add_argument("--model", required=True,
+                    help=f"the model under test (MPC included), or {PLUGIN_HELP}")
     fz.add_argument("--objective", default="robustness",
                     help=f"one of {', '.join(OBJECTIVES)} (default robustness)")
     fz.add_argument("--method", default="auto", help=f"one of {', '.join(METHODS)}")
@@ -53,11 +62,13 @@ def add_parsers(sub: Any) -> None:
     rp = sub.add_parser("replay", help="replay a counterexample file bit for bit")
     rp.add_argument("file", help="a counterexample JSON written by cutin falsify")
     rp.add_argument("--plot", help="write a PNG of the replayed run")
+    rp.add_argument("--model", help=FILE_PLUGIN_HELP)
     finish(rp, cmd_replay)
 
     xo = sub.add_parser("export-xosc", help="write a counterexample as OpenSCENARIO 1.2")
     xo.add_argument("file", help="a counterexample JSON written by cutin falsify")
     xo.add_argument("--out", help="the .xosc file (default: FILE with .xosc)")
+    xo.add_argument("--model", help=FILE_PLUGIN_HELP)
     finish(xo, cmd_export_xosc)
 
 
@@ -82,7 +93,7 @@ def cmd_falsify(args: argparse.Namespace) -> int:
 def cmd_replay(args: argparse.Namespace) -> int:
     doc = cx.load(args.file)
     plot = plot_path(args.plot)
-    res, check = cx.replay(doc, trace=plot is not None)
+    res, check = cx.replay(doc, trace=plot is not None, plugin=args.model)
     if plot is not None:
         plot_replay(res, doc, plot)
     return respond(args.json, replay_record(res, check, plot),
@@ -95,5 +106,5 @@ def cmd_export_xosc(args: argparse.Namespace) -> int:
     if target.suffix != ".xosc":
         raise InputError(f"--out {str(target)!r}: expected a .xosc file name")
     check_writable(target.parent if str(target.parent) else Path("."), "--out")
-    info = export_xosc(doc, target)
+    info = export_xosc(doc, target, plugin=args.model)
     return respond(args.json, info, lambda: print_export(target, info))

@@ -7,7 +7,14 @@ from typing import Any
 
 from cases import InputError
 from verify.api.simulate import simulate
-from verify.cli.common import all_parameters, finish, freq_from_dt, plot_path, respond
+from verify.cli.common import (
+    PLUGIN_HELP,
+    all_parameters,
+    finish,
+    freq_from_dt,
+    plot_path,
+    respond,
+)
 from verify.registry import CASES, MODELS, PROFILES, get_case, get_model, get_profile
 from verify.report.simulate import plot_simulation, print_simulation, simulation_record
 
@@ -15,7 +22,8 @@ from verify.report.simulate import plot_simulation, print_simulation, simulation
 def add_parsers(sub: Any) -> None:
     sim = sub.add_parser("simulate", help="simulate one concrete scenario")
     sim.add_argument("case", help=f"one of {', '.join(CASES)}")
-    sim.add_argument("--model", required=True, help=f"one of {', '.join(MODELS)}")
+    sim.add_argument("--model", required=True,
+                     help=f"one of {', '.join(MODELS)}, or {PLUGIN_HELP}")
     sim.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILES)}")
     for name, text in all_parameters().items():
         sim.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, help=text)

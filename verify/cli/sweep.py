@@ -11,7 +11,7 @@ import numpy as np
 from cases import Case, InputError
 from verify.api.sweep import sweep
 from verify.box import resolve_box, sample_box
-from verify.cli.common import finish, freq_from_dt, optional_out, respond
+from verify.cli.common import PLUGIN_HELP, finish, freq_from_dt, optional_out, respond
 from verify.inputs import grid_from_toml, parse_values
 from verify.registry import CASES, PROFILES, get_case, get_profile, model_names
 from verify.report.files import staged
@@ -34,7 +34,8 @@ def add_parsers(sub: Any) -> None:
         sw.add_argument("--samples", type=int, help=f"Sobol points in --box "
                                                        f"(default {DEFAULT_SAMPLES})")
         sw.add_argument("--seed", type=int, default=1, help="seed of the Sobol points")
-        sw.add_argument("--model", default="all", help="'all' or a comma-separated list")
+        sw.add_argument("--model", default="all",
+                        help=f"'all' or a comma-separated list (each a model, or {PLUGIN_HELP})")
         sw.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILES)}")
         sw.add_argument("--dt", type=float, default=0.1, help="time step (s), default 0.1")
         sw.add_argument("--out", help="folder for the rows, the summary and the plots")

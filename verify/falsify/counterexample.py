@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from cases import InputError
+from verify import plugins
 from verify.api.provenance import provenance
 from verify.api.simulate import SimResult
 from verify.box import Box
@@ -26,7 +27,7 @@ from verify.falsify.objectives import OBJECTIVES
 from verify.falsify.search import FalsifyResult
 from verify.falsify.simulator import CaseSimulator
 from verify.inputs import load_json_object
-from verify.registry import get_case, get_model, get_profile
+from verify.registry import get_case, get_model, get_profile, model_for_file
 from verify.report.files import write_json
 
 FORMAT = "cutin-counterexample/1"
@@ -135,14 +136,19 @@ def params_of(doc: dict[str, Any]) -> dict[str, float]:
     return {k: _from_exact(v, f"params.{k}") for k, v in doc["params"].items()}
 
 
-def replay(doc: dict[str, Any], trace: bool = False) -> tuple[SimResult, dict[str, Any]]:
+def replay(doc: dict[str, Any], trace: bool = False, plugin: str | None = None
+           ) -> tuple[SimResult, dict[str, Any]]:
     """Simulates the counterexample again (numeric backend) and compares bit for bit.
+    ``plugin``: the spec of the plug-in a file made with one records, from the command line
+    (a file's plug-in is never taken from the file; its source digest is checked).
 
     Returns the simulation result and ``{"identical": bool, "differences": {name: (recorded,
     replayed)}, "objective": value}``."""
     case = get_case(doc["case"])
     profile = get_profile(doc["profile"])
-    model = get_model(doc["model"], case, profile)
+    name = model_for_file(plugins.recorded(doc.get("provenance")), plugin, doc["model"],
+                          "counterexample")
+    model = get_model(name, case, profile)
     recorded_params = doc.get("model_params") or {}
     # (as JSON has them: tuples read back as lists)
     current = json.loads(json.dumps(provenance(case, model, profile, 10.0, None)
@@ -160,7 +166,7 @@ def replay(doc: dict[str, Any], trace: bool = False) -> tuple[SimResult, dict[st
     horizon = None if steps is None else int(steps) * dt
     box = Box.from_mapping({k: (v, v) for k, v in params.items()})
     obj = doc["objective"]
-    sim = CaseSimulator(case, model.name, obj["name"], box, profile=profile, freq=freq,
+    sim = CaseSimulator(case, name, obj["name"], box, profile=profile, freq=freq,
                         horizon=horizon, margin=float(obj.get("margin", 0.5)))
     x = np.array([[params[k] for k in box.names]])
     res = sim.measures(x, trace=trace)

@@ -11,7 +11,8 @@ from verify.falsify.counterexample import params_of, replay
 from verify.report.files import atomic_path
 
 
-def export_xosc(doc: dict[str, Any], target: Path) -> dict[str, Any]:
+def export_xosc(doc: dict[str, Any], target: Path, plugin: str | None = None
+                ) -> dict[str, Any]:
     """Writes the counterexample as an OpenSCENARIO 1.2 file (scenariogeneration) and
     validates it against the schema that package ships.
 
@@ -20,12 +21,12 @@ def export_xosc(doc: dict[str, Any], target: Path) -> dict[str, Any]:
     vertices at every sample with their times), so a player reproduces the counterexample;
     to test another driving function, replace the ego's trajectory action by its controller.
     The straight road of the cases is described by the file's header (no road network file:
-    the positions are world positions)."""
+    the positions are world positions).  ``plugin``: as :func:`replay`'s."""
     from scenariogeneration import xosc
 
     from models.base import VehicleShape
 
-    res, check = replay(doc, trace=True)
+    res, check = replay(doc, trace=True, plugin=plugin)
     tr = res.trace
     assert tr is not None  # replayed with its trace
     row = res.row(0)

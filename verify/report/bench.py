@@ -56,7 +56,8 @@ def write_bench_mpc(comparison: Comparison, out_dir: Path, payload: dict[str, An
             files[f"summary_{name}"] = rows["summary"]
             png = out_dir / f"mpc_vs_rba_{name}.png"
             plot_avoidability_maps(get_case(SETS[name][0]), comparison.params[name],
-                                   {m: comparison.measures[name][m] for m in ("MPC", "RBA")},
+                                   {m: comparison.measures[name][m] for m in ("MPC", "RBA")
+                                    if m in comparison.measures[name]},  # (--models)
                                    f"{name}: crashes of MPC and RBA, oracle-unavoidable "
                                    "region shaded", stage.path(png))
             files[f"crash_maps_{name}"] = str(png)
@@ -93,11 +94,12 @@ def print_bench_mpc(payload: dict[str, Any], comparison: Comparison) -> None:
                   f"{100 * s['harsh_braking_share']:>7.1f} {s['max_jerk']:>8.1f} "
                   f"{s['lane_changes']:>8,}")
     for name, rows in payload["escape"].items():
-        mpc = rows["MPC"]
+        mpc, rba = rows["MPC"], rows.get("RBA")  # (--models may leave RBA out)
         print(f"  {name}: {mpc['braking_unavoidable']} scenarios where only a lane change "
               f"avoids the collision: MPC changed lane in {mpc['changed_lane']}, crashed in "
-              f"{mpc['crashed']}; lane-change crashes {mpc['lane_change_crashes']} (RBA: "
-              f"{rows['RBA']['changed_lane']} changes, {rows['RBA']['crashed']} crashes)")
+              f"{mpc['crashed']}; lane-change crashes {mpc['lane_change_crashes']}"
+              + ("" if rba is None else
+                 f" (RBA: {rba['changed_lane']} changes, {rba['crashed']} crashes)"))
     print("  avoid. = crashes in scenarios the oracle avoids (margin ≥ 0), ≥0.5 m = with margin "
           "≥ 0.5 m, causal = ≥ 0.5 m for a controller acting one step late")
     for name, rows in payload["cases"].items():

@@ -55,7 +55,7 @@ def write_sweep(result: SweepResult, out_dir: Path, fmt: str, stage: Stage,
 
         if crash_map_panels(case, result.params) is not None:
             for m in names:
-                png = out_dir / f"{stem}_{m}_crash_map.png"
+                png = out_dir / f"{stem}_{safe_name(m)}_crash_map.png"  # (a plug-in's spec)
                 s = result.summary[m]
                 plot_crash_maps(case, result.params, result.measures[m],
                                 headline_ttc(result.measures[m], profile),
