@@ -223,6 +223,9 @@ def _name(protocol: type) -> str:
     return f"{protocol.__module__}.{protocol.__name__}"
 
 
+_ABSENT = object()
+
+
 def _check_members(model: Any, members: tuple[Member, ...], protocol: type, where: str
                    ) -> None:
     """Every member present and well-formed; ``protocol`` gives the defaults of the members
@@ -230,7 +233,8 @@ def _check_members(model: Any, members: tuple[Member, ...], protocol: type, wher
     for m in members:
         if m.required and not _defines(model, m.name):
             raise InputError(f"{where}: missing {m} ({m.where})")
-        if not hasattr(model, m.name):
+        # (looked up without running it: a property that fails is reported below)
+        if inspect.getattr_static(model, m.name, _ABSENT) is _ABSENT:
             raise InputError(f"{where}: missing {m} (subclass {_name(protocol)} for its "
                              "default)")
         wrong = _problem(model, m)
