@@ -5,7 +5,7 @@ and encloses every real number the exact computation could produce for any point
 After every rounded operation (``+ - * /``, ``sqrt``) the bounds are moved outward by at least
 one ulp: IEEE round-to-nearest errs by at most half an ulp, so one ulp outward is a sound
 enclosure of the exact result of the operation on the (exact) bounds.  The move is
-``x ∓ (min(|x|, MAX)·2⁻⁵² + 2⁻¹⁰⁷⁴)`` rather than ``numpy.nextafter`` (seven times faster):
+``x ∓ (min(|x|, MAX)·2⁻⁵² + 2⁻¹⁰⁷⁴)`` rather than ``numpy.nextafter`` (plain arithmetic, cheaper):
 for a normal x, ulp(x) ≤ |x|·2⁻⁵², and the subtraction itself rounds to nearest, which cannot
 cross the representable x − ulp(x); 2⁻¹⁰⁷⁴ covers 0 and subnormals, the ``MAX`` clamp keeps
 ±inf exact (tested against ``nextafter`` over the whole float range).  Results known to be

@@ -64,8 +64,8 @@ def in_invariant_set(reaction: ReactionParams, gap: Any, closing_speed: Any, dec
 
 @runtime_checkable
 class CertificationLemmas(Protocol):
-    """The claims and lemmas certification's exits rest on (the set P above; verify/prove.py),
-    for rules with the common reaction; every member may be left at its
+    """The claims and lemmas certification's exits rest on (the set P above; used by
+    verify/certify/kernel.py), for rules with the common reaction; every member may be left at its
     default, which proves nothing.  The arguments are interval enclosures (or their bounds)
     of a batch of parameter boxes, batch axis first; the answers are boolean arrays, one per
     row, true where the claim certainly holds for every point of the row.  Kept small on

@@ -271,8 +271,8 @@ def _solve_lp(rows: list[tuple[int, int, float]], n_a: int, dt: float, v0: float
     """The LP of :func:`mixed_lp` in state form: variables a_0..a_{n-1}, then v_1..v_n,
     X_1..X_n (speed and travelled distance at the samples), then m.  Every row has at most
     four entries (a position is v0·t plus a dense sum of the accelerations: written in the
-    accelerations alone the rows are dense, and HiGHS is slower on them by two orders of
-    magnitude).
+    accelerations alone the rows are dense, which HiGHS solves far more slowly than the sparse
+    state form).
         v_{k+1} = v_k + a_k dt,   X_{k+1} = X_k + v_k dt + a_k dt²/2   (v_0 = v0, X_0 = 0),
     which is X_k = v0·k·dt + Σ_{j<k} dt² (k − j − 1/2) a_j, the simulator's piecewise-constant
     accelerations."""

@@ -1,4 +1,4 @@
-"""Certification (issue "Certification"): sound outward rounding, SAFE/UNSAFE boxes checked
+"""Certification (docs/certification.md): sound outward rounding, SAFE/UNSAFE boxes checked
 against the numeric simulator at 10⁶ points, certificates re-proven and tampering rejected."""
 
 from __future__ import annotations

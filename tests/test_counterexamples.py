@@ -1,6 +1,6 @@
-"""The counterexamples the falsification benchmark found (tests/data/counterexamples; see the
-README, "Falsification") replay bit for bit with today's code: a model change that alters any
-of them shows here."""
+"""The counterexamples the falsification benchmark found (tests/data/counterexamples; see
+docs/falsification.md, "Evidence") replay bit for bit with the current code: a model change
+that alters any of them shows here."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Falsification (issue "Falsification"): a narrow failure region is found, seeds reproduce,
+"""Falsification (docs/falsification.md): a narrow failure region is found, seeds reproduce,
 stop thresholds of 0 work, counterexamples replay bit for bit, the OpenSCENARIO export
 validates, and the objectives mean what they say."""
 

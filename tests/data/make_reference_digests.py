@@ -1,4 +1,4 @@
-"""Digests of the JRC reference's full comparison outputs, for tests/test_reference_full.py.
+"""Digests of the JRC reference's full comparison outputs, for tests/test_reference_rows.py.
 
 The reference (ec-jrc/JRC-FSM) is not part of this project.  Run it on its own, write one row per
 scenario (columns as in jrc_cut_in_sample.csv; cut-out and car-following with their own

@@ -44,8 +44,8 @@ METHODS = ("auto", "random")
 DENSE = 2**20
 """Points of the dense reference (≥ 10⁶)."""
 MPC_SEEDS, MPC_DENSE = 3, 2**11
-"""The MPC solves QPs at every step (about 1 ms a decision): its runs and its dense reference
-are scaled down (the rows say how many)."""
+"""The MPC solves QPs at every step, per scenario (far costlier than a rule's vectorised step):
+its runs and its dense reference are scaled down (the rows say how many)."""
 
 
 RunTask = tuple[str, str, str, str, int, int]

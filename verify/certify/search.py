@@ -29,7 +29,7 @@ simulate a handful of boxes each, for the same fixed cost per step as thousands)
 ROUND_SECONDS = (2.0, 8.0)
 """Target duration of one round, 1/15 of the time limit within these bounds (s): the batch
 size adapts to the measured boxes per second.  Long rounds amortise the interval kernel's
-fixed cost per step (about 4 ms of Python per step, whatever the batch size)."""
+fixed cost per step (the Python overhead of a step, paid whatever the batch size)."""
 
 MIN_BATCH, MAX_BATCH = 256, 65536
 
@@ -147,9 +147,8 @@ def certify(
             pending_lo, pending_hi, pending_axis = pending_lo[n:], pending_hi[n:], \
                 pending_axis[n:]
             started = time.perf_counter()
-            # One chunk per worker: the larger a chunk, the less the kernel's fixed cost per
-            # step weighs (measured: 1.3 M box evaluations in 120 s against 0.93 M with three
-            # chunks per worker).
+            # One chunk per worker: the kernel's fixed cost per step is paid once per chunk,
+            # so it weighs less in larger chunks than in several small ones per worker.
             chunks = [(a, b) for a, b in zip(np.array_split(lo, workers),
                                             np.array_split(hi, workers)) if a.shape[0]]
             results = pool.map(_work, chunks) if pool is not None else [_work(c) for c in

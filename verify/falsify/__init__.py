@@ -17,7 +17,7 @@ objective is not a run of the model and is not counted (its time is in the simul
 
 Objectives (lower is worse for the model; falsified iff value < threshold):
 
-- ``robustness``: the minimum signed separation (m; < 0 is contact; see the README).
+- ``robustness``: the minimum signed separation (m; < 0 is contact; see docs/profiles.md).
 - ``avoidable``: max(robustness, m − oracle margin): negative exactly when the model collides
   in a scenario the oracle finds avoidable with a margin above m (default 0.5 m) — a collision
   the model causes although it was preventable.

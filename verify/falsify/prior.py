@@ -23,10 +23,10 @@ def physics_prior(sim: CaseSimulator, rng: np.random.Generator, n: int = 4096) -
     whose margin counts a lane change).  A model that changes lanes is ranked by the margin
     of the best *immediate* escape, keeping the lane or changing it at once: where neither
     saves it, only a lane change timed for a gap that opens later does, and that is where a
-    lane-changing controller fails (ranked by the margin with a lane change at any time, the
-    MPC's failures on cut_in_traffic were not among the 16 most critical points of three
-    seeds; by the immediate escape, in two).  The fast path of the
-    oracle is used (for two vehicles a lower bound of the margin): a ranking, not a proof.
+    lane-changing controller fails (ranked by the margin with a lane change at any time, those
+    points would rank as harmless: the late lane change that saves them hides them).  The
+    fast path of the oracle is used (for two vehicles a lower bound of the margin): a ranking,
+    not a proof.
     """
     from scipy.stats import qmc
 
