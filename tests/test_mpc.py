@@ -322,8 +322,8 @@ def test_mpc_lets_a_faster_car_pass_and_changes_lane_behind_it() -> None:
     # cut_in_traffic, a vehicle approaching from behind in the escape lane (150 or 160 km/h):
     # where neither braking in the lane nor a lane change at once keeps 0.5 m but a later lane
     # change does (the oracle's lane change starts 1.1-1.5 s later), the MPC brakes, lets it
-    # pass and changes lane behind it.  It crashed in all 13 when it only planned lane
-    # changes started at once.
+    # pass and changes lane behind it.  A planner of lane changes started at once only
+    # crashes in all of them.
     c = CASES["cut_in_traffic"]
     pts = c.grids["rear-approach"].points()
     world = _world("cut_in_traffic", pts, horizon=c.horizon)
@@ -379,7 +379,7 @@ def test_mpc_passes_a_slow_car_in_the_escape_lane_and_moves_over_in_front_of_it(
     # the ego at 110 or 130 km/h: braking cannot keep 0.5 m, nor can a lane change behind the
     # slow car; the oracle (one step late, too) passes both and changes lane in front of the
     # slow car.  So must the MPC.  Without that lane change (lane_change_ahead=False) it
-    # crashed in most of them: the falsifier's two cut_in_traffic counterexamples were such.
+    # crashes in most of them (the last assertion).
     names = ("v_ego", "v_cut", "dx0", "v_lat", "dx_adj", "v_adj", "a_brake", "t_brake")
     grid = list(itertools.product((110.0, 130.0), (10.0,), (15.0, 25.0), (1.5, 2.0),
                                   (20.0, 35.0), (40.0, 50.0), (0.0,), (0.0,)))
@@ -401,11 +401,12 @@ def test_mpc_passes_a_slow_car_in_the_escape_lane_and_moves_over_in_front_of_it(
 
 
 def test_mpc_does_not_pass_a_cut_in_on_sampled_rows_where_a_lane_change_is_safe() -> None:
-    # The avoidable cut_in_traffic counterexample of the planner before: a cut-in 2.3 m ahead
+    # An avoidable cut_in_traffic scenario: a cut-in 2.3 m ahead
     # of the ego at 129 km/h (lateral speed 1.9 m/s, braking at 9 m/s² from 1.22 s) and a
-    # 41 km/h car 51 m ahead in the escape lane.  Passing the cut-in kept the margins at the
-    # 0.25 s samples and was cheaper than the lane change, which kept them at the samples
-    # around its overlaps too; the cut-in's overlap began between two samples: a graze.  A
+    # 41 km/h car 51 m ahead in the escape lane.  Passing the cut-in keeps the margins at the
+    # 0.25 s samples and is cheaper than the lane change, which keeps them at the samples
+    # around its overlaps too; but the cut-in's overlap begins between two samples: a graze
+    # (pass_held_between_samples=False, the last assertion).  A
     # controller one step late escapes it with metres to spare.
     names = ("v_ego", "v_cut", "dx0", "v_lat", "dx_adj", "v_adj", "a_brake", "t_brake")
     pts = {k: np.full(3, v) for k, v in zip(names, (129.0, 0.0, 2.3, 1.9, 50.8, 40.9, 9.0,
@@ -442,9 +443,9 @@ def test_mpc_hedge_keeps_passing_ahead_possible() -> None:
 def test_mpc_avoids_the_slow_cut_ins_a_reactive_controller_avoids() -> None:
     # A 10 km/h cut-in ahead of the ego at 130 km/h: only passing ahead saves it, with 0.07 to
     # 0.55 m to spare for a controller that acts one step after the cut-in starts to move.
-    # Each once caught the MPC: braking on the 1.0 m/s future when the 0.8 m/s one could be
-    # passed (57 m), a comfort plan where the mildest future had nothing to avoid (41 m),
-    # and braking once alongside the cut-in, when it counted as in lane (29 m).
+    # Each tests one way to lose it: braking on the 1.0 m/s future when the 0.8 m/s one can be
+    # passed (57 m), a comfort plan where the mildest future has nothing to avoid (41 m),
+    # and braking once alongside the cut-in, if it counts as in lane there (29 m).
     pts = {"v_ego": np.full(4, 130.0), "v_cut": np.full(4, 10.0),
            "dx0": np.array([29.0, 41.0, 47.0, 57.0]), "v_lat": np.array([1.2, 1.0, 0.9, 0.8])}
     late = oracle(_world("cut_in", pts, horizon=CASES["cut_in"].horizon),
@@ -465,11 +466,11 @@ def test_mpc_lets_a_gentle_cut_in_in_without_harsh_braking() -> None:
 
 
 def test_mpc_slows_early_for_a_drifting_cut_in_without_harsh_braking() -> None:
-    # Slow cut-ins (10 km/h) drifting in at 0.1-0.7 m/s (jrc-low).  Braking 3.5-7.3 m/s² was
-    # the optimum when the speed reference only came down at the predicted entry (keep the
-    # speed, then brake hard), or jumped to the follow speed at once; and closing in to d_min
-    # left a QP with hard rows and a sliver of a feasible set, which OSQP failed, and the
-    # fallback braked at 7.2 m/s² (30 km/h, 9 m).  The reference now comes down at
+    # Slow cut-ins (10 km/h) drifting in at 0.1-0.7 m/s (jrc-low).  Braking 3.5-7.3 m/s² is
+    # the optimum if the speed reference only comes down at the predicted entry (keep the
+    # speed, then brake hard), or jumps to the follow speed at once; and closing in to d_min
+    # leaves a QP with hard rows and a sliver of a feasible set, which OSQP can fail, and the
+    # fallback brakes at 7.2 m/s² (30 km/h, 9 m).  So the reference comes down at
     # comfort_decel: no braking above 4 m/s² (the comparison's harsh threshold), and d_min
     # kept.
     pts = {"v_ego": np.array([60.0, 30.0, 20.0, 40.0, 60.0]), "v_cut": np.full(5, 10.0),
@@ -483,9 +484,9 @@ def test_mpc_slows_early_for_a_drifting_cut_in_without_harsh_braking() -> None:
 def test_mpc_follows_a_slower_car_at_the_headway_and_stops_behind_its_hard_braking() -> None:
     # A cut-in 40 m ahead at 70 km/h, at the lane centre after 3.8 s.  Steady following is
     # the headway row's equilibrium, gap = d_min + T_h v (the TTC term vanishes at equal
-    # speeds): 2 + 0.5 s × 19.4 m/s = 11.7 m; the planner once closed up to d_min = 2 m there.
+    # speeds): 2 + 0.5 s × 19.4 m/s = 11.7 m, not d_min = 2 m.
     # The second cut-in brakes at 9 m/s² from the lane centre on, harder than the ego can
-    # (7.59 m/s²): predicted at constant speed it was braked for too slowly and hit.
+    # (7.59 m/s²): predicted at constant speed it would be braked for too slowly and hit.
     p = MPCParams()
     pts = {"v_ego": np.array([100.0, 100.0]), "v_cut": np.array([70.0, 70.0]),
            "dx0": np.array([40.0, 40.0]), "v_lat": np.array([1.0, 1.0]),
@@ -506,7 +507,7 @@ def test_mpc_does_not_change_lane_only_to_keep_its_speed() -> None:
     # A cut-in 25 m ahead, 20 km/h slower, the escape lane free: braking gently behind it
     # keeps every margin, so the lane change (which passes it on the right) is not worth its
     # cost.  Compared against its own ACC reference (the cut-in's speed), keeping the lane
-    # once looked costly and the planner changed lane here.
+    # would look costly and the planner would change lane here.
     pts = {"v_ego": np.array([90.0]), "v_cut": np.array([70.0]), "dx0": np.array([25.0]),
            "v_lat": np.array([0.5]), "dx_adj": np.array([-250.0]), "v_adj": np.array([60.0])}
     out = simulate("cut_in_traffic", "MPC", pts).measures
