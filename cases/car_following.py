@@ -6,9 +6,9 @@ following distance (:class:`~models.base.FollowingDistance`).  The leader's brak
 is a hazard the ego perceives at once (its brake lights): the reference's CC reacts from the
 first step.  Reg157 defines no following distance and is not run here (as in the reference).
 
-``jrc``: comparison_car_following.py semantics — the leader's speed profile
-``v − k·decel/freq`` clamped at 0, 349 steps, the run ends after the first contact or once the
-ego's speed is 0.
+``jrc``: the reference's car-following semantics (docs/profiles.md) — the leader's speed
+profile ``v − k·decel/freq`` clamped at 0, 349 steps, the run ends after the first contact or
+once the ego's speed is 0.
 """
 
 from __future__ import annotations

@@ -10,10 +10,10 @@ it.  Reg157 defines no following distance and is not run here (as in the referen
 ``default``: the leader accelerates laterally at 1.5 m/s² up to v_lat (as the cut-in vehicle)
 and keeps the right lane's centre, 3.5 m to the right; the ego's model runs from the start and
 attends to every vehicle it perceives.
-``jrc``: comparison_cut_out.py semantics — lateral profile ``int(40 // v_lat + 1)`` samples at
-v_lat from the lane centre to 4 m right, no control (the ego on its plan) before the reveal,
-then the model attends to the stopped car, or to the leader once that has crashed; the run ends
-once the ego's speed is 0.
+``jrc``: the reference's cut-out semantics (docs/profiles.md) — lateral profile
+``int(40 // v_lat + 1)`` samples at v_lat from the lane centre to 4 m right, no control (the
+ego on its plan) before the reveal, then the model attends to the stopped car, or to the leader
+once that has crashed; the run ends once the ego's speed is 0.
 """
 
 from __future__ import annotations
