@@ -176,8 +176,8 @@ def test_a_verdict_does_not_depend_on_the_batch() -> None:
     width = (box.hi - box.lo) / 32
     lo = box.lo + rng.uniform(0, 1, (240, 4)) * (box.hi - box.lo - width)
     hi = lo + width
-    # Two boxes of a search whose verdicts once depended on each other: the second has two
-    # latched branches, and the first's branching merged them.
+    # Two boxes whose verdicts depend on each other if merging crosses boxes: the second has
+    # two latched branches, which the first's branching would merge.
     pair = np.array([[[60.0, 10.0, 67.9375, 0.3], [61.09375, 13.75, 69.796875, 0.35]],
                      [[121.25, 85.0, 23.3125, 0.3], [122.34375, 88.75, 25.171875, 0.325]]])
     lo, hi = np.concatenate([pair[:, 0], lo[2:]]), np.concatenate([pair[:, 1], hi[2:]])
@@ -257,7 +257,7 @@ def test_checker_refuses_settings_that_prove_nothing(small_doc: dict, field: str
 
 def test_checker_refuses_boxes_outside_the_case(small_doc: dict) -> None:
     """Outside the parameter space (negative speeds) the monotone closed forms prove nothing:
-    a reviewer's box there came out SAFE although half its points collide."""
+    a box there would come out SAFE although half its points collide."""
     doc = copy.deepcopy(small_doc)
     doc["root"]["lo"][0] = -40.0
     with pytest.raises(InputError, match="outside the case's bounds"):

@@ -439,13 +439,13 @@ def test_mpc_runs_do_not_depend_on_earlier_runs_and_its_counterexample_replays(
 
 def test_the_prior_of_a_lane_changing_model_ranks_by_its_immediate_escape() -> None:
     """A lane-changing model is ranked by the margin of keeping the lane or changing it at
-    once.  The MPC's collision on cut_in_traffic with seed 2 is the prior's third point: a
+    once.  The prior's third point on cut_in_traffic with seed 2 is a collision of the MPC: a
     cut-in at 16 km/h, 37 m ahead of the ego at 128 km/h, braking, and a slower car (48 km/h)
     32 m ahead in the escape lane.  Keeping the lane or changing it at once keeps 2.4 m; the
     oracle passes both and changes lane 0.9 s later, in front of that car, with 18.3 m, which
     the MPC does not plan (its lane changes go in behind the vehicles ahead in the target
     lane).  The first two points are of the same kind; the MPC avoids them since it also
-    plans a lane change started later (one was its collision then)."""
+    plans lane changes started later."""
     from mpc.oracle import OracleParams, oracle
     from verify.box import case_box
     from verify.falsify.simulator import CaseSimulator

@@ -345,8 +345,8 @@ def test_a_lane_change_ahead_of_a_slow_car_is_not_blocked_by_a_car_ahead_in_the_
     # The ego at 30 m/s, a 12 m/s car 20 m ahead in the escape lane: a lane change behind it
     # cannot keep the margins, one that passes it first can.  A slower car far ahead in the
     # ego's own lane (22 m/s, 70 m) must not block it: the ego overlaps that car until it has
-    # left its lane, so it stays behind it.  (Rows to pass every slower car ahead made every
-    # such lane change infeasible: its slack jumped from -11 m to +80 m.)
+    # left its lane, so it stays behind it.  (Rows to pass every slower car ahead would make
+    # every such lane change infeasible.)
     shape = VehicleShape()
 
     def car(gap: float, speed: float, lateral: float) -> TargetObs:

@@ -243,8 +243,8 @@ def test_chunked_runs_equal_one_batch() -> None:
 
 
 def test_cut_in_traffic_braking_parameters_default_and_match_cut_in_brake() -> None:
-    """cut_in_traffic's a_brake and t_brake default to 0 (the case as it was), and with a far,
-    slow escape-lane vehicle a braking cut-in is cut_in_brake's."""
+    """cut_in_traffic's a_brake and t_brake default to 0 (the cut-in keeps its speed), and with
+    a far, slow escape-lane vehicle a braking cut-in is cut_in_brake's."""
     from verify.api import simulate
 
     base = {"v_ego": [90.0, 120.0, 70.0], "v_cut": [40.0, 60.0, 20.0],
