@@ -91,13 +91,15 @@ def test_an_exact_zero_stays_exact() -> None:
 
 
 # --- one short certification run, checked numerically at 10⁶ points ----------------------------
+# Every search here runs under an evaluation budget, not a time limit: the same boxes on a
+# loaded machine as on an idle one, so the counts asserted cannot depend on the load.
 
 
 @pytest.fixture(scope="module")
 def rss_certificate() -> Certificate:
     # Fast ego, slow cut-in, short gaps: the region with both verdicts and their boundary.
     return certify(CASE, "RSS", {"v_ego": (90.0, 130.0), "v_cut": (10.0, 70.0),
-                                    "dx0": (1.0, 60.0)}, time_limit=8.0, workers=1)
+                                    "dx0": (1.0, 60.0)}, max_evaluations=3000, workers=1)
 
 
 def test_rss_certificate_is_sound_at_a_million_points(rss_certificate: Certificate) -> None:
@@ -130,7 +132,7 @@ def test_boxes_of_each_proof_argument_hold_numerically(rss_certificate: Certific
 def test_other_models_certify_soundly() -> None:
     rng = np.random.default_rng(4)
     for name in ("FSM", "TTC_rule", "Reg157", "RBA"):
-        cert = certify(CASE, name, time_limit=2.5, workers=1)
+        cert = certify(CASE, name, max_evaluations=256, workers=1)
         assert cert.volume("safe") + cert.volume("unsafe") > 0.05, name
         reasons = {REASONS[r] for r in cert.reasons["safe"]}
         assert "receding" in reasons
@@ -197,7 +199,7 @@ def test_a_verdict_does_not_depend_on_the_batch() -> None:
 @pytest.fixture(scope="module")
 def small_doc() -> dict:
     cert = certify(CASE, "RSS", {"v_ego": (100.0, 130.0), "v_cut": (10.0, 40.0),
-                                    "dx0": (1.0, 60.0)}, time_limit=3.0, workers=1)
+                                    "dx0": (1.0, 60.0)}, max_evaluations=1000, workers=1)
     doc = json.loads(json.dumps(document(cert)))  # through JSON: floats round-trip
     assert doc["boxes"]["safe"] and doc["boxes"]["unsafe"]
     return doc
@@ -255,6 +257,42 @@ def test_checker_refuses_settings_that_prove_nothing(small_doc: dict, field: str
         check(doc)
 
 
+def test_the_budget_is_recorded_only_when_set(small_doc: dict,
+                                              rss_certificate: Certificate) -> None:
+    assert small_doc["max_evaluations"] == 1000 and small_doc["evaluations"] == 1000
+    unbounded = document(dataclasses.replace(rss_certificate, max_evaluations=None))
+    assert "max_evaluations" not in unbounded
+
+
+@pytest.mark.parametrize("value, culprit", [
+    (0, "max_evaluations"), (10**9 + 1, "max_evaluations"), (True, "max_evaluations"),
+    ("1000", "max_evaluations"), (1000.0, "max_evaluations"),
+    (999, "exceed max_evaluations"),  # fewer than the 1,000 evaluations it says it spent
+])
+def test_checker_refuses_a_malformed_budget(small_doc: dict, value: Any, culprit: str) -> None:
+    doc = copy.deepcopy(small_doc)
+    doc["max_evaluations"] = value
+    with pytest.raises(InputError, match=culprit):
+        check(doc)
+
+
+def test_a_budgeted_run_is_deterministic() -> None:
+    """Under ``max_evaluations`` the rounds do not follow the measured rate or the number of
+    workers: one worker and two give the same certificate, box for box, and spend exactly the
+    budget while boxes remain (700: one round of 256, then one cut from 512 to 444)."""
+    box = {"v_ego": (110.0, 130.0), "v_cut": (10.0, 30.0), "dx0": (20.0, 60.0)}
+    one = certify(CASE, "TTC_rule", box, max_evaluations=700, workers=1)
+    two = certify(CASE, "TTC_rule", box, max_evaluations=700, workers=2)
+    assert one.evaluations == two.evaluations == 700
+    assert one.count("undecided") > 0 and one.count("safe") > 0
+    a, b = document(one), document(two)
+    for doc in (a, b):
+        del doc["seconds"]
+    assert a == b
+    assert [h[1:] for h in one.history] == [h[1:] for h in two.history]
+    assert len(one.history) == 2
+
+
 def test_checker_refuses_boxes_outside_the_case(small_doc: dict) -> None:
     """Outside the parameter space (negative speeds) the monotone closed forms prove nothing:
     a reviewer's box there came out SAFE although half its points collide."""
@@ -272,16 +310,18 @@ def test_certify_and_check_at_the_cli(tmp_path: Path, capsys: pytest.CaptureFixt
                                       ) -> None:
     out = tmp_path / "run"
     code = main(["certify", "cut_in", "--model", "TTC_rule", "--box",
-                 "v_ego=100:130,v_cut=10:40,dx0=1:60", "--time-limit", "2",
+                 "v_ego=100:130,v_cut=10:40,dx0=1:60", "--max-evaluations", "512",
                  "--workers", "1", "--out", str(out), "--json"])
     assert code == 0
     summary = json.loads(capsys.readouterr().out)
     assert set(summary) >= {"case", "model", "volume", "boxes", "seconds", "certificate"}
+    assert summary["evaluations"] == 512 and summary["boxes"]["undecided"] > 0
     assert math.isclose(sum(summary["volume"].values()), 1.0, rel_tol=1e-12)
     assert {p.name for p in out.iterdir()} == {"certificate.json", "summary.json", "map.png",
                                                "progress.png"}
     assert main(["check-certificate", summary["certificate"]]) == 0
     doc = json.loads(Path(summary["certificate"]).read_text())
+    assert doc["max_evaluations"] == 512 and doc["evaluations"] == 512
     doc["boxes"]["unsafe"], doc["boxes"]["safe"] = doc["boxes"]["safe"], doc["boxes"]["unsafe"]
     tampered = tmp_path / "tampered.json"
     tampered.write_text(json.dumps(doc))
@@ -292,6 +332,14 @@ def test_certify_and_check_at_the_cli(tmp_path: Path, capsys: pytest.CaptureFixt
 
 @pytest.mark.parametrize("argv, culprit", [
     (["certify", "cut_in", "--model", "RSS", "--time-limit", "-1"], "--time-limit"),
+    (["certify", "cut_in", "--model", "RSS", "--max-evaluations", "0"], "--max-evaluations"),
+    (["certify", "cut_in", "--model", "RSS", "--max-evaluations", "-3"], "--max-evaluations"),
+    (["certify", "cut_in", "--model", "RSS", "--max-evaluations", "1000000001"],
+     "--max-evaluations"),
+    (["certify", "cut_in", "--model", "RSS", "--max-evaluations", "2.5"], "--max-evaluations"),
+    (["certify", "cut_in", "--model", "RSS", "--max-evaluations", "many"], "--max-evaluations"),
+    (["certify", "cut_in", "--model", "RSS", "--max-evaluations", "100", "--time-limit",
+      "nan"], "--time-limit"),
     (["certify", "cut_in", "--model", "MPC"], "MPC"),
     (["certify", "cut_in", "--model", "nope"], "nope"),
     (["certify", "cut_in", "--model", "RSS", "--box", "v_ego=10:500"], "v_ego"),

@@ -31,6 +31,9 @@ from verify.report.files import atomic_path, json_ready
 
 FORMAT = "cutin-certificate/1"
 
+MAX_EVALUATIONS = 10**9
+"""The largest evaluation budget a search accepts (``verify.certify.search`` imports it)."""
+
 
 @dataclass
 class Certificate:
@@ -53,6 +56,8 @@ class Certificate:
     pending) after every round."""
     min_width: float = 1.0 / 256
     version: str = ""
+    max_evaluations: int | None = None
+    """The search's evaluation budget, if it ran under one (the document then records it)."""
 
     def volume(self, verdict: str) -> float:
         """Share of the root box's volume (sides of zero width count as 1)."""
@@ -80,8 +85,11 @@ def box_volumes(rows: np.ndarray, root: Box) -> np.ndarray:
 
 
 def document(cert: Certificate) -> dict[str, Any]:
-    """The certificate as JSON-ready data: each box as [[lo...], [hi...]] (exact floats)."""
-    return {
+    """The certificate as JSON-ready data: each box as [[lo...], [hi...]] (exact floats).
+
+    ``max_evaluations`` is there only when the search ran under a budget, so a certificate
+    made without one keeps exactly the fields it always had."""
+    doc: dict[str, Any] = {
         "format": FORMAT,
         "version": cert.version,
         "case": cert.case,
@@ -104,6 +112,9 @@ def document(cert: Certificate) -> dict[str, Any]:
                       for row, r in zip(cert.boxes[v], cert.reasons[v])]
                   for v in ("safe", "unsafe", "undecided")},
     }
+    if cert.max_evaluations is not None:
+        doc["max_evaluations"] = cert.max_evaluations
+    return doc
 
 
 def write_certificate(target: Path, cert: Certificate) -> None:
@@ -191,6 +202,15 @@ def parse(doc: Any) -> tuple[Case, SafetyModel, Box, ProofSettings, dict[str, np
         if doc.get(key) != want:
             raise InputError(f"certificate: {key} {doc.get(key)!r} disagrees with the proof "
                              f"settings ({want!r})")
+    if "max_evaluations" in doc:
+        budget = _expect(doc, "max_evaluations", int)
+        if not 1 <= budget <= MAX_EVALUATIONS:
+            raise InputError(f"certificate: max_evaluations {budget!r} is not from 1 to "
+                             f"{MAX_EVALUATIONS:,}")
+        spent = _expect(doc, "evaluations", int)
+        if not 0 <= spent <= budget:
+            raise InputError(f"certificate: evaluations {spent!r} exceed max_evaluations "
+                             f"{budget!r}")
     boxes_doc = _expect(doc, "boxes", dict)
     boxes: dict[str, np.ndarray] = {}
     for verdict in ("safe", "unsafe", "undecided"):

@@ -8,6 +8,7 @@ relative to the root box's ranges, down to ``min_width`` of each range.
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import time
 from collections.abc import Callable
@@ -18,7 +19,7 @@ import numpy as np
 from cases.base import Case, InputError
 from verify.api.provenance import model_params, package_version
 from verify.box import certify_box
-from verify.certify.certificate import Certificate, box_volumes
+from verify.certify.certificate import MAX_EVALUATIONS, Certificate, box_volumes
 from verify.certify.kernel import SAFE, UNDECIDED, UNSAFE, ProofSettings, prove, settings_for
 from verify.registry import get_case, make_model
 
@@ -32,6 +33,13 @@ size adapts to the measured boxes per second.  Long rounds amortise the interval
 fixed cost per step (about 4 ms of Python per step, whatever the batch size)."""
 
 MIN_BATCH, MAX_BATCH = 256, 65536
+
+BUDGET_GROWTH = 2
+"""Under an evaluation budget, round ``k`` sends ``MIN_BATCH · BUDGET_GROWTH**k`` boxes, at
+most ``MAX_BATCH``, at most the evaluations left.  The sizes follow from the budget alone, not
+from the measured rate or the number of workers, so two runs with the same budget make the
+same rounds, hence (a box's verdict depends on the box alone) the same certificate.  Doubling
+reaches long rounds, which amortise the kernel's fixed cost per step, within eight rounds."""
 
 
 def certifiable_model(name: str, flag: str) -> str:
@@ -77,9 +85,15 @@ def _split(lo: np.ndarray, hi: np.ndarray, span: np.ndarray, weight: np.ndarray
     return lo, hi1, lo2, hi, axis
 
 
-def check_settings(time_limit: float, min_width: float, workers: int) -> None:
-    if not (time_limit > 0 and np.isfinite(time_limit)):
+def check_settings(time_limit: float | None, min_width: float, workers: int,
+                   max_evaluations: int | None = None) -> None:
+    if time_limit is not None and not (time_limit > 0 and np.isfinite(time_limit)):
         raise InputError(f"--time-limit: {time_limit:g} s must be a positive number")
+    if max_evaluations is not None and (
+            isinstance(max_evaluations, bool) or not isinstance(max_evaluations, int)
+            or not 1 <= max_evaluations <= MAX_EVALUATIONS):
+        raise InputError(f"--max-evaluations: {max_evaluations!r} must be an integer from 1 "
+                         f"to {MAX_EVALUATIONS:,}")
     if not (0 < min_width <= 1):
         raise InputError(f"--min-width: {min_width:g} must be in (0, 1]")
     if workers < 1:
@@ -91,15 +105,25 @@ def certify(
     model_name: str,
     box: dict[str, tuple[float, float]] | None = None,
     *,
-    time_limit: float = 60.0,
+    time_limit: float | None = None,
+    max_evaluations: int | None = None,
     min_width: float = 1.0 / 256,
     workers: int = 1,
     dt: float = 0.1,
     params: dict[str, Any] | None = None,
     progress: Callable[[Certificate, int], None] | None = None,
 ) -> Certificate:
-    """Branch and bound until every box is decided, too small, or ``time_limit`` (s) is up."""
-    check_settings(time_limit, min_width, workers)
+    """Branch and bound until every box is decided, too small, ``time_limit`` (s) is up or
+    ``max_evaluations`` box evaluations are spent, whichever comes first.
+
+    Without either limit the time limit is 60 s.  Under ``max_evaluations`` the rounds follow
+    a fixed schedule (:data:`BUDGET_GROWTH`) and the run is deterministic whenever the budget
+    (not a time limit given with it) ends it: the same boxes, verdicts and counts for any
+    number of workers.  Without it the rounds adapt to the measured rate.
+    """
+    if time_limit is None and max_evaluations is None:
+        time_limit = 60.0
+    check_settings(time_limit, min_width, workers, max_evaluations)
     model = make_model(model_name, params)
     root = certify_box(case, box)
     settings = settings_for(case, dt)
@@ -122,7 +146,8 @@ def certify(
     why: dict[int, list[np.ndarray]] = {SAFE: [], UNSAFE: [], UNDECIDED: []}
     cert = Certificate(case.name, model.name, model_params(model), tuple(root.names),
                        tuple(case.space[k].unit for k in root.names), root, settings,
-                       {}, {}, 0.0, 0, min_width=min_width, version=package_version())
+                       {}, {}, 0.0, 0, min_width=min_width, version=package_version(),
+                       max_evaluations=max_evaluations)
     rate = 0.0
     evaluations = 0
     volume = {SAFE: 0.0, UNSAFE: 0.0}
@@ -134,15 +159,26 @@ def certify(
                         initargs=(case.name, model.name, params or {}, settings))
     else:
         _init_worker(case.name, model.name, params or {}, settings)
+    rounds = 0
     try:
         while pending_lo.shape[0]:
-            elapsed = time.perf_counter() - t0
-            remaining = time_limit - elapsed
-            if remaining <= 0:
+            if max_evaluations is not None and evaluations >= max_evaluations:
                 break
-            target = min(float(np.clip(time_limit / 15, *ROUND_SECONDS)), max(remaining, 0.5))
-            n = MIN_BATCH if rate == 0 else int(np.clip(rate * target, MIN_BATCH,
-                                                        MAX_BATCH * workers))
+            remaining = math.inf
+            if time_limit is not None:
+                remaining = time_limit - (time.perf_counter() - t0)
+                if remaining <= 0:
+                    break
+            if max_evaluations is not None:
+                n = min(MIN_BATCH * BUDGET_GROWTH ** min(rounds, 16), MAX_BATCH,
+                        max_evaluations - evaluations)
+            else:
+                assert time_limit is not None
+                target = min(float(np.clip(time_limit / 15, *ROUND_SECONDS)),
+                             max(remaining, 0.5))
+                n = MIN_BATCH if rate == 0 else int(np.clip(rate * target, MIN_BATCH,
+                                                            MAX_BATCH * workers))
+            rounds += 1
             lo, hi, axis = pending_lo[:n], pending_hi[:n], pending_axis[:n]
             pending_lo, pending_hi, pending_axis = pending_lo[n:], pending_hi[n:], \
                 pending_axis[n:]

@@ -16,6 +16,9 @@ from verify.registry import get_case
 from verify.report.certify import print_certification, print_check, write_outputs
 from verify.report.progress import VolumeProgress
 
+DEFAULT_TIME_LIMIT = 120.0
+"""s, when neither ``--time-limit`` nor ``--max-evaluations`` is given."""
+
 
 def add_parsers(sub: Any) -> None:
     ce = sub.add_parser("certify", help="prove regions of a box collision-free or colliding")
@@ -23,8 +26,11 @@ def add_parsers(sub: Any) -> None:
     ce.add_argument("--model", required=True, help="a rule-based model (IDM too; not the MPC)")
     ce.add_argument("--box", help="a named box of the case or NAME=LOW:HIGH,... (the others: "
                                   "the case's 'certify' box, else its first)")
-    ce.add_argument("--time-limit", type=float, default=120.0,
-                    help="seconds of search (default 120)")
+    ce.add_argument("--time-limit", type=float,
+                    help="seconds of search (default 120, none with --max-evaluations)")
+    ce.add_argument("--max-evaluations", type=int, metavar="N",
+                    help="stop after N box evaluations: a deterministic run (with "
+                         "--time-limit too, whichever comes first)")
     ce.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     ce.add_argument("--min-width", type=float, default=1 / 256,
                     help="smallest box side, as a fraction of the box's range (default 1/256)")
@@ -42,13 +48,17 @@ def cmd_certify(args: argparse.Namespace) -> int:
     case = get_case(args.case)
     freq_from_dt(args.dt)
     certifiable_model(args.model, "--model")
-    check_settings(args.time_limit, args.min_width, args.workers)
+    time_limit = args.time_limit
+    if time_limit is None and args.max_evaluations is None:
+        time_limit = DEFAULT_TIME_LIMIT
+    check_settings(time_limit, args.min_width, args.workers, args.max_evaluations)
     box = box_option(args.box, case)
     certify_box(case, box)  # a bad range fails here, before any folder is made
     out = optional_out(args.out)
     bar = VolumeProgress(f"certify {args.model} on {case.name}")
-    cert = certify(case, args.model, box, time_limit=args.time_limit,
-                   min_width=args.min_width, workers=args.workers, dt=args.dt, progress=bar)
+    cert = certify(case, args.model, box, time_limit=time_limit,
+                   max_evaluations=args.max_evaluations, min_width=args.min_width,
+                   workers=args.workers, dt=args.dt, progress=bar)
     bar.close()
     summary = cert.summary()
     summary["box"] = cert.root.as_dict()
