@@ -99,7 +99,7 @@ def test_an_exact_zero_stays_exact() -> None:
 def rss_certificate() -> Certificate:
     # Fast ego, slow cut-in, short gaps: the region with both verdicts and their boundary.
     return certify(CASE, "RSS", {"v_ego": (90.0, 130.0), "v_cut": (10.0, 70.0),
-                                    "dx0": (1.0, 60.0)}, max_evaluations=3000, workers=1)
+                                    "dx0": (1.0, 60.0)}, max_evaluations=12000, workers=1)
 
 
 def test_rss_certificate_is_sound_at_a_million_points(rss_certificate: Certificate) -> None:
@@ -199,7 +199,7 @@ def test_a_verdict_does_not_depend_on_the_batch() -> None:
 @pytest.fixture(scope="module")
 def small_doc() -> dict:
     cert = certify(CASE, "RSS", {"v_ego": (100.0, 130.0), "v_cut": (10.0, 40.0),
-                                    "dx0": (1.0, 60.0)}, max_evaluations=1000, workers=1)
+                                    "dx0": (1.0, 60.0)}, max_evaluations=2500, workers=1)
     doc = json.loads(json.dumps(document(cert)))  # through JSON: floats round-trip
     assert doc["boxes"]["safe"] and doc["boxes"]["unsafe"]
     return doc
@@ -259,7 +259,7 @@ def test_checker_refuses_settings_that_prove_nothing(small_doc: dict, field: str
 
 def test_the_budget_is_recorded_only_when_set(small_doc: dict,
                                               rss_certificate: Certificate) -> None:
-    assert small_doc["max_evaluations"] == 1000 and small_doc["evaluations"] == 1000
+    assert small_doc["max_evaluations"] == 2500 and small_doc["evaluations"] == 2500
     unbounded = document(dataclasses.replace(rss_certificate, max_evaluations=None))
     assert "max_evaluations" not in unbounded
 
@@ -267,7 +267,7 @@ def test_the_budget_is_recorded_only_when_set(small_doc: dict,
 @pytest.mark.parametrize("value, culprit", [
     (0, "max_evaluations"), (10**9 + 1, "max_evaluations"), (True, "max_evaluations"),
     ("1000", "max_evaluations"), (1000.0, "max_evaluations"),
-    (999, "exceed max_evaluations"),  # fewer than the 1,000 evaluations it says it spent
+    (2499, "exceed max_evaluations"),  # fewer than the 2,500 evaluations it says it spent
 ])
 def test_checker_refuses_a_malformed_budget(small_doc: dict, value: Any, culprit: str) -> None:
     doc = copy.deepcopy(small_doc)
@@ -311,18 +311,18 @@ def test_certify_and_check_at_the_cli(tmp_path: Path, capsys: pytest.CaptureFixt
                                       ) -> None:
     out = tmp_path / "run"
     code = main(["certify", "cut_in", "--model", "TTC_rule", "--box",
-                 "v_ego=100:130,v_cut=10:40,dx0=1:60", "--max-evaluations", "512",
+                 "v_ego=100:130,v_cut=10:40,dx0=1:60", "--max-evaluations", "1500",
                  "--workers", "1", "--out", str(out), "--json"])
     assert code == 0
     summary = json.loads(capsys.readouterr().out)
     assert set(summary) >= {"case", "model", "volume", "boxes", "seconds", "certificate"}
-    assert summary["evaluations"] == 512 and summary["boxes"]["undecided"] > 0
+    assert summary["evaluations"] == 1500 and summary["boxes"]["undecided"] > 0
     assert math.isclose(sum(summary["volume"].values()), 1.0, rel_tol=1e-12)
     assert {p.name for p in out.iterdir()} == {"certificate.json", "summary.json", "map.png",
                                                "progress.png"}
     assert main(["check-certificate", summary["certificate"]]) == 0
     doc = json.loads(Path(summary["certificate"]).read_text())
-    assert doc["max_evaluations"] == 512 and doc["evaluations"] == 512
+    assert doc["max_evaluations"] == 1500 and doc["evaluations"] == 1500
     doc["boxes"]["unsafe"], doc["boxes"]["safe"] = doc["boxes"]["safe"], doc["boxes"]["unsafe"]
     tampered = tmp_path / "tampered.json"
     tampered.write_text(json.dumps(doc))
