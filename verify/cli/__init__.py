@@ -26,6 +26,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # The arguments as typed: the benchmarks write them above the tables they measured.
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         code: int = args.handler(args)
         return code

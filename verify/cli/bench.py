@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 from typing import Any
 
 from cases import InputError
 from verify.bench import certify as certify_bench
+from verify.bench import counterexamples as counterexamples_bench
 from verify.bench import falsify as falsify_bench
 from verify.bench import mpc as mpc_bench
 from verify.bench.sweep import bench_sweep
@@ -17,6 +19,10 @@ from verify.certify.search import certifiable_model
 from verify.cli.common import Parser, finish, optional_out, out_path, respond
 from verify.registry import get_case
 from verify.report import bench as report
+from verify.report.results import check_results_file, update_results
+
+RESULTS_HELP = ("a results file (docs/results.md) whose marked section(s) this bench replaces "
+                "with its tables, the command and the machine (checked before measuring)")
 
 
 def add_parsers(sub: Any) -> None:
@@ -28,6 +34,7 @@ def add_parsers(sub: Any) -> None:
     bs.add_argument("--reference-cmd",
                     help="a command that runs the JRC reference and prints one JSON line "
                          '{"simulations": N, "seconds": S}; its rate is set beside ours')
+    bs.add_argument("--results", help=RESULTS_HELP)
 
     bm = bsub.add_parser("mpc", help="MPC decision time, and the MPC beside every model")
     bm.add_argument("--timing", type=int, default=240,
@@ -40,15 +47,25 @@ def add_parsers(sub: Any) -> None:
     bm.add_argument("--seed", type=int, default=1, help="seed of the sample")
     bm.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
     bm.add_argument("--out", help="folder for the summary JSON and the plots")
+    bm.add_argument("--results", help=RESULTS_HELP + "; the grids' section only with --full")
 
     bf = bsub.add_parser("falsify", help="falsification rate and cost against random search")
     _falsify_arguments(bf)
     bc = bsub.add_parser("certify", help="decided volume over time per rule-based model")
     _certify_arguments(bc)
+    bx = bsub.add_parser("counterexamples",
+                         help="the worst case per model and case, from counterexample files")
+    bx.add_argument("--dir", default=str(counterexamples_bench.DIRECTORY),
+                    help="folder of counterexample files (default "
+                         f"{counterexamples_bench.DIRECTORY})")
+    bx.add_argument("--objective", default="avoidable",
+                    help="the objective whose files are tabled (default avoidable)")
+    bx.add_argument("--results", help=RESULTS_HELP)
     finish(bs, cmd_bench_sweep)
     finish(bm, cmd_bench_mpc)
     finish(bf, cmd_bench_falsify)
     finish(bc, cmd_bench_certify)
+    finish(bx, cmd_bench_counterexamples)
 
 
 def _falsify_arguments(bf: argparse.ArgumentParser) -> None:
@@ -70,6 +87,7 @@ def _falsify_arguments(bf: argparse.ArgumentParser) -> None:
                                   "each run is saved there as it finishes (DIR/runs/)")
     bf.add_argument("--resume", action="store_true",
                     help="reuse the runs saved in --out by the same code; compute the rest")
+    bf.add_argument("--results", help=RESULTS_HELP + " (robustness and avoidable objectives)")
 
 
 def _certify_arguments(bc: argparse.ArgumentParser) -> None:
@@ -84,18 +102,40 @@ def _certify_arguments(bc: argparse.ArgumentParser) -> None:
     bc.add_argument("--spot", type=int, default=100_000,
                     help="points of each run's numeric spot check (default 100,000)")
     bc.add_argument("--out", help="folder for the certificates, rows and plots")
+    bc.add_argument("--results", help=RESULTS_HELP)
+
+
+def _results(args: argparse.Namespace, names: list[str]) -> Path | None:
+    """``--results``, checked before any measuring: readable, with exactly one section of
+    each of ``names``."""
+    if args.results is None:
+        return None
+    path = Path(args.results)
+    check_results_file(path, names)
+    return path
+
+
+def _write_results(path: Path | None, args: argparse.Namespace, sections: dict[str, str],
+                   measured: bool = True) -> None:
+    if path is not None:
+        update_results(path, sections, getattr(args, "argv", None), measured)
 
 
 def cmd_bench_sweep(args: argparse.Namespace) -> int:
+    results = _results(args, ["bench-sweep", *(["bench-sweep-reference"]
+                                               if args.reference_cmd else [])])
     out = bench_sweep(args.processes, args.repeat, args.reference_cmd)
+    _write_results(results, args, report.results_bench_sweep(out))
     return respond(args.json, out, lambda: report.print_bench_sweep(out))
 
 
 def cmd_bench_mpc(args: argparse.Namespace) -> int:
     mpc_bench.check_options(args.timing, args.sample, args.processes)
     out_dir = out_path(args.out) if args.out is not None else None
+    results = _results(args, ["mpc-decisions", *(["mpc-grids"] if args.full else [])])
     payload, comparison = mpc_bench.bench_mpc(args.timing, args.sample, args.full, args.sets,
                                               args.seed, args.processes)
+    _write_results(results, args, report.results_bench_mpc(payload))
     if out_dir is not None:
         payload["files"] = report.write_bench_mpc(comparison, out_dir, payload)
     return respond(args.json, payload, lambda: report.print_bench_mpc(payload, comparison))
@@ -114,6 +154,11 @@ def cmd_bench_falsify(args: argparse.Namespace) -> int:
     out = optional_out(args.out)
     if args.resume and out is None:
         raise InputError("--resume: needs --out (the folder whose runs/ it reuses)")
+    names = report.falsify_sections(objectives)
+    if args.results is not None and not names:
+        raise InputError("--results: only the robustness and avoidable objectives have a "
+                         "results section")
+    results = _results(args, names)
     store = (falsify_bench.RunStore(out / "runs", falsify_bench.source_digest())
              if out is not None else None)
     result = falsify_bench.bench(models, cases, objectives, args.seeds, budgets, args.dense,
@@ -122,6 +167,8 @@ def cmd_bench_falsify(args: argparse.Namespace) -> int:
     summary = falsify_bench.summary(result, args.seeds, args.mpc_seeds, budgets)
     if out is not None:
         summary["files"] = report.write_bench_falsify(out, result, budgets)
+    _write_results(results, args, report.results_bench_falsify(
+        [r for r in result["rows"] if f"falsify-{r['objective']}" in names]))
 
     def show() -> None:
         report.print_bench_falsify(result["rows"])
@@ -137,11 +184,24 @@ def cmd_bench_certify(args: argparse.Namespace) -> int:
     checkpoints = certify_bench.checkpoints(args.seconds)
     box = box_option(args.box, case)
     out = optional_out(args.out)
+    results = _results(args, ["certify"])
     rows, certs, files = certify_bench.bench_certify(case, models, checkpoints, box,
                                                      args.workers, args.spot, out)
     if out is not None:
         report.write_bench_certify(out, rows, certs, files)
+    _write_results(results, args, report.results_bench_certify(rows))
     return respond(args.json, {"rows": rows, "certificates": files},
                    lambda: report.print_bench_certify(case, rows, certs, out),
                    # (with --json the rows say it: the exit code is 0)
                    0 if args.json or all(r["sound"] for r in rows) else 1)
+
+
+def cmd_bench_counterexamples(args: argparse.Namespace) -> int:
+    results = _results(args, ["counterexamples"])
+    rows = counterexamples_bench.rows(Path(args.dir), args.objective)
+    sections = report.results_counterexamples(rows)
+    # Read from files, not measured: the section names no machine, so it is the same wherever
+    # it is regenerated (a test compares it with the committed one).
+    _write_results(results, args, sections, measured=False)
+    return respond(args.json, {"rows": rows},
+                   lambda: print(sections["counterexamples"]))

@@ -13,6 +13,7 @@ from verify.certify.certificate import Certificate
 from verify.falsify.counterexample import write as write_counterexample
 from verify.registry import get_case
 from verify.report.files import staged, write_json
+from verify.report.results import markdown_table, number, significant
 from verify.report.sweep import write_sweep
 
 # --- bench sweep ---------------------------------------------------------------------------------
@@ -182,3 +183,180 @@ def print_bench_certify(case: Case, rows: list[dict[str, Any]], certs: list[Cert
               f"{r['undecided']:9.2%} {n:9,d} {'yes' if r['sound'] else 'NO'}")
     if out is not None:
         print(f"  rows: {out / 'rows.json'}; plot: {out / 'progress.png'}")
+
+
+# --- docs/results.md sections ---------------------------------------------------------------
+# Each renders a bench's own payload (the numbers it prints), never typed figures; the columns
+# are those docs/results.md has always shown.
+
+def _ms(x: float) -> str:
+    return f"{number(x, 2 if x < 10 else 0)} ms"
+
+
+def _int(x: float) -> str:
+    return number(x, 0)
+
+
+def _pct(x: float) -> str:
+    return f"{number(100 * x, 1)}%"
+
+
+def _count(x: float) -> str:
+    """A median of simulations: whole, or with its half (3.5)."""
+    return number(x, 0) if float(x).is_integer() else f"{x:g}"
+
+
+def results_bench_sweep(out: dict[str, Any]) -> dict[str, str]:
+    """``bench-sweep``, and ``bench-sweep-reference`` when the reference was timed beside."""
+    rows = []
+    if "parallel_seconds" in out:
+        rows.append((f"this package, {out['processes']} processes", out["parallel_seconds"],
+                     out["parallel_simulations_per_second"]))
+    rows.append(("this package, 1 process", out["single_process_seconds"],
+                 out["single_process_simulations_per_second"]))
+    note = (f"\n\n{out['simulations']:,} simulations, the best of the repetitions; peak "
+            f"resident memory {out['peak_rss_mb']:.0f} MB.")
+    sections = {"bench-sweep": markdown_table(
+        ("run", "seconds", "simulations per second"),
+        [(r, number(s, 2), f"≈ {_int(rate)}") for r, s, rate in rows]) + note}
+    if "speedup" in out:
+        ref = out["reference_simulations_per_second"]
+        table = [(r, number(s, 2), f"≈ {_int(rate)}", f"{rate / ref:.0f}×")
+                 for r, s, rate in rows]
+        table.append(("JRC reference", number(out["simulations"] / ref, 1), f"≈ {_int(ref)}",
+                      "1×"))
+        sections["bench-sweep-reference"] = markdown_table(
+            ("run", "seconds", "simulations per second", "speed-up over the reference"), table)
+    return sections
+
+
+def results_bench_mpc(payload: dict[str, Any]) -> dict[str, str]:
+    """``mpc-decisions``, and ``mpc-grids`` when the comparison ran on the whole grids."""
+    d = payload["decision_ms"]
+    sections = {"mpc-decisions": markdown_table(
+        ("decisions", "median", "p95", "p99", "max", "OSQP solves", "median iterations",
+         "not solved", "fallbacks"),
+        [(_int(payload["decisions"]), _ms(d["median"]), _ms(d["p95"]), _ms(d["p99"]),
+          _ms(d["max"]), _int(payload["solves"]), _int(payload["iterations"]["median"]),
+          _int(payload["failed_solves"]), _int(payload["fallbacks"]))])
+        + f"\n\n{payload['timing_scenarios']} scenarios timed one at a time."}
+    if payload["sample"] is None:
+        rows = []
+        for name, models in payload["cases"].items():
+            mpc = models["MPC"]
+            others = {m: s for m, s in models.items() if m != "MPC"}
+            best = min(others, key=lambda m: others[m]["crashes"])
+            if SETS[name][0] == "cut_in":  # (no adjacent lane to change into)
+                lanes = f"{_int(mpc['lane_changes'])} (no lane)"
+            else:
+                into = mpc.get("lane_change_crashes", 0)
+                lanes = (f"{_int(mpc['lane_changes'])}, "
+                         + ("none" if into == 0 else _int(into)) + " into a vehicle")
+            rows.append((
+                f"{name} ({_int(mpc['n'])})", _int(mpc["crashes"]),
+                f"{_int(mpc['avoidable_crashes'])} / "
+                f"{_int(mpc['avoidable_crashes_margin_0_5'])} / "
+                f"{_int(mpc.get('causal_avoidable_crashes_margin_0_5', 0))}",
+                f"{best} {_int(others[best]['crashes'])}",
+                _int(models["RBA"]["crashes"]) if "RBA" in models else "—",
+                _pct(mpc["harsh_braking_share"]), lanes))
+        sections["mpc-grids"] = markdown_table(
+            ("set", "MPC crashes", "in avoidable scenarios (margin ≥ 0 / ≥ 0.5 m / causal ≥ "
+             "0.5 m)", "best other model (crashes)", "RBA crashes", "MPC harsh braking",
+             "MPC lane changes"), rows)
+    return sections
+
+
+def falsify_sections(objectives: list[str]) -> list[str]:
+    """The sections ``bench falsify`` writes for ``objectives`` (the others have none)."""
+    return [f"falsify-{o}" for o in objectives if o in ("robustness", "avoidable")]
+
+
+def results_bench_falsify(rows: list[dict[str, Any]]) -> dict[str, str]:
+    """``falsify-robustness`` and ``falsify-avoidable``, from the rows at the largest budget."""
+    top = max(r["budget"] for r in rows)
+    at: dict[tuple[str, str, str, str], dict[str, Any]] = {
+        (r["objective"], r["model"], r["case"], r["method"]): r
+        for r in rows if r["budget"] == top}
+    models = list(dict.fromkeys(r["model"] for r in rows))
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    sections = {}
+    if any(k[0] == "robustness" for k in at):
+        most = max((r["dense_points"] or 0) for r in rows if r["objective"] == "robustness")
+        table = []
+        for model in models:
+            cells = []
+            points = None
+            for case in cases:
+                a = at.get(("robustness", model, case, "auto"))
+                b = at.get(("robustness", model, case, "random"))
+                if a is None or b is None:
+                    cells.append("—")
+                    continue
+                points = a["dense_points"]
+                frac = a["dense_failure_fraction"]
+                dense = ("—" if frac is None else _pct(frac) if frac > 0
+                         else f"0 of {_int(points or 0)}")
+                if b["falsified"] < b["runs"]:
+                    dense += f"; `random` {b['falsified']}/{b['runs']}"
+                cells.append(f"{a['falsified']}/{a['runs']}, "
+                             f"{_median(a)} vs {_median(b)} ({dense})")
+            label = model if not points or points == most else \
+                f"{model} (dense {_int(points)})"
+            if any(c != "—" for c in cells):
+                table.append((label, *cells))
+        header = [f"{c} ({len(get_case(c).space.parameters)} parameters)" if i == 0 else
+                  f"{c} ({len(get_case(c).space.parameters)})" for i, c in enumerate(cases)]
+        sections["falsify-robustness"] = markdown_table(("model", *header), table) + (
+            f"\n\nAt budget {_int(top)}: `auto`'s falsified runs, its median simulations to the "
+            "first falsification against `random`'s, and the dense reference's failure "
+            "fraction.")
+    if any(k[0] == "avoidable" for k in at):
+        table = []
+        for model in models:
+            cells = []
+            for case in cases:
+                for method in ("auto", "random"):
+                    r = at.get(("avoidable", model, case, method))
+                    cells.append("—" if r is None else _median(r) if r["falsified"]
+                                 else f"none found in {_int(top)}")
+            if any(c != "—" for c in cells):
+                table.append((model, *cells))
+        sections["falsify-avoidable"] = markdown_table(
+            ("model", *(f"{c}: `{m}`" for c in cases for m in ("auto", "random"))), table) + (
+            f"\n\nMedian simulations to the first preventable collision, budget {_int(top)}.")
+    return sections
+
+
+def _median(row: dict[str, Any]) -> str:
+    return "—" if row["median_sims"] is None else _count(row["median_sims"])
+
+
+def results_bench_certify(rows: list[dict[str, Any]]) -> dict[str, str]:
+    """``certify``: per model the decided volume at each checkpoint, and at the last the
+    shares, box counts and both checks."""
+    checkpoints = sorted({r["seconds"] for r in rows})
+    table = []
+    for model in dict.fromkeys(r["model"] for r in rows):
+        mine = {r["seconds"]: r for r in rows if r["model"] == model}
+        last = mine[checkpoints[-1]]
+        table.append((model, *(_pct(1 - mine[s]["undecided"]) for s in checkpoints),
+                      _pct(last["safe"]), _pct(last["unsafe"]),
+                      _int(sum(last["boxes"].values())), _int(last["evaluations"]),
+                      "accepts" if last["checker"] else "REJECTS",
+                      f"{_int(last['spot_points'])} points, "
+                      f"{_int(last['spot_violations'])} violations"))
+    return {"certify": markdown_table(
+        ("model", *(f"{s:g} s" for s in checkpoints), "safe", "unsafe", "boxes",
+         "box evaluations", "checker", "spot check"), table)}
+
+
+def results_counterexamples(rows: list[dict[str, Any]]) -> dict[str, str]:
+    """``counterexamples``: one row per file, parameters in the case's order (display units),
+    robustness (m), contact time (s), impact speed (km/h), the oracle's margins (m)."""
+    return {"counterexamples": markdown_table(
+        ("model", "case", "parameters", "robustness", "contact", "impact", "margin", "causal"),
+        [(r["model"], r["case"], ", ".join(significant(p) for p in r["params"]),
+          number(r["robustness"], 2), number(r["contact_time"], 1),
+          number(3.6 * r["impact_speed"], 0), number(r["oracle_margin"], 1),
+          number(r["oracle_margin_causal"], 1)) for r in rows])}
