@@ -120,6 +120,25 @@ def test_renderers_print_the_payloads_numbers() -> None:
     table = report.results_bench_certify(rows)["certify"]
     assert "| RSS | 60.0% | 60.0% | 50.0% | 10.0% | 1,007 | 2,000 | accepts | 100,000 points, " \
         "0 violations |" in table
+    def model(crashes: int, **more: Any) -> dict[str, Any]:
+        return {"n": 14_040, "crashes": crashes, "avoidable_crashes": 47,
+                "avoidable_crashes_margin_0_5": 34, "causal_avoidable_crashes_margin_0_5": 0,
+                "harsh_braking_share": 0.271, "lane_changes": 0, **more}
+
+    mpc = {"decision_ms": {"median": 0.912, "p95": 1.48, "p99": 2.031, "max": 36.2},
+           "decisions": 83_328, "timing_scenarios": 240, "solves": 92_358, "failed_solves": 8,
+           "fallbacks": 2, "iterations": {"median": 10.0}, "sample": None,
+           "cases": {"jrc-high": {"IDM": model(1_625), "RBA": model(9_030), "MPC": model(180)},
+                     "cut_in_traffic": {"IDM": model(680), "RBA": model(1_666),
+                                        "MPC": model(0, n=2_925, lane_changes=1_996,
+                                                     lane_change_crashes=0)}}}
+    sections = report.results_bench_mpc(mpc)
+    assert "| 83,328 | 0.91 ms | 1.48 ms | 2.03 ms | 36 ms | 92,358 | 10 | 8 | 2 |" in \
+        sections["mpc-decisions"]
+    assert "| jrc-high (14,040) | 180 | 47 / 34 / 0 | IDM 1,625 | 9,030 | 27.1% | 0 (no lane) |" \
+        in sections["mpc-grids"]
+    assert "| 1,996, none into a vehicle |" in sections["mpc-grids"]
+    assert "mpc-grids" not in report.results_bench_mpc({**mpc, "sample": 1})
     assert [significant(x) for x in (121.4, 10.54, 1.7, 0.05, 99.96, -5.561, 0.0)] == [
         "121", "10.5", "1.70", "0.05", "100", "\u22125.56", "0.00"]
 
