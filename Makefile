@@ -1,11 +1,11 @@
 # Two commands do all the set-up on a fresh machine (Python >= 3.10 and pip only). Every
-# package comes from requirements.lock (exact versions and hashes, every supported Python), so
+# package comes from requirements.txt (exact versions and hashes, every supported Python), so
 # a fresh machine installs what was tested; `make lock` regenerates it, and only on purpose.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-LOCK := requirements.lock
+LOCK := requirements.txt
 PIP := $(BIN)/python -m pip --disable-pip-version-check --quiet
 
 .PHONY: run test lint lock clean
