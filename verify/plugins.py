@@ -24,7 +24,6 @@ import functools
 import hashlib
 import importlib
 import inspect
-import sys
 import weakref
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -43,6 +42,7 @@ from models.base import (
 )
 from models.invariants import CertificationLemmas
 from models.profile import PROFILES
+from verify.sources import package_sources, update
 
 GROUP = "cutin.models"
 """The entry-point group installed distributions register their models in."""
@@ -402,20 +402,6 @@ def loaded_digest() -> str:
 # --- provenance -------------------------------------------------------------------------------
 
 
-def _sources(module: Any) -> list[tuple[str, Path]]:
-    """(relative path, file) of every .py file of the module's top-level package, or of the
-    module's own file when it is a top-level module."""
-    top = sys.modules.get(module.__name__.split(".")[0], module)
-    roots = list(getattr(top, "__path__", []) or [])
-    if roots:
-        files = []
-        for root in map(Path, roots):
-            files += [(f.relative_to(root.parent).as_posix(), f) for f in root.rglob("*.py")]
-        return sorted(files)
-    path = getattr(top, "__file__", None)
-    return [(Path(path).name, Path(path))] if path else []
-
-
 @functools.lru_cache(maxsize=1)
 def _distributions() -> Mapping[str, list[str]]:
     """Top-level package → distributions (read once: it scans every installed one)."""
@@ -448,16 +434,13 @@ def record(spec: str, flag: str = FLAG) -> dict[str, Any]:
     """
     module_name, _ = _target(spec, flag)
     module = _import(module_name, f"{flag} {spec}")
-    files = _sources(module)
+    files = package_sources(module)
     # Every simulation records it (a falsification makes hundreds): hashed again only when a
     # file's size or modification time changes.
     key = tuple((rel, str(path), *_stat(path)) for rel, path in files)
     if key not in _DIGESTS:
         h = hashlib.sha256()
-        for rel, path in files:
-            data = path.read_bytes()
-            h.update(f"{rel}\0{len(data)}\0".encode())
-            h.update(data)
+        update(h, files)
         _DIGESTS[key] = h.hexdigest()
     return {"spec": spec, "module": module_name, "version": _version(module),
             "source_sha256": _DIGESTS[key]}

@@ -39,6 +39,7 @@ from verify.falsify.simulator import CaseSimulator
 from verify.inputs import name_list
 from verify.registry import MODELS, PLANNERS, get_case, with_plugins
 from verify.report.files import write_json
+from verify.sources import package_sources, update
 
 CASES = ("cut_in", "cut_in_brake", "cut_in_traffic")
 METHODS = ("auto", "random")
@@ -77,10 +78,7 @@ def source_digest() -> str:
         except metadata.PackageNotFoundError:
             h.update(f"{name} absent;".encode())
     for pkg in (cases, models, mpc, verify):
-        root = Path(next(iter(pkg.__path__)))
-        for f in sorted(root.rglob("*.py")):
-            h.update(f.relative_to(root.parent).as_posix().encode())
-            h.update(f.read_bytes())
+        update(h, package_sources(pkg))
     # The plug-ins this process runs, by spec and source digest ("" without any, so that the
     # digest of the built-in models' runs stays as it was).
     h.update(plugins.loaded_digest().encode())
