@@ -20,6 +20,9 @@ TOML (a grid and/or a box; values in the case's display units)::
 from __future__ import annotations
 
 import json
+import os
+import re
+import stat
 import sys
 from collections.abc import Iterable
 from pathlib import Path
@@ -34,6 +37,7 @@ from cases.base import (
     ParameterSpace,
     grid_from_values,
 )
+from verify.limits import MAX_JSON_DEPTH, MAX_SMALL_FILE_BYTES
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -60,7 +64,10 @@ def inclusive_range(start: float, stop: float, step: float, where: str) -> list[
         raise InputError(f"{where}: step must be positive")
     if stop < start:
         raise InputError(f"{where}: stop below start")
-    count = int(np.floor((stop - start) / step + 1e-9)) + 1
+    span = np.floor((stop - start) / step + 1e-9)
+    if not span < 10_000_000:  # (a subnormal step gives inf)
+        raise InputError(f"{where}: too many values (more than 10,000,000)")
+    count = int(span) + 1
     if count > 10_000_000:
         raise InputError(f"{where}: too many values ({count})")
     return [float(start + i * step) for i in range(count)]
@@ -118,34 +125,99 @@ def toml_values(raw: Any, key: str) -> list[float]:
     raise InputError(f"{key}: expected a number, a list or {{start, stop, step}}")
 
 
-def load_toml(path: str) -> dict[str, Any]:
+def read_bounded(path: str | Path, limit: int = MAX_SMALL_FILE_BYTES) -> bytes:
+    """A file's bytes, refused when it is not a regular file or larger than ``limit`` (checked
+    before reading it all: ``/dev/zero`` or a fifo never hangs the tool)."""
     p = Path(path)
     try:
         with p.open("rb") as fh:
-            return tomllib.load(fh)
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                raise InputError(f"{_shown(p)}: not a regular file")
+            data = fh.read(limit + 1)
     except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"{path}: malformed TOML ({err})") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
+        raise InputError(f"{_shown(p)}: no such file") from None
+    except IsADirectoryError:
+        raise InputError(f"{_shown(p)}: is a folder, not a file") from None
     except OSError as err:
-        raise InputError(f"{path}: cannot read ({err.strerror})") from None
+        raise InputError(f"{_shown(p)}: cannot read ({err.strerror})") from None
+    if len(data) > limit:
+        raise InputError(f"{_shown(p)}: larger than the limit of {limit:,} bytes")
+    return data
 
 
-def load_json_object(path: str | Path) -> dict[str, Any]:
-    """A JSON object from a file (counterexamples, certificates); one-line errors."""
-    p = Path(path)
+def _shown(p: Path) -> str:
+    """A path as text whatever bytes it holds (invalid UTF-8 shown escaped)."""
+    return str(p).encode("utf-8", "backslashreplace").decode("utf-8")
+
+
+def load_toml(path: str) -> dict[str, Any]:
+    data = read_bounded(path)
     try:
-        doc = json.loads(p.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{p}: no such file") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputError(f"{p}: cannot read ({err})") from None
+        return tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise InputError(f"{_shown(Path(path))}: not a UTF-8 text file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(f"{_shown(Path(path))}: malformed TOML ({err})") from None
+    except RecursionError:
+        raise InputError(f"{_shown(Path(path))}: nested too deeply") from None
+
+
+_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"')
+_NOT_BRACKET = bytes(b for b in range(256) if b not in b"[]{}")
+
+
+def json_depth(data: bytes) -> int:
+    """How deeply a JSON text nests arrays and objects (brackets inside strings ignored),
+    without parsing it: the parser recurses, so depth is bounded before it runs."""
+    brackets = _STRING.sub(b"", data).translate(None, _NOT_BRACKET)
+    if not brackets:
+        return 0
+    # '[' (91) and '{' (123) open, ']' (93) and '}' (125) close
+    step = np.where(np.isin(np.frombuffer(brackets, dtype=np.uint8), (91, 123)), 1, -1)
+    return int(np.cumsum(step, dtype=np.int64).max())
+
+
+def _no_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a JSON number")
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    doc = dict(pairs)
+    if len(doc) != len(pairs):
+        seen: set[str] = set()
+        for key, _ in pairs:
+            if key in seen:
+                raise ValueError(f"key {key!r} appears twice")
+            seen.add(key)
+    return doc
+
+
+def parse_json(data: bytes, where: str) -> Any:
+    """Strict JSON: UTF-8, nesting at most ``MAX_JSON_DEPTH``, no NaN or Infinity, no
+    repeated key (two readers could take different values)."""
+    if json_depth(data) > MAX_JSON_DEPTH:
+        raise InputError(f"{where}: nested deeper than {MAX_JSON_DEPTH} levels")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{where}: not a UTF-8 text file") from None
+    try:
+        return json.loads(text, parse_constant=_no_constant, object_pairs_hook=_unique_keys)
     except json.JSONDecodeError as err:
-        raise InputError(f"{p}: not JSON ({err.msg} at line {err.lineno})") from None
+        raise InputError(f"{where}: not JSON ({err.msg} at line {err.lineno})") from None
+    except ValueError as err:
+        raise InputError(f"{where}: not valid JSON ({err})") from None
+    except RecursionError:  # pragma: no cover - the depth is bounded above
+        raise InputError(f"{where}: nested too deeply") from None
+
+
+def load_json_object(path: str | Path, limit: int = MAX_SMALL_FILE_BYTES) -> dict[str, Any]:
+    """A JSON object from a file (counterexamples, certificates, saved runs): bounded in size
+    and depth, strict (:func:`parse_json`); one-line errors name the file."""
+    p = Path(path)
+    doc = parse_json(read_bounded(p, limit), _shown(p))
     if not isinstance(doc, dict):
-        raise InputError(f"{p}: expected a JSON object")
+        raise InputError(f"{_shown(p)}: expected a JSON object")
     return doc
 
 

@@ -15,7 +15,13 @@ from cases import InputError
 from verify.registry import CASES
 from verify.report.files import check_writable, json_ready
 
+EXIT_FAILED = 1
+"""Well-formed evidence that does not verify (a replay that differs, a certificate that does
+not re-prove): the first line gives the verdict, then every problem, one a line."""
 EXIT_BAD_INPUT = 2
+"""The input cannot be used: one line naming the culprit."""
+EXIT_SIGINT = 130
+EXIT_SIGTERM = 143
 
 
 class Parser(argparse.ArgumentParser):

@@ -1,0 +1,43 @@
+"""Every size the tool accepts from a user or a file, in one place.
+
+Each limit is checked before any work starts, and the error names the option or the file
+(docs/promises.md lists them).  The limits are far above what the tool's own commands need and
+far below what would exhaust this machine's memory or run for days.
+"""
+
+from __future__ import annotations
+
+MAX_HORIZON = 600.0
+"""s: the longest simulated time (``--horizon``; a file's ``steps`` × ``dt``)."""
+
+MAX_STEPS = 600_000
+"""Time steps of one simulation: ``MAX_HORIZON`` at the smallest step (1 ms)."""
+
+MAX_BUDGET = 1_000_000
+"""Simulations of one falsification (``--budget``)."""
+
+MAX_SEEDS = 10_000
+"""Runs per method of ``bench falsify`` (``--seeds``, ``--mpc-seeds``)."""
+
+MAX_DENSE = 10_000_000
+"""Points of a dense reference (``--dense``, ``--mpc-dense``) and Sobol samples
+(``--samples``): 80 MB per float array."""
+
+MAX_WORKERS = 256
+"""Worker processes (``--workers``, ``--processes``)."""
+
+MAX_EVALUATIONS = 10**9
+"""Box evaluations of one certification (``--max-evaluations``)."""
+
+MAX_CERTIFICATE_BOXES = 20_000_000
+"""Boxes of one certificate (an RSS certificate of the default box holds about 1.8 million)."""
+
+MAX_CERTIFICATE_BYTES = 4 * 2**30
+"""A certificate file (about 80 bytes a box)."""
+
+MAX_SMALL_FILE_BYTES = 64 * 2**20
+"""Every other file the tool reads: counterexamples, grids and boxes (TOML), saved runs,
+manifests."""
+
+MAX_JSON_DEPTH = 32
+"""Nesting of arrays and objects in a JSON file the tool reads (its own files need 5)."""
