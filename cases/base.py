@@ -232,11 +232,15 @@ def follower(model: SafetyModel, case: str) -> FollowingDistance:
 def parse_box(text: str, space: ParameterSpace) -> dict[str, tuple[float, float]]:
     """``v_ego=70:130,dx0=1:60`` → bounds per parameter (display units); others keep theirs."""
     box = {p.name: (p.low, p.high) for p in space.parameters}
+    given: set[str] = set()
     for item in filter(None, (s.strip() for s in text.split(","))):
         name, sep, rng = item.partition("=")
         if not sep:
             raise InputError(f"box entry {item!r}: expected NAME=LOW:HIGH")
         param = space[name.strip()]
+        if param.name in given:  # which of the two was meant cannot be guessed
+            raise InputError(f"box: {param.name} is given twice")
+        given.add(param.name)
         lo_s, sep2, hi_s = rng.partition(":")
         try:
             lo, hi = float(lo_s), float(hi_s) if sep2 else float(lo_s)

@@ -282,7 +282,11 @@ def test_cli_bad_input(argv: list[str], culprit: str, tmp_path: Path,
                        capsys: pytest.CaptureFixture[str],
                        monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
-    assert main([*argv, "--out", "x"] if argv[0] == "falsify" else argv) == 2
+    try:  # argparse's own refusals (an option's type or bound) exit from inside main
+        code = main([*argv, "--out", "x"] if argv[0] == "falsify" else argv)
+    except SystemExit as stop:
+        code = stop.code
+    assert code == 2
     err = capsys.readouterr().err.strip()
     assert culprit in err and len(err.splitlines()) == 1
     assert not (tmp_path / "x").exists() or not any((tmp_path / "x").iterdir())

@@ -130,9 +130,10 @@ def read_bounded(path: str | Path, limit: int = MAX_SMALL_FILE_BYTES) -> bytes:
     before reading it all: ``/dev/zero`` or a fifo never hangs the tool)."""
     p = Path(path)
     try:
+        # stat before open: opening a fifo would wait for a writer
+        if not stat.S_ISREG(os.stat(p).st_mode):
+            raise InputError(f"{_shown(p)}: not a regular file")
         with p.open("rb") as fh:
-            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
-                raise InputError(f"{_shown(p)}: not a regular file")
             data = fh.read(limit + 1)
     except FileNotFoundError:
         raise InputError(f"{_shown(p)}: no such file") from None

@@ -41,3 +41,16 @@ manifests."""
 
 MAX_JSON_DEPTH = 32
 """Nesting of arrays and objects in a JSON file the tool reads (its own files need 5)."""
+
+MAX_TIME_LIMIT = 7 * 86_400.0
+"""s: the longest search a command accepts (``--time-limit``, ``--seconds``): one week."""
+
+MAX_REPEAT = 100
+"""Timed repetitions of ``bench sweep`` (``--repeat``)."""
+
+MAX_TIMING = 1_000_000
+"""Scenarios timed one at a time by ``bench mpc`` (``--timing``)."""
+
+MIN_WIDTH = 2.0**-30
+"""The smallest box side a certification may split down to, as a share of the box's range
+(``--min-width``): 30 halvings per parameter."""

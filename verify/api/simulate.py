@@ -19,6 +19,7 @@ from models.ops import NUMPY, Ops
 from models.profile import Profile
 from models.simulate import Trace, run_world, steps_for
 from verify.api.provenance import provenance
+from verify.limits import MAX_HORIZON, MAX_STEPS
 from verify.registry import get_backend, get_case, get_model, get_profile
 
 CHUNK = 50_000
@@ -78,8 +79,12 @@ def simulate(
         raise InputError(f"freq: {freq!r} Hz must be a positive number")
     if prof.world == "reference" and freq != 10.0:
         raise InputError("the jrc profile runs at the reference's 10 Hz (dt = 0.1 s)")
-    if horizon is not None and not (np.isfinite(horizon) and horizon > 0):
-        raise InputError(f"horizon: {horizon!r} s must be a positive number")
+    if horizon is not None and not (np.isfinite(horizon) and 0 < horizon <= MAX_HORIZON):
+        raise InputError(f"horizon: {horizon!r} s must be a positive number up to the limit "
+                         f"of {MAX_HORIZON:g} s")
+    if freq * (horizon or c.horizon) > MAX_STEPS:
+        raise InputError(f"horizon: {horizon or c.horizon:g} s at {freq:g} Hz is more than "
+                         f"the limit of {MAX_STEPS:,} steps")
     display = c.space.validate(params)
     n = next(iter(display.values())).shape[0]
     n_steps = None if prof.world == "reference" else steps_for(horizon or c.horizon, freq)

@@ -25,7 +25,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as stop:  # a refused option (one line, exit 2), or --help (0)
+        return stop.code if isinstance(stop.code, int) else EXIT_BAD_INPUT
     # The arguments as typed: the benchmarks write them above the tables they measured.
     args.argv = list(sys.argv[1:] if argv is None else argv)
     try:

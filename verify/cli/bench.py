@@ -17,6 +17,8 @@ from verify.bench.sweep import bench_sweep
 from verify.box import box_option
 from verify.certify.search import certifiable_model
 from verify.cli.common import PLUGIN_HELP, Parser, finish, optional_out, out_path, respond
+from verify.cli.options import SEED, WORKERS, count
+from verify.limits import MAX_BUDGET, MAX_DENSE, MAX_REPEAT, MAX_SEEDS, MAX_TIME_LIMIT, MAX_TIMING
 from verify.registry import get_case
 from verify.report import bench as report
 from verify.report.results import check_results_file, update_results
@@ -29,25 +31,26 @@ def add_parsers(sub: Any) -> None:
     bench = sub.add_parser("bench", help="benchmarks, measured side by side in one run")
     bsub = bench.add_subparsers(dest="bench", required=True, parser_class=Parser)
     bs = bsub.add_parser("sweep", help="the whole reference cut-in comparison (119,880 runs)")
-    bs.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
-    bs.add_argument("--repeat", type=int, default=3, help="timed repetitions (best is kept)")
+    bs.add_argument("--processes", type=WORKERS, default=2, help="worker processes (default 2)")
+    bs.add_argument("--repeat", type=count(1, MAX_REPEAT), default=3,
+                    help="timed repetitions (best is kept)")
     bs.add_argument("--reference-cmd",
                     help="a command that runs the JRC reference and prints one JSON line "
                          '{"simulations": N, "seconds": S}; its rate is set beside ours')
     bs.add_argument("--results", help=RESULTS_HELP)
 
     bm = bsub.add_parser("mpc", help="MPC decision time, and the MPC beside every model")
-    bm.add_argument("--timing", type=int, default=240,
+    bm.add_argument("--timing", type=count(1, MAX_TIMING, " scenarios"), default=240,
                     help="scenarios timed one at a time (default 240, over the three sets)")
-    bm.add_argument("--sample", type=int,
+    bm.add_argument("--sample", type=count(1, MAX_DENSE, " scenarios"),
                     help="scenarios per set in the comparison (default 300)")
     bm.add_argument("--full", action="store_true", help="compare on the whole grids")
     bm.add_argument("--sets", help="comma-separated scenario sets (default all: jrc-high, "
                                    "jrc-low, cut_in_traffic)")
-    bm.add_argument("--seed", type=int, default=1, help="seed of the sample")
+    bm.add_argument("--seed", type=SEED, default=1, help="seed of the sample")
     bm.add_argument("--models", help=f"comma-separated models beside the MPC (default: every "
                                      f"model; each a model or {PLUGIN_HELP})")
-    bm.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
+    bm.add_argument("--processes", type=WORKERS, default=2, help="worker processes (default 2)")
     bm.add_argument("--out", help="folder for the summary JSON and the plots")
     bm.add_argument("--results", help=RESULTS_HELP + "; the grids' section only with --full")
 
@@ -77,15 +80,18 @@ def _falsify_arguments(bf: argparse.ArgumentParser) -> None:
     bf.add_argument("--cases", default=",".join(falsify_bench.CASES), help="comma-separated cases")
     bf.add_argument("--objectives", default="robustness",
                     help="comma-separated objectives (robustness, avoidable, impact, ttc)")
-    bf.add_argument("--seeds", type=int, default=20, help="runs per method (default 20)")
+    bf.add_argument("--seeds", type=count(1, MAX_SEEDS, " runs"), default=20,
+                    help="runs per method (default 20)")
     bf.add_argument("--budgets", default="300,1500", help="budgets (default 300,1500)")
-    bf.add_argument("--dense", type=int, default=falsify_bench.DENSE,
+    bf.add_argument("--dense", type=count(1, MAX_DENSE, " points"), default=falsify_bench.DENSE,
                     help=f"points of the dense reference (default {falsify_bench.DENSE:,})")
-    bf.add_argument("--mpc-seeds", type=int, default=falsify_bench.MPC_SEEDS,
+    bf.add_argument("--mpc-seeds", type=count(1, MAX_SEEDS, " runs"),
+                    default=falsify_bench.MPC_SEEDS,
                     help=f"runs per method for the MPC (default {falsify_bench.MPC_SEEDS})")
-    bf.add_argument("--mpc-dense", type=int, default=falsify_bench.MPC_DENSE,
+    bf.add_argument("--mpc-dense", type=count(1, MAX_DENSE, " points"),
+                    default=falsify_bench.MPC_DENSE,
                     help=f"dense points for the MPC (default {falsify_bench.MPC_DENSE:,})")
-    bf.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
+    bf.add_argument("--processes", type=WORKERS, default=2, help="worker processes (default 2)")
     bf.add_argument("--out", help="folder for the rows, the counterexamples and a plot; "
                                   "each run is saved there as it finishes (DIR/runs/)")
     bf.add_argument("--resume", action="store_true",
@@ -101,8 +107,8 @@ def _certify_arguments(bc: argparse.ArgumentParser) -> None:
     bc.add_argument("--box", help="NAME=LOW:HIGH,... (default: the case's 'certify' box)")
     bc.add_argument("--seconds", default="10,30,60,120",
                     help="checkpoints in seconds (default 10,30,60,120)")
-    bc.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
-    bc.add_argument("--spot", type=int, default=100_000,
+    bc.add_argument("--workers", type=WORKERS, default=2, help="worker processes (default 2)")
+    bc.add_argument("--spot", type=count(1, MAX_DENSE, " points"), default=100_000,
                     help="points of each run's numeric spot check (default 100,000)")
     bc.add_argument("--out", help="folder for the certificates, rows and plots")
     bc.add_argument("--results", help=RESULTS_HELP)
@@ -149,6 +155,9 @@ def cmd_bench_falsify(args: argparse.Namespace) -> int:
     cases = [s.strip() for s in args.cases.split(",") if s.strip()]
     objectives = [s.strip() for s in args.objectives.split(",") if s.strip()]
     budgets = falsify_bench.positive_ints(args.budgets, "--budgets")
+    if budgets[-1] > MAX_BUDGET:
+        raise InputError(f"--budgets: {budgets[-1]:,} is more than the limit of "
+                         f"{MAX_BUDGET:,} simulations")
     for name, v in (("--seeds", args.seeds), ("--dense", args.dense),
                     ("--mpc-seeds", args.mpc_seeds), ("--mpc-dense", args.mpc_dense),
                     ("--processes", args.processes)):
@@ -185,6 +194,9 @@ def cmd_bench_certify(args: argparse.Namespace) -> int:
     models = [certifiable_model(m.strip(), "--models") for m in args.models.split(",")
               if m.strip()]
     checkpoints = certify_bench.checkpoints(args.seconds)
+    if checkpoints[-1] > MAX_TIME_LIMIT:
+        raise InputError(f"--seconds: {checkpoints[-1]:g} s is more than the limit of "
+                         f"{MAX_TIME_LIMIT:g} s")
     box = box_option(args.box, case)
     out = optional_out(args.out)
     results = _results(args, ["certify"])

@@ -18,7 +18,9 @@ from verify.cli.common import (
     optional_out,
     respond,
 )
+from verify.cli.options import WORKERS, count, real
 from verify.inputs import load_json_object
+from verify.limits import MAX_EVALUATIONS, MAX_TIME_LIMIT, MIN_WIDTH
 from verify.registry import get_case
 from verify.report.certify import print_certification, print_check, write_outputs
 from verify.report.progress import VolumeProgress
@@ -35,13 +37,13 @@ def add_parsers(sub: Any) -> None:
                          "a rule")
     ce.add_argument("--box", help="a named box of the case or NAME=LOW:HIGH,... (the others: "
                                   "the case's 'certify' box, else its first)")
-    ce.add_argument("--time-limit", type=float,
+    ce.add_argument("--time-limit", type=real(0, MAX_TIME_LIMIT, " s", above=True),
                     help="seconds of search (default 120, none with --max-evaluations)")
-    ce.add_argument("--max-evaluations", type=int, metavar="N",
+    ce.add_argument("--max-evaluations", type=count(1, MAX_EVALUATIONS), metavar="N",
                     help="stop after N box evaluations: a deterministic run (with "
                          "--time-limit too, whichever comes first)")
-    ce.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
-    ce.add_argument("--min-width", type=float, default=1 / 256,
+    ce.add_argument("--workers", type=WORKERS, default=2, help="worker processes (default 2)")
+    ce.add_argument("--min-width", type=real(MIN_WIDTH, 1.0), default=1 / 256,
                     help="smallest box side, as a fraction of the box's range (default 1/256)")
     ce.add_argument("--dt", type=float, default=0.1, help="time step (s), default 0.1")
     ce.add_argument("--out", help="folder for certificate.json, summary.json and the plots")

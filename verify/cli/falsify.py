@@ -18,11 +18,13 @@ from verify.cli.common import (
     plot_path,
     respond,
 )
+from verify.cli.options import SEED, count
 from verify.falsify import counterexample as cx
 from verify.falsify.methods import METHODS
 from verify.falsify.objectives import OBJECTIVES
 from verify.falsify.search import falsify
 from verify.falsify.xosc import export_xosc
+from verify.limits import MAX_BUDGET
 from verify.registry import get_case
 from verify.report.falsify import (
     plot_replay,
@@ -44,8 +46,9 @@ def add_parsers(sub: Any) -> None:
     fz.add_argument("--objective", default="robustness",
                     help=f"one of {', '.join(OBJECTIVES)} (default robustness)")
     fz.add_argument("--method", default="auto", help=f"one of {', '.join(METHODS)}")
-    fz.add_argument("--budget", type=int, default=300, help="simulations (default 300)")
-    fz.add_argument("--seed", type=int, default=1, help="seed (default 1)")
+    fz.add_argument("--budget", type=count(1, MAX_BUDGET, " simulations"), default=300,
+                    help="simulations (default 300)")
+    fz.add_argument("--seed", type=SEED, default=1, help="seed (default 1)")
     fz.add_argument("--box", help="a named box of the case or NAME=LOW:HIGH,... "
                                   "(other parameters: the case's first named box)")
     fz.add_argument("--threshold", type=float,

@@ -15,6 +15,8 @@ from verify.cli.common import (
     plot_path,
     respond,
 )
+from verify.cli.options import real
+from verify.limits import MAX_HORIZON
 from verify.registry import CASES, MODELS, PROFILES, get_case, get_model, get_profile
 from verify.report.simulate import plot_simulation, print_simulation, simulation_record
 
@@ -28,7 +30,8 @@ def add_parsers(sub: Any) -> None:
     for name, text in all_parameters().items():
         sim.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, help=text)
     sim.add_argument("--dt", type=float, default=0.1, help="time step (s), default 0.1")
-    sim.add_argument("--horizon", type=float, help="simulated time (s), default profile")
+    sim.add_argument("--horizon", type=real(0, MAX_HORIZON, " s", above=True),
+                     help="simulated time (s), default profile")
     sim.add_argument("--plot", help="write a PNG of trajectories, speeds, gaps and TTC")
     finish(sim, cmd_simulate)
 

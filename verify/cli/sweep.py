@@ -9,9 +9,11 @@ from typing import Any
 import numpy as np
 
 from cases import Case, InputError
+from cases.base import MAX_SCENARIOS
 from verify.api.sweep import sweep
 from verify.box import resolve_box, sample_box
 from verify.cli.common import PLUGIN_HELP, finish, freq_from_dt, optional_out, respond
+from verify.cli.options import SEED, count
 from verify.inputs import grid_from_toml, parse_values
 from verify.registry import CASES, PROFILES, get_case, get_profile, model_names
 from verify.report.files import staged
@@ -31,9 +33,10 @@ def add_parsers(sub: Any) -> None:
         src.add_argument("--grid-file", help="a TOML file with a [grid] table")
         src.add_argument("--values", help='inline grid, e.g. "v_ego=70,90;dx0=1:59:2;..."')
         src.add_argument("--box", help="a named box or NAME=LOW:HIGH,... (with --samples)")
-        sw.add_argument("--samples", type=int, help=f"Sobol points in --box "
+        sw.add_argument("--samples", type=count(1, MAX_SCENARIOS, " scenarios"),
+                        help=f"Sobol points in --box "
                                                        f"(default {DEFAULT_SAMPLES})")
-        sw.add_argument("--seed", type=int, default=1, help="seed of the Sobol points")
+        sw.add_argument("--seed", type=SEED, default=1, help="seed of the Sobol points")
         sw.add_argument("--model", default="all",
                         help=f"'all' or a comma-separated list (each a model, or {PLUGIN_HELP})")
         sw.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILES)}")

@@ -18,6 +18,7 @@ from verify.falsify.methods import METHODS
 from verify.falsify.objectives import OBJECTIVES, Objective
 from verify.falsify.optimiser import Problem
 from verify.falsify.simulator import CaseSimulator
+from verify.limits import MAX_BUDGET
 from verify.registry import get_case
 
 
@@ -101,8 +102,9 @@ def falsify(
     """
     if method not in METHODS:
         raise InputError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
-    if not isinstance(budget, int) or budget < 1:
-        raise InputError(f"budget: {budget!r} must be a positive whole number of simulations")
+    if not isinstance(budget, int) or not 1 <= budget <= MAX_BUDGET:
+        raise InputError(f"budget: {budget!r} must be a whole number of simulations from 1 "
+                         f"to the limit of {MAX_BUDGET:,}")
     if seed < 0:
         raise InputError(f"seed: {seed} must be 0 or more")
     if smooth is not None and not (math.isfinite(smooth) and smooth > 0):
