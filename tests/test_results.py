@@ -51,7 +51,7 @@ def test_results_file_is_checked_before_measuring(argv: list[str], target: str, 
     missing = tmp_path / "missing.md"
     assert main([*argv, "--results", str(missing)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "cannot read it" in err
+    assert err.count("\n") == 1 and "missing.md: no such file" in err
     # Every section but this bench's own (one of them, for a bench that writes two).
     without = tmp_path / "results.md"
     without.write_text(RESULTS.read_text().replace(f"<!-- results:{name} -->", ""))

@@ -10,6 +10,7 @@ point the option at your own checkout, e.g. a script that times its per-scenario
 from __future__ import annotations
 
 import json
+import math
 import multiprocessing
 import resource
 import shlex
@@ -106,7 +107,12 @@ def _reference(cmd: str) -> dict[str, float]:
         except json.JSONDecodeError:
             continue
         if isinstance(data, dict) and "simulations" in data and "seconds" in data:
-            return {"simulations": float(data["simulations"]), "seconds": float(data["seconds"])}
+            rate = {k: data[k] for k in ("simulations", "seconds")}
+            if not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                       and math.isfinite(v) and v > 0 for v in rate.values()):
+                raise InputError(f"--reference-cmd: simulations and seconds must be positive "
+                                 f"numbers, got {rate}")
+            return {k: float(v) for k, v in rate.items()}
     raise InputError('--reference-cmd: printed no JSON line with "simulations" and "seconds"')
 
 

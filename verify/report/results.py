@@ -18,6 +18,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from cases.base import InputError
+from verify.inputs import read_bounded
 from verify.report.files import atomic_path
 
 MINUS = "\u2212"
@@ -74,11 +75,11 @@ def check_results_file(path: Path, names: Sequence[str]) -> str:
     """The file's text; InputError (one line) unless it can be read and holds exactly one
     section of each of ``names``."""
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as err:
-        reason = err.strerror if isinstance(err, OSError) and err.strerror else \
-            err.__class__.__name__
-        raise InputError(f"--results {path}: cannot read it ({reason})") from None
+        text = read_bounded(path).decode("utf-8")
+    except InputError as err:
+        raise InputError(f"--results {err}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"--results {path}: not a UTF-8 text file") from None
     for name in names:
         start, end = _markers(name)
         lines = text.splitlines()
