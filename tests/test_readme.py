@@ -165,3 +165,24 @@ def test_results_sections_are_marked_for_regeneration() -> None:
                      flags=re.S | re.M)
     assert "|---" not in outside, "a table in docs/results.md outside the markers"
     assert "|---" not in README, "the README keeps no measured table"
+
+
+def test_every_promise_names_a_test_that_exists() -> None:
+    """docs/promises.md pairs each promise with the test holding it: a renamed or removed test
+    must not leave a promise standing unheld."""
+    text = (ROOT / "docs" / "promises.md").read_text()
+    refs = set(re.findall(r"`(tests/[\w/]+\.py)::(\w+)`", text))
+    assert len(refs) >= 10
+    missing = [f"{f}::{name}" for f, name in sorted(refs)
+               if not re.search(rf"^(?:async )?def {name}\(", (ROOT / f).read_text(), re.M)]
+    assert not missing, missing
+
+
+def test_promises_list_every_limit() -> None:
+    import verify.limits as limits
+
+    text = (ROOT / "docs" / "promises.md").read_text()
+    names = [k for k in vars(limits) if k.isupper()]
+    assert len(names) >= 10
+    missing = [k for k in names if f"| `{k}` |" not in text]
+    assert not missing, f"limits the promises' table does not list: {missing}"
