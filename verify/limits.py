@@ -41,3 +41,9 @@ manifests."""
 
 MAX_JSON_DEPTH = 32
 """Nesting of arrays and objects in a JSON file the tool reads (its own files need 5)."""
+
+MIN_DT, MAX_DT = 0.001, 0.1
+"""s: the time step a run or a file may use (``--dt``; a counterexample's ``dt`` and
+``1/freq``).  Contact is tested at the samples: at 0.1 s and the cases' speed bounds the
+relative motion per step stays below two vehicle lengths; below 1 ms the runs get needlessly
+long (and ``MAX_STEPS`` is counted at 1 ms)."""

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 from typing import Any
 
@@ -23,10 +24,12 @@ from verify.falsify.methods import METHODS
 from verify.falsify.objectives import OBJECTIVES
 from verify.falsify.search import falsify
 from verify.falsify.xosc import export_xosc
+from verify.inputs import _shown
 from verify.registry import get_case
 from verify.report.falsify import (
     plot_replay,
     print_export,
+    print_export_refused,
     print_falsification,
     print_replay,
     replay_record,
@@ -93,7 +96,8 @@ def cmd_falsify(args: argparse.Namespace) -> int:
 def cmd_replay(args: argparse.Namespace) -> int:
     doc = cx.load(args.file)
     plot = plot_path(args.plot)
-    res, check = cx.replay(doc, trace=plot is not None, plugin=args.model)
+    res, check = cx.replay(doc, trace=plot is not None, plugin=args.model,
+                           where=_shown(Path(args.file)))
     if plot is not None:
         plot_replay(res, doc, plot)
     return respond(args.json, replay_record(res, check, plot),
@@ -101,10 +105,28 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_export_xosc(args: argparse.Namespace) -> int:
-    doc = cx.load(args.file)
-    target = Path(args.out) if args.out else Path(args.file).with_suffix(".xosc")
+    source = Path(args.file)
+    doc = cx.load(source)
+    target = Path(args.out) if args.out else source.with_suffix(".xosc")
     if target.suffix != ".xosc":
-        raise InputError(f"--out {str(target)!r}: expected a .xosc file name")
+        raise InputError(f"--out {_shown(target)!r}: expected a .xosc file name")
+    _not_the_input(source, target)
     check_writable(target.parent if str(target.parent) else Path("."), "--out")
-    info = export_xosc(doc, target, plugin=args.model)
+    info = export_xosc(doc, target, plugin=args.model, where=_shown(source))
+    if not info["replay_identical"]:
+        return respond(args.json, info, lambda: print_export_refused(doc, info, target), 1)
     return respond(args.json, info, lambda: print_export(target, info))
+
+
+def _not_the_input(source: Path, target: Path) -> None:
+    """The export never replaces its input: not by the same name, a symbolic link or a hard
+    link (``cutin export-xosc ce.xosc`` would otherwise overwrite ce.xosc by default)."""
+    same = target.resolve() == source.resolve()
+    if not same and target.exists():
+        try:
+            same = os.path.samefile(source, target)
+        except OSError:  # (unreadable: the writing fails with its own message)
+            same = False
+    if same:
+        raise InputError(f"--out {_shown(target)}: is the input file itself; name another "
+                         ".xosc file with --out")

@@ -6,29 +6,36 @@ case, model (with its parameters), profile, dt and horizon, the parameter vector
 as its shortest round-tripping decimal *and* its hexadecimal form, so nothing is lost whatever
 the reader), the objective with its value and threshold, the contact time and impact speed,
 and the provenance (package version, seed, method, budget, simulations spent).  ``replay``
-simulates it again with the numeric simulator and compares every recorded number with ``==``.
+checks every field (:func:`check`: types, ranges and sizes, each decimal against its hex, dt
+against the rate, the model's parameters in full), simulates it again with the numeric
+simulator and compares every recorded number with ``==``.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from cases import InputError
+from cases import CASES, Case, InputError
+from models.base import SafetyModel
+from models.profile import PROFILES, Profile
+from models.simulate import steps_for
 from verify import plugins
-from verify.api.provenance import provenance
+from verify.api.provenance import model_params
 from verify.api.simulate import SimResult
 from verify.box import Box
 from verify.falsify.objectives import OBJECTIVES
 from verify.falsify.search import FalsifyResult
 from verify.falsify.simulator import CaseSimulator
-from verify.inputs import load_json_object
+from verify.inputs import _shown, load_json_object
+from verify.limits import MAX_BUDGET, MAX_DT, MAX_HORIZON, MAX_STEPS, MIN_DT
 from verify.registry import get_case, get_model, get_profile, model_for_file
-from verify.report.files import write_json
+from verify.report.files import json_ready, write_json
 
 FORMAT = "cutin-counterexample/1"
 RECORDED = ("robustness", "contact_time", "impact_speed", "min_ttc", "max_deceleration")
@@ -38,17 +45,6 @@ RECORDED = ("robustness", "contact_time", "impact_speed", "min_ttc", "max_decele
 def _exact(x: float) -> dict[str, Any]:
     x = float(x)
     return {"value": x if math.isfinite(x) else None, "hex": x.hex()}
-
-
-def _from_exact(entry: Any, what: str) -> float:
-    if isinstance(entry, dict) and isinstance(entry.get("hex"), str):
-        try:
-            return float.fromhex(entry["hex"])
-        except ValueError:
-            raise InputError(f"{what}: bad hexadecimal float {entry['hex']!r}") from None
-    if isinstance(entry, (int, float)) and not isinstance(entry, bool):
-        return float(entry)
-    raise InputError(f"{what}: expected a number or {{\"value\", \"hex\"}}")
 
 
 def document(result: FalsifyResult) -> dict[str, Any]:
@@ -86,102 +82,355 @@ def write(path: Path, doc: dict[str, Any]) -> None:
     write_json(path, doc)
 
 
+# Reading a file: two kinds of trouble, two exit codes (docs/falsification.md, "What replay
+# checks").  A file that cannot be used -- a field missing, of the wrong type or out of its
+# range, a size over its limit -- raises InputError naming the field (exit 2), before anything
+# is allocated or simulated.  A well-formed file whose evidence does not verify -- a decimal
+# that is not its hex, a dt that is not 1/freq, steps that do not make their horizon, model
+# parameters that differ, a replay that differs -- gives a list of problems (exit 1).
+
+PROVENANCE = ("package", "version", "case", "model", "profile", "dt", "steps", "python",
+              "numpy", "backend", "seed", "method", "budget", "objective", "margin", "smooth",
+              "box", "simulations", "first_falsification")
+"""The provenance keys the writer always records (a plug-in's run adds ``plugin``)."""
+
+INFORMATIONAL = ("package", "version", "python", "numpy", "seed", "method", "budget",
+                 "smooth", "simulations", "first_falsification")
+"""Provenance keys that say how the counterexample was found, not what it is: their types
+and ranges are checked, but no replay can tell a changed seed or budget (nor an added note,
+such as the ``revalidated`` of the files kept as test data)."""
+
+
+@dataclass
+class Reading:
+    """A counterexample file, checked: every number taken from its hexadecimal form."""
+
+    case: Case
+    profile: Profile
+    dt: float
+    freq: float
+    steps: int | None
+    params: dict[str, float]
+    objective: str
+    value: float
+    threshold: float
+    margin: float
+    measures: dict[str, float]
+    problems: list[str]
+    """What does not verify without a simulation (decimal against hex, dt against freq...)."""
+
+
+class _Reader:
+    """Reads fields of one file: ``bad`` for exit 2, ``problems`` for exit 1."""
+
+    def __init__(self, where: str) -> None:
+        self.where = where
+        self.problems: list[str] = []
+
+    def bad(self, field: str, why: str) -> InputError:
+        return InputError(f"{self.where}: {field}: {why}")
+
+    def get(self, block: dict[str, Any], key: str, field: str) -> Any:
+        if key not in block:
+            raise self.bad(field, "missing")
+        return block[key]
+
+    def obj(self, block: dict[str, Any], key: str, field: str) -> dict[str, Any]:
+        value = self.get(block, key, field)
+        if not isinstance(value, dict):
+            raise self.bad(field, "must be an object")
+        return value
+
+    def name(self, block: dict[str, Any], key: str, field: str) -> str:
+        value = self.get(block, key, field)
+        if not isinstance(value, str):
+            raise self.bad(field, "must be a name (a string)")
+        return value
+
+    def flag(self, block: dict[str, Any], key: str, field: str) -> bool:
+        value = self.get(block, key, field)
+        if not isinstance(value, bool):
+            raise self.bad(field, "must be true or false")
+        return value
+
+    def number(self, block: dict[str, Any], key: str, field: str,
+               low: float = -math.inf, high: float = math.inf) -> float:
+        return self.as_number(self.get(block, key, field), field, low, high)
+
+    def as_number(self, value: Any, field: str, low: float = -math.inf,
+                  high: float = math.inf) -> float:
+        x = _finite(value)
+        if x is None:
+            raise self.bad(field, "must be a finite number")
+        if not low <= x <= high:
+            raise self.bad(field, f"{x!r} is outside [{low:g}, {high:g}]")
+        return x
+
+    def whole(self, block: dict[str, Any], key: str, field: str, low: int, high: int
+              ) -> int:
+        value = self.get(block, key, field)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.bad(field, "must be a whole number")
+        if not low <= value <= high:
+            raise self.bad(field, f"must be between {low:,} and {high:,}")
+        return value
+
+    def exact(self, entry: Any, field: str) -> float:
+        """A recorded float ``{"value": decimal or null, "hex": ...}``: the hex is the number;
+        a decimal that is not the hex's is a problem (null stands for a non-finite hex)."""
+        if not isinstance(entry, dict):
+            raise self.bad(field, 'expected {"value", "hex"}')
+        text = self.get(entry, "hex", f"{field}.hex")
+        if not isinstance(text, str) or len(text) > 40:
+            raise self.bad(f"{field}.hex", "must be a hexadecimal float (a short string)")
+        try:
+            x = float.fromhex(text)
+        except (ValueError, OverflowError):
+            raise self.bad(f"{field}.hex", f"bad hexadecimal float {text!r}") from None
+        value = self.get(entry, "value", f"{field}.value")
+        if value is None:
+            if math.isfinite(x):
+                self.problems.append(f"{field}: value null, but its hex {text} is {x!r}")
+            return x
+        decimal = _finite(value)
+        if decimal is None and not (isinstance(value, (int, float))
+                                    and not isinstance(value, bool)):
+            raise self.bad(f"{field}.value", "must be a number or null")
+        if decimal is None or decimal != x:
+            self.problems.append(f"{field}: value {_short(value)} is not its hex {text} "
+                                 f"({x!r})")
+        return x
+
+
+def _finite(value: Any) -> float | None:
+    """A JSON number as a finite float, else None (booleans are not numbers here)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        x = float(value)
+    except OverflowError:  # a whole number beyond any float
+        return None
+    return x if math.isfinite(x) else None
+
+
+def _short(value: Any) -> str:
+    """A value from a file, on one line and at most 60 characters."""
+    text = json.dumps(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def check(doc: dict[str, Any], where: str = "counterexample") -> Reading:
+    """Every field replay reads, with its type and range (InputError naming the field, before
+    anything is allocated), and what can be verified without a simulation (the problems)."""
+    r = _Reader(where)
+    if doc.get("format") != FORMAT:
+        raise r.bad("format", f"expected {FORMAT!r}")
+    case_name = r.name(doc, "case", "case")
+    if case_name not in CASES:
+        raise r.bad("case", f"unknown case {case_name!r}")
+    case = get_case(case_name)
+    r.name(doc, "model", "model")  # resolved by replay (a plug-in's comes from --model)
+    profile_name = r.name(doc, "profile", "profile")
+    if profile_name not in PROFILES:
+        raise r.bad("profile", f"unknown profile {profile_name!r}")
+    dt, freq, steps = _timing(r, doc)
+    params = _params(r, doc, case)
+    objective = r.obj(doc, "objective", "objective")
+    name = r.name(objective, "name", "objective.name")
+    if name not in OBJECTIVES:
+        raise r.bad("objective.name", f"{name!r} is none of {', '.join(OBJECTIVES)}")
+    threshold = r.number(objective, "threshold", "objective.threshold")
+    margin = r.number(objective, "margin", "objective.margin", 0.0)
+    value = r.exact(objective, "objective")
+    falsified = r.flag(doc, "falsified", "falsified")
+    if falsified != (value < threshold):
+        r.problems.append(f"falsified: {str(falsified).lower()}, but the objective "
+                          f"{value!r} is {'not ' if falsified else ''}below the threshold "
+                          f"{threshold!r}")
+    r.flag(doc, "contact", "contact")  # compared with the replay's
+    measures_block = r.obj(doc, "measures", "measures")
+    measures = {k: r.exact(r.get(measures_block, k, f"measures.{k}"), f"measures.{k}")
+                for k in RECORDED}
+    r.obj(doc, "model_params", "model_params")  # compared in full with the model's by replay
+    _provenance(r, doc, dt, steps, params, name, margin)
+    return Reading(case, get_profile(profile_name), dt, freq, steps, params, name, value,
+                   threshold, margin, measures, r.problems)
+
+
+def _timing(r: _Reader, doc: dict[str, Any]) -> tuple[float, float, int | None]:
+    """dt, the rate and the steps, bounded (a rate of 1e9 or 10**30 steps is refused before
+    a step is simulated) and consistent: dt is 1/freq as the writer computes it, and the
+    steps are those the replay's horizon (steps × dt) gives."""
+    dt = r.number(doc, "dt", "dt", MIN_DT, MAX_DT)
+    if "freq" in doc:
+        freq = r.number(doc, "freq", "freq", 1.0 / MAX_DT, 1.0 / MIN_DT)
+        if dt != 1.0 / freq:
+            r.problems.append(f"dt: {dt!r} s is not 1/freq = {1.0 / freq!r} s "
+                              f"(freq {freq!r} Hz)")
+    else:  # files of the first writer: the rate is 1/dt
+        freq = 1.0 / dt
+    steps = r.get(doc, "steps", "steps")
+    if steps is None:  # the case's own horizon (a reference-world profile records none)
+        return dt, freq, None
+    steps = r.whole(doc, "steps", "steps", 1, MAX_STEPS)
+    if steps * dt > MAX_HORIZON:
+        raise r.bad("steps", f"{steps:,} steps of {dt!r} s exceed the longest horizon, "
+                             f"{MAX_HORIZON:g} s")
+    if steps_for(steps * dt, freq) != steps:
+        r.problems.append(f"steps: {steps} steps of dt = {dt!r} s replay as "
+                          f"{steps_for(steps * dt, freq)} steps at {freq!r} Hz")
+    return dt, freq, steps
+
+
+def _params(r: _Reader, doc: dict[str, Any], case: Case) -> dict[str, float]:
+    """The scenario's parameters: exactly the case's, each inside the case's range."""
+    block = r.obj(doc, "params", "params")
+    unknown = [k for k in block if k not in case.space.names]
+    if unknown:
+        raise r.bad("params", f"unknown parameter {unknown[0]!r} of case {case.name} "
+                              f"(expected {', '.join(case.space.names)})")
+    params = {}
+    for p in case.space.parameters:
+        field = f"params.{p.name}"
+        x = r.exact(r.get(block, p.name, field), field)
+        params[p.name] = r.as_number(x, field, p.low, p.high)
+    return params
+
+
+def _provenance(r: _Reader, doc: dict[str, Any], dt: float, steps: int | None,
+                params: dict[str, float], objective: str, margin: float) -> None:
+    """The provenance's types; where it repeats a field, it must agree, and the parameters
+    must lie in the box it says was searched."""
+    prov = r.obj(doc, "provenance", "provenance")
+    for key in PROVENANCE:
+        r.get(prov, key, f"provenance.{key}")
+    for key in ("package", "version", "case", "model", "profile", "python", "numpy",
+                "backend", "method", "objective"):
+        r.name(prov, key, f"provenance.{key}")
+    r.whole(prov, "seed", "provenance.seed", 0, 2**64)
+    budget = r.whole(prov, "budget", "provenance.budget", 1, MAX_BUDGET)
+    simulations = r.whole(prov, "simulations", "provenance.simulations", 1, MAX_BUDGET + 1)
+    first = prov["first_falsification"]
+    if first is not None:
+        r.whole(prov, "first_falsification", "provenance.first_falsification", 1,
+                simulations)
+    if prov["smooth"] is not None:
+        r.number(prov, "smooth", "provenance.smooth", 0.0)
+    prov_steps = prov["steps"]
+    if prov_steps is not None:
+        r.whole(prov, "steps", "provenance.steps", 1, MAX_STEPS)
+    repeated = {"case": doc["case"], "model": doc["model"], "profile": doc["profile"],
+                "dt": dt, "steps": steps, "objective": objective, "margin": margin,
+                "package": "cutin-verifier", "backend": "numpy"}
+    for key, want in repeated.items():
+        if not _same_data(prov[key], want):
+            r.problems.append(f"provenance.{key}: {_short(prov[key])}, but the file's is "
+                              f"{_short(want)}")
+    if simulations > budget + 1:  # (+1: a gradient run's numeric replay of its best point)
+        r.problems.append(f"provenance.simulations: {simulations} exceed the budget "
+                          f"{budget}")
+    box = r.obj(prov, "box", "provenance.box")
+    if set(box) != set(params):
+        raise r.bad("provenance.box", f"must bound exactly {', '.join(params)}")
+    for k, x in params.items():
+        bounds = box[k]
+        if not (isinstance(bounds, list) and len(bounds) == 2):
+            raise r.bad(f"provenance.box.{k}", "must be [low, high]")
+        low = r.as_number(bounds[0], f"provenance.box.{k}")
+        high = r.as_number(bounds[1], f"provenance.box.{k}", low)
+        if not low <= x <= high:
+            r.problems.append(f"params.{k}: {x!r} is outside the searched box "
+                              f"[{low!r}, {high!r}]")
+
+
+def _same_data(a: Any, b: Any) -> bool:
+    """Equal as JSON data: a boolean is no number, one number written as 1 or 1.0 alike."""
+    if isinstance(a, bool) or isinstance(b, bool):
+        return type(a) is type(b) and a == b
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        return a == b
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_same_data(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same_data(a[k], b[k]) for k in a)
+    return type(a) is type(b) and a == b
+
+
 def load(path: str | Path) -> dict[str, Any]:
-    """Reads and checks a counterexample file; one-line errors name the culprit."""
+    """Reads and checks a counterexample file (bounded in size and depth, strict JSON, every
+    field's type and range); one-line errors name the file and the field."""
     p = Path(path)
     doc = load_json_object(p)
     if doc.get("format") != FORMAT:
-        raise InputError(f"{p}: not a counterexample file (expected format {FORMAT!r})")
-    _check_document(doc, str(p))
+        raise InputError(f"{_shown(p)}: not a counterexample file (expected format "
+                         f"{FORMAT!r})")
+    check(doc, _shown(p))
     return doc
 
 
-def _check_document(doc: dict[str, Any], where: str) -> None:
-    """Types and ranges of every field replay reads; one-line errors name the field."""
-    for key in ("case", "model", "profile", "dt", "params", "objective", "measures"):
-        if key not in doc:
-            raise InputError(f"{where}: missing {key!r}")
-    for key in ("case", "model", "profile"):
-        if not isinstance(doc[key], str):
-            raise InputError(f"{where}: {key!r} must be a name")
-    dt = doc["dt"]
-    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not 0.001 <= dt <= 0.1:
-        raise InputError(f"{where}: 'dt' must be a time step in [0.001, 0.1] s")
-    steps = doc.get("steps")
-    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int)
-                              or steps < 1):
-        raise InputError(f"{where}: 'steps' must be a positive whole number")
-    if not isinstance(doc.get("model_params", {}), dict):
-        raise InputError(f"{where}: 'model_params' must be an object")
-    if not isinstance(doc["params"], dict) or not doc["params"]:
-        raise InputError(f"{where}: 'params' must be an object of parameter values")
-    for k, v in doc["params"].items():
-        _from_exact(v, f"{where}: params.{k}")
-    obj = doc["objective"]
-    if not isinstance(obj, dict) or obj.get("name") not in OBJECTIVES:
-        raise InputError(f"{where}: 'objective' must be an object whose name is one of "
-                         f"{', '.join(OBJECTIVES)}")
-    _from_exact(obj, f"{where}: objective")
-    margin = obj.get("margin", 0.5)
-    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or margin < 0:
-        raise InputError(f"{where}: objective.margin must be a number >= 0")
-    measures = doc["measures"]
-    if not isinstance(measures, dict) or set(RECORDED) - set(measures):
-        raise InputError(f"{where}: 'measures' must record {', '.join(RECORDED)}")
-    for k in RECORDED:
-        _from_exact(measures[k], f"{where}: measures.{k}")
-
-
 def params_of(doc: dict[str, Any]) -> dict[str, float]:
-    return {k: _from_exact(v, f"params.{k}") for k, v in doc["params"].items()}
+    """The scenario's parameters of a checked file (their hexadecimal forms)."""
+    params = doc.get("params")
+    if not isinstance(params, dict):
+        raise InputError("counterexample: params: must be an object")
+    return {k: _Reader("counterexample").exact(v, f"params.{k}") for k, v in params.items()}
 
 
-def replay(doc: dict[str, Any], trace: bool = False, plugin: str | None = None
-           ) -> tuple[SimResult, dict[str, Any]]:
-    """Simulates the counterexample again (numeric backend) and compares bit for bit.
-    ``plugin``: the spec of the plug-in a file made with one records, from the command line
-    (a file's plug-in is never taken from the file; its source digest is checked).
+def model_param_problems(recorded: dict[str, Any], model: SafetyModel, where: str
+                         ) -> list[str]:
+    """The file's model parameters against the model's, in full: one missing (an empty set
+    included) makes the file unusable; an extra or a changed one is a problem."""
+    # As the writer has them: non-finite floats as null, tuples read back as lists.
+    current = json.loads(json.dumps(json_ready(model_params(model))))
+    missing = [k for k in current if k not in recorded]
+    if missing:
+        raise InputError(f"{where}: model_params: missing {', '.join(missing)} (a file "
+                         f"records every parameter of model {model.name})")
+    problems = [f"model_params: {k!r} is no parameter of model {model.name}"
+                for k in recorded if k not in current]
+    problems += [f"model_params.{k}: file {_short(recorded[k])}, model {_short(current[k])}"
+                 for k in current if not _same_data(recorded[k], current[k])]
+    return problems
+
+
+def replay(doc: dict[str, Any], trace: bool = False, plugin: str | None = None,
+           where: str = "counterexample") -> tuple[SimResult, dict[str, Any]]:
+    """Checks the counterexample (:func:`check`), simulates it again (numeric backend) and
+    compares bit for bit.  ``plugin``: the spec of the plug-in a file made with one records,
+    from the command line (a file's plug-in is never taken from the file; its source digest
+    is checked).
 
     Returns the simulation result and ``{"identical": bool, "differences": {name: (recorded,
-    replayed)}, "objective": value}``."""
-    case = get_case(doc["case"])
-    profile = get_profile(doc["profile"])
-    name = model_for_file(plugins.recorded(doc.get("provenance")), plugin, doc["model"],
-                          "counterexample")
-    model = get_model(name, case, profile)
-    recorded_params = doc.get("model_params") or {}
-    # (as JSON has them: tuples read back as lists)
-    current = json.loads(json.dumps(provenance(case, model, profile, 10.0, None)
-                                    ["model_params"]))
-    if recorded_params and current != recorded_params:
-        changed = sorted(k for k in set(current) | set(recorded_params)
-                         if current.get(k) != recorded_params.get(k))
-        raise InputError(f"model {model.name}: its parameters differ from the file's "
-                         f"({', '.join(changed) or 'structure'}); cannot replay")
-    dt = float(doc["dt"])
-    # The rate the run used (dt = 1/freq may not invert exactly for every rate).
-    freq = float(doc["freq"]) if isinstance(doc.get("freq"), (int, float)) else 1.0 / dt
-    params = params_of(doc)
-    steps = doc.get("steps")
-    horizon = None if steps is None else int(steps) * dt
-    box = Box.from_mapping({k: (v, v) for k, v in params.items()})
-    obj = doc["objective"]
-    sim = CaseSimulator(case, name, obj["name"], box, profile=profile, freq=freq,
-                        horizon=horizon, margin=float(obj.get("margin", 0.5)))
-    x = np.array([[params[k] for k in box.names]])
+    replayed)}, "problems": [...], "objective": value, "contact": bool}``: ``identical`` is
+    true iff nothing at all is wrong (no difference, no problem)."""
+    if not isinstance(doc, dict):
+        raise InputError(f"{where}: expected a JSON object")
+    got = check(doc, where)
+    name = model_for_file(plugins.recorded(doc["provenance"]), plugin, doc["model"], where)
+    model = get_model(name, got.case, got.profile)
+    problems = got.problems + model_param_problems(doc["model_params"], model, where)
+    horizon = None if got.steps is None else got.steps * got.dt
+    box = Box.from_mapping({k: (v, v) for k, v in got.params.items()})
+    sim = CaseSimulator(got.case, name, got.objective, box, profile=got.profile,
+                        freq=got.freq, horizon=horizon, margin=got.margin)
+    x = np.array([[got.params[k] for k in box.names]])
     res = sim.measures(x, trace=trace)
     value = float(sim.values_of(res, x)[0])
     row = res.row(0)
     differences: dict[str, tuple[float, float]] = {}
-    want = _from_exact(obj, "objective")
-    if not _same(want, value):
-        differences["objective"] = (want, value)
+    if not _same(got.value, value):
+        differences["objective"] = (got.value, value)
     for k in RECORDED:
-        w = _from_exact(doc["measures"][k], f"measures.{k}")
-        if not _same(w, float(row[k])):
-            differences[k] = (w, float(row[k]))
-    return res, {"identical": not differences, "differences": differences,
-                 "objective": value, "contact": bool(row["contact"])}
+        if not _same(got.measures[k], float(row[k])):
+            differences[k] = (got.measures[k], float(row[k]))
+    problems += [f"{k}: file {want!r}, replay {again!r}"
+                 for k, (want, again) in differences.items()]
+    contact = bool(row["contact"])
+    if doc["contact"] != contact:
+        problems.append(f"contact: file {str(doc['contact']).lower()}, replay "
+                        f"{str(contact).lower()}")
+    return res, {"identical": not problems, "differences": differences,
+                 "problems": problems, "objective": value, "contact": contact}
 
 
 def _same(a: float, b: float) -> bool:

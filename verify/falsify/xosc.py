@@ -8,11 +8,12 @@ from typing import Any
 
 from cases import InputError
 from verify.falsify.counterexample import params_of, replay
+from verify.report.falsify import export_refused, verdict
 from verify.report.files import atomic_path
 
 
-def export_xosc(doc: dict[str, Any], target: Path, plugin: str | None = None
-                ) -> dict[str, Any]:
+def export_xosc(doc: dict[str, Any], target: Path, plugin: str | None = None,
+                where: str = "counterexample") -> dict[str, Any]:
     """Writes the counterexample as an OpenSCENARIO 1.2 file (scenariogeneration) and
     validates it against the schema that package ships.
 
@@ -21,12 +22,17 @@ def export_xosc(doc: dict[str, Any], target: Path, plugin: str | None = None
     vertices at every sample with their times), so a player reproduces the counterexample;
     to test another driving function, replace the ego's trajectory action by its controller.
     The straight road of the cases is described by the file's header (no road network file:
-    the positions are world positions).  ``plugin``: as :func:`replay`'s."""
+    the positions are world positions).  ``plugin``, ``where``: as :func:`replay`'s.
+
+    What replay refuses is not exported: nothing is written, and the result says
+    ``"replay_identical": false`` with the replay's problems."""
     from scenariogeneration import xosc
 
     from models.base import VehicleShape
 
-    res, check = replay(doc, trace=True, plugin=plugin)
+    res, check = replay(doc, trace=True, plugin=plugin, where=where)
+    if not check["identical"]:
+        return export_refused(check)
     tr = res.trace
     assert tr is not None  # replayed with its trace
     row = res.row(0)
@@ -92,7 +98,8 @@ def export_xosc(doc: dict[str, Any], target: Path, plugin: str | None = None
             raise InputError(f"export-xosc: the written file fails the OpenSCENARIO schema "
                              f"({error})")
     return {"file": str(target), "valid": True, "vehicles": len(names),
-            "samples": len(times), "replay_identical": check["identical"]}
+            "samples": len(times), "replay_identical": True, "verdict": verdict(check),
+            "problems": []}
 
 
 def _n_others(trace: Any) -> int:

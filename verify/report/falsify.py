@@ -75,6 +75,11 @@ def plot_replay(res: SimResult, doc: dict[str, Any], target: Path) -> None:
                end_time=row["contact_time"] if row["contact"] else None)
 
 
+def verdict(check: dict[str, Any]) -> str:
+    """The verdict of a replay's check (``check["identical"]``: nothing at all is wrong)."""
+    return "verified" if check["identical"] else "does not verify"
+
+
 def replay_record(res: SimResult, check: dict[str, Any], plot: Path | None) -> dict[str, Any]:
     """What ``cutin replay --json`` prints."""
     row = res.row(0)
@@ -82,17 +87,44 @@ def replay_record(res: SimResult, check: dict[str, Any], plot: Path | None) -> d
             "differences": {k: list(v) for k, v in check["differences"].items()},
             "objective": check["objective"], "contact": check["contact"],
             "contact_time": row["contact_time"], "impact_speed": row["impact_speed"],
-            "robustness": row["robustness"], "plot": str(plot) if plot else None}
+            "robustness": row["robustness"], "plot": str(plot) if plot else None,
+            "verdict": verdict(check), "problems": check["problems"]}
 
 
 def print_replay(doc: dict[str, Any], check: dict[str, Any], plot: Path | None) -> None:
-    state = "bit-identical" if check["identical"] else "DIFFERS"
-    print(f"{doc['case']} / {doc['model']}: replay {state}; {doc['objective']['name']} = "
-          f"{check['objective']!r}, contact {check['contact']}")
-    for k, (want, got) in check["differences"].items():
-        print(f"  {k}: file {want!r}, replay {got!r}")
+    """A verified file: one line.  One that does not verify: the verdict, then every problem
+    on a line of its own."""
+    if check["identical"]:
+        print(f"{doc['case']} / {doc['model']}: replay bit-identical; "
+              f"{doc['objective']['name']} = {check['objective']!r}, "
+              f"contact {check['contact']}")
+    else:
+        print(_refusal(doc, check, "DOES NOT VERIFY"))
+        for problem in check["problems"]:
+            print(f"  {problem}")
     if plot is not None:
         print(f"  plot: {plot}")
+
+
+def _refusal(doc: dict[str, Any], check: dict[str, Any], what: str) -> str:
+    n = len(check["problems"])
+    return (f"{doc['case']} / {doc['model']}: {what} ({n} problem{'s' * (n != 1)}"
+            f"{'; replay DIFFERS' if check['differences'] else ''})")
+
+
+def export_refused(check: dict[str, Any]) -> dict[str, Any]:
+    """What ``cutin export-xosc --json`` prints for a file it refuses (nothing written): its
+    keys, and the replay's verdict and problems."""
+    return {"file": None, "valid": False, "vehicles": None, "samples": None,
+            "replay_identical": False, "verdict": verdict(check),
+            "differences": {k: list(v) for k, v in check["differences"].items()},
+            "problems": check["problems"]}
+
+
+def print_export_refused(doc: dict[str, Any], info: dict[str, Any], target: Path) -> None:
+    print(_refusal(doc, info, f"DOES NOT VERIFY, {target} not written"))
+    for problem in info["problems"]:
+        print(f"  {problem}")
 
 
 def print_export(target: Path, info: dict[str, Any]) -> None:
