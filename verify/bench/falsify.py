@@ -20,6 +20,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import math
 import sys
 import time
 from collections.abc import Iterable
@@ -36,9 +37,9 @@ from verify.falsify import counterexample as cx
 from verify.falsify.objectives import get_objective
 from verify.falsify.search import falsify
 from verify.falsify.simulator import CaseSimulator
-from verify.inputs import name_list
-from verify.registry import MODELS, PLANNERS, get_case, with_plugins
-from verify.report.files import write_json
+from verify.inputs import _shown, load_json_object, name_list
+from verify.registry import MODELS, PLANNERS, get_case, get_model, with_plugins
+from verify.report.files import json_ready, write_json
 from verify.sources import package_sources, update
 
 CASES = ("cut_in", "cut_in_brake", "cut_in_traffic")
@@ -85,10 +86,21 @@ def source_digest() -> str:
     return h.hexdigest()
 
 
+RUN_FORMAT, DENSE_FORMAT = "cutin-bench-run/2", "cutin-bench-dense/2"
+RUN_KEYS = ("format", "task", "source_digest", "seconds", "threshold", "values_hex",
+            "counterexample", "content_sha256")
+DENSE_KEYS = ("format", "task", "source_digest", "min", "argmin", "fraction", "seconds",
+              "content_sha256")
+"""Every key of a saved run and of a saved dense reference (no more, no fewer)."""
+
+
 class RunStore:
     """One JSON file per finished run or dense reference under ``folder``, written atomically;
-    the values and the dense minimum as exact hex floats (they may be infinite, which JSON
-    cannot hold)."""
+    every number exact (a hex float: the values and the minimum may be infinite, which JSON
+    cannot hold), with a digest of the content.
+
+    A saved file is reused only when it is valid in full (:meth:`load`): anything else is
+    computed again, with a note on stderr naming the file and why."""
 
     def __init__(self, folder: Path, digest: str) -> None:
         self.folder, self.digest = folder, digest
@@ -104,30 +116,143 @@ class RunStore:
             print(f"  not saved (the source changed during the bench): {task}",
                   file=sys.stderr, flush=True)
             return
-        doc = {"task": list(task), "source_digest": self.digest,
-               **{k: v for k, v in result.items() if k not in ("task", "values")}}
-        if "values" in result:
-            doc["values_hex"] = [float(v).hex() for v in result["values"]]
-        if "min" in result:
-            doc["min"] = float(result["min"]).hex()
+        doc: dict[str, Any] = {"task": list(task), "source_digest": self.digest,
+                               "seconds": cx.exact(result["seconds"])}
+        if len(task) == 6:
+            doc |= {"format": RUN_FORMAT, "threshold": cx.exact(result["threshold"]),
+                    "values_hex": [float(v).hex() for v in result["values"]],
+                    "counterexample": result["counterexample"]}
+        else:
+            doc |= {"format": DENSE_FORMAT, "min": cx.exact(result["min"]),
+                    "argmin": [cx.exact(v) for v in result["argmin"]],
+                    "fraction": cx.exact(result["fraction"])}
+        doc = json_ready(doc)
+        doc["content_sha256"] = content_digest(doc)
         self.folder.mkdir(parents=True, exist_ok=True)
         write_json(self._path(task), doc)
 
     def load(self, task: tuple[Any, ...]) -> dict[str, Any] | None:
-        """The saved result of ``task`` if the same code made it, else None."""
+        """The saved result of ``task`` if the same code made it and the file is valid in
+        full (every key, its type, lengths, each decimal against its hex, the content's
+        digest); else None, with a note on stderr naming the file and why."""
         path = self._path(task)
+        if not path.exists() and not path.is_symlink():
+            return None
         try:
-            doc = json.loads(path.read_text())
-            if doc.get("source_digest") != self.digest or doc.get("task") != list(task):
-                return None
-            doc["task"] = task
-            if "values_hex" in doc:
-                doc["values"] = np.array([float.fromhex(v) for v in doc.pop("values_hex")])
-            if "min" in doc:
-                doc["min"] = float.fromhex(doc["min"])
-        except (OSError, ValueError, TypeError, AttributeError):
-            return None  # unreadable: computed again
-        return doc
+            doc = load_json_object(path)  # bounded in size and depth
+            return (_valid_run(doc, task, self.digest) if len(task) == 6
+                    else _valid_dense(doc, task, self.digest))
+        except InputError as err:
+            why = str(err).removeprefix(f"{_shown(path)}: ")
+            print(f"  {_shown(path)}: not reused ({why}); computed again", file=sys.stderr,
+                  flush=True)
+            return None
+
+
+def content_digest(doc: dict[str, Any]) -> str:
+    """SHA-256 of a saved file's content (its canonical JSON, the digest itself left out).
+    It names accidental edits and damaged files; being unkeyed it stops no forger (what
+    stops a wrong row is the check of every field, and the runs are the user's own)."""
+    body = {k: v for k, v in doc.items() if k != "content_sha256"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _common(doc: dict[str, Any], task: tuple[Any, ...], digest: str, fmt: str,
+            keys: tuple[str, ...]) -> cx.FieldReader:
+    """What both kinds of saved file share: the format, exactly their keys, the task, the
+    source and the content digests."""
+    r = cx.FieldReader("saved result")
+    if doc.get("format") != fmt:
+        raise InputError(f"format: expected {fmt!r}")
+    missing = [k for k in keys if k not in doc]
+    extra = [k for k in doc if k not in keys]
+    if missing or extra:
+        raise InputError(f"{'missing' if missing else 'unexpected'} key "
+                         f"{(missing or extra)[0]!r}")
+    if json.dumps(doc["task"]) != json.dumps(list(task)):
+        raise InputError(f"task: {cx.short(doc['task'])}, not {cx.short(list(task))}")
+    if doc["source_digest"] != digest:
+        raise InputError("made by other code (its source digest differs)")
+    if doc["content_sha256"] != content_digest(doc):
+        raise InputError("its content does not match its digest (edited or damaged)")
+    return r
+
+
+def _exact_number(r: cx.FieldReader, entry: Any, field: str, low: float = -math.inf,
+                  high: float = math.inf) -> float:
+    """A saved exact number, its decimal its hex's, inside [low, high]."""
+    x = r.exact(entry, field)
+    if r.problems:
+        raise InputError(r.problems[0])
+    if not low <= x <= high:
+        raise InputError(f"{field}: {x!r} is outside [{low:g}, {high:g}]")
+    return x
+
+
+def _valid_run(doc: dict[str, Any], task: tuple[Any, ...], digest: str) -> dict[str, Any]:
+    """A saved falsification run, checked in full; InputError says what is wrong."""
+    case, model, objective, method, budget, seed = task
+    r = _common(doc, task, digest, RUN_FORMAT, RUN_KEYS)
+    seconds = _exact_number(r, doc["seconds"], "seconds", 0.0)
+    threshold = _exact_number(r, doc["threshold"], "threshold")
+    hexes = doc["values_hex"]
+    if not isinstance(hexes, list) or not all(isinstance(h, str) and len(h) <= 40
+                                              for h in hexes):
+        raise InputError("values_hex: must be a list of hexadecimal floats")
+    if not 1 <= len(hexes) <= budget:
+        raise InputError(f"values_hex: {len(hexes)} values for a budget of {budget}")
+    try:
+        values = np.array([float.fromhex(h) for h in hexes])
+    except (ValueError, OverflowError):
+        raise InputError("values_hex: a value is no hexadecimal float") from None
+    ce = doc["counterexample"]
+    if not isinstance(ce, dict):
+        raise InputError("counterexample: must be an object")
+    reading = cx.check(ce, "counterexample")
+    problems = list(reading.problems)
+    prov = ce["provenance"]
+    for field, got, want in (("case", ce["case"], case), ("objective", reading.objective,
+                                                          objective),
+                             ("method", prov["method"], method),
+                             ("budget", prov["budget"], budget), ("seed", prov["seed"], seed),
+                             ("simulations", prov["simulations"], len(values)),
+                             ("threshold", reading.threshold, threshold)):
+        if not cx.same_data(got, want):
+            problems.append(f"counterexample: its {field} is {cx.short(got)}, the run's "
+                            f"{cx.short(want)}")
+    problems += cx.model_param_problems(ce["model_params"],
+                                        get_model(model, get_case(case), reading.profile),
+                                        "counterexample")
+    if problems:
+        raise InputError(problems[0])
+    return {"task": task, "values": values, "seconds": seconds, "threshold": threshold,
+            "counterexample": ce}
+
+
+def _valid_dense(doc: dict[str, Any], task: tuple[Any, ...], digest: str) -> dict[str, Any]:
+    """A saved dense reference, checked in full: what can be recomputed from the saved hex
+    values is (the failure fraction is a count over the points; the minimum is below the
+    threshold iff some point fails; its point lies in the box)."""
+    case, _, objective, n = task
+    r = _common(doc, task, digest, DENSE_FORMAT, DENSE_KEYS)
+    seconds = _exact_number(r, doc["seconds"], "seconds", 0.0)
+    low_value = _exact_number(r, doc["min"], "min")
+    fraction = _exact_number(r, doc["fraction"], "fraction", 0.0, 1.0)
+    if round(fraction * n) / n != fraction:  # (np.mean of n booleans: an exact count / n)
+        raise InputError(f"fraction: {fraction!r} is no count of {n} points")
+    if (fraction > 0) != (low_value < get_objective(objective).threshold):
+        raise InputError(f"min: {low_value!r} and the failure fraction {fraction!r} "
+                         "disagree")
+    box = case_box(get_case(case), None)
+    argmin = doc["argmin"]
+    if not isinstance(argmin, list) or len(argmin) != len(box.names):
+        raise InputError(f"argmin: must hold {len(box.names)} numbers "
+                         f"({', '.join(box.names)})")
+    point = [_exact_number(r, v, f"argmin.{k}", lo, hi)
+             for v, k, (lo, hi) in zip(argmin, box.names, box.ranges().values())]
+    return {"task": task, "min": low_value, "argmin": point, "fraction": fraction,
+            "seconds": seconds}
 
 
 def _run(task: RunTask, store: RunStore | None = None) -> dict[str, Any]:

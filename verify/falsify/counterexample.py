@@ -42,7 +42,8 @@ RECORDED = ("robustness", "contact_time", "impact_speed", "min_ttc", "max_decele
 """The measures a replay must reproduce exactly (beside the objective's value)."""
 
 
-def _exact(x: float) -> dict[str, Any]:
+def exact(x: float) -> dict[str, Any]:
+    """A float as its shortest round-tripping decimal (null where not finite) and its hex."""
     x = float(x)
     return {"value": x if math.isfinite(x) else None, "hex": x.hex()}
 
@@ -65,13 +66,13 @@ def document(result: FalsifyResult) -> dict[str, Any]:
         "dt": prov.get("dt", 0.1),
         "freq": getattr(result, "freq", 1.0 / prov.get("dt", 0.1)),
         "steps": prov.get("steps"),
-        "params": {k: _exact(v) for k, v in result.best_params.items()},
+        "params": {k: exact(v) for k, v in result.best_params.items()},
         "objective": {"name": result.objective, "threshold": result.threshold,
                       "margin": prov.get("margin", 0.5),
-                      **_exact(result.replayed_value)},
+                      **exact(result.replayed_value)},
         "falsified": bool(result.falsified),
         "contact": bool(row["contact"]),
-        "measures": {k: _exact(row[k]) for k in RECORDED},
+        "measures": {k: exact(row[k]) for k in RECORDED},
         "provenance": {k: v for k, v in prov.items() if k not in ("model_params",)}
         | {"simulations": result.simulations,
            "first_falsification": result.first_falsification},
@@ -120,8 +121,9 @@ class Reading:
     """What does not verify without a simulation (decimal against hex, dt against freq...)."""
 
 
-class _Reader:
-    """Reads fields of one file: ``bad`` for exit 2, ``problems`` for exit 1."""
+class FieldReader:
+    """Reads the fields of one file: ``bad`` for exit 2, ``problems`` for exit 1 (the bench's
+    saved runs are read with it too)."""
 
     def __init__(self, where: str) -> None:
         self.where = where
@@ -197,7 +199,7 @@ class _Reader:
                                     and not isinstance(value, bool)):
             raise self.bad(f"{field}.value", "must be a number or null")
         if decimal is None or decimal != x:
-            self.problems.append(f"{field}: value {_short(value)} is not its hex {text} "
+            self.problems.append(f"{field}: value {short(value)} is not its hex {text} "
                                  f"({x!r})")
         return x
 
@@ -213,7 +215,7 @@ def _finite(value: Any) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _short(value: Any) -> str:
+def short(value: Any) -> str:
     """A value from a file, on one line and at most 60 characters."""
     text = json.dumps(value)
     return text if len(text) <= 60 else text[:57] + "..."
@@ -222,7 +224,7 @@ def _short(value: Any) -> str:
 def check(doc: dict[str, Any], where: str = "counterexample") -> Reading:
     """Every field replay reads, with its type and range (InputError naming the field, before
     anything is allocated), and what can be verified without a simulation (the problems)."""
-    r = _Reader(where)
+    r = FieldReader(where)
     if doc.get("format") != FORMAT:
         raise r.bad("format", f"expected {FORMAT!r}")
     case_name = r.name(doc, "case", "case")
@@ -257,7 +259,7 @@ def check(doc: dict[str, Any], where: str = "counterexample") -> Reading:
                    threshold, margin, measures, r.problems)
 
 
-def _timing(r: _Reader, doc: dict[str, Any]) -> tuple[float, float, int | None]:
+def _timing(r: FieldReader, doc: dict[str, Any]) -> tuple[float, float, int | None]:
     """dt, the rate and the steps, bounded (a rate of 1e9 or 10**30 steps is refused before
     a step is simulated) and consistent: dt is 1/freq as the writer computes it, and the
     steps are those the replay's horizon (steps × dt) gives."""
@@ -282,7 +284,7 @@ def _timing(r: _Reader, doc: dict[str, Any]) -> tuple[float, float, int | None]:
     return dt, freq, steps
 
 
-def _params(r: _Reader, doc: dict[str, Any], case: Case) -> dict[str, float]:
+def _params(r: FieldReader, doc: dict[str, Any], case: Case) -> dict[str, float]:
     """The scenario's parameters: exactly the case's, each inside the case's range."""
     block = r.obj(doc, "params", "params")
     unknown = [k for k in block if k not in case.space.names]
@@ -297,7 +299,7 @@ def _params(r: _Reader, doc: dict[str, Any], case: Case) -> dict[str, float]:
     return params
 
 
-def _provenance(r: _Reader, doc: dict[str, Any], dt: float, steps: int | None,
+def _provenance(r: FieldReader, doc: dict[str, Any], dt: float, steps: int | None,
                 params: dict[str, float], objective: str, margin: float) -> None:
     """The provenance's types; where it repeats a field, it must agree, and the parameters
     must lie in the box it says was searched."""
@@ -309,7 +311,7 @@ def _provenance(r: _Reader, doc: dict[str, Any], dt: float, steps: int | None,
         r.name(prov, key, f"provenance.{key}")
     r.whole(prov, "seed", "provenance.seed", 0, 2**64)
     budget = r.whole(prov, "budget", "provenance.budget", 1, MAX_BUDGET)
-    simulations = r.whole(prov, "simulations", "provenance.simulations", 1, MAX_BUDGET + 1)
+    simulations = r.whole(prov, "simulations", "provenance.simulations", 1, MAX_BUDGET)
     first = prov["first_falsification"]
     if first is not None:
         r.whole(prov, "first_falsification", "provenance.first_falsification", 1,
@@ -323,10 +325,10 @@ def _provenance(r: _Reader, doc: dict[str, Any], dt: float, steps: int | None,
                 "dt": dt, "steps": steps, "objective": objective, "margin": margin,
                 "package": "cutin-verifier", "backend": "numpy"}
     for key, want in repeated.items():
-        if not _same_data(prov[key], want):
-            r.problems.append(f"provenance.{key}: {_short(prov[key])}, but the file's is "
-                              f"{_short(want)}")
-    if simulations > budget + 1:  # (+1: a gradient run's numeric replay of its best point)
+        if not same_data(prov[key], want):
+            r.problems.append(f"provenance.{key}: {short(prov[key])}, but the file's is "
+                              f"{short(want)}")
+    if simulations > budget:  # (the evaluator enforces the budget)
         r.problems.append(f"provenance.simulations: {simulations} exceed the budget "
                           f"{budget}")
     box = r.obj(prov, "box", "provenance.box")
@@ -343,16 +345,16 @@ def _provenance(r: _Reader, doc: dict[str, Any], dt: float, steps: int | None,
                               f"[{low!r}, {high!r}]")
 
 
-def _same_data(a: Any, b: Any) -> bool:
+def same_data(a: Any, b: Any) -> bool:
     """Equal as JSON data: a boolean is no number, one number written as 1 or 1.0 alike."""
     if isinstance(a, bool) or isinstance(b, bool):
         return type(a) is type(b) and a == b
     if isinstance(a, (int, float)) and isinstance(b, (int, float)):
         return a == b
     if isinstance(a, list) and isinstance(b, list):
-        return len(a) == len(b) and all(_same_data(x, y) for x, y in zip(a, b))
+        return len(a) == len(b) and all(same_data(x, y) for x, y in zip(a, b))
     if isinstance(a, dict) and isinstance(b, dict):
-        return a.keys() == b.keys() and all(_same_data(a[k], b[k]) for k in a)
+        return a.keys() == b.keys() and all(same_data(a[k], b[k]) for k in a)
     return type(a) is type(b) and a == b
 
 
@@ -373,7 +375,7 @@ def params_of(doc: dict[str, Any]) -> dict[str, float]:
     params = doc.get("params")
     if not isinstance(params, dict):
         raise InputError("counterexample: params: must be an object")
-    return {k: _Reader("counterexample").exact(v, f"params.{k}") for k, v in params.items()}
+    return {k: FieldReader("counterexample").exact(v, f"params.{k}") for k, v in params.items()}
 
 
 def model_param_problems(recorded: dict[str, Any], model: SafetyModel, where: str
@@ -388,8 +390,8 @@ def model_param_problems(recorded: dict[str, Any], model: SafetyModel, where: st
                          f"records every parameter of model {model.name})")
     problems = [f"model_params: {k!r} is no parameter of model {model.name}"
                 for k in recorded if k not in current]
-    problems += [f"model_params.{k}: file {_short(recorded[k])}, model {_short(current[k])}"
-                 for k in current if not _same_data(recorded[k], current[k])]
+    problems += [f"model_params.{k}: file {short(recorded[k])}, model {short(current[k])}"
+                 for k in current if not same_data(recorded[k], current[k])]
     return problems
 
 
