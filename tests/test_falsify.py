@@ -231,8 +231,14 @@ def test_malformed_counterexample_files_get_one_line_errors(
 def test_replay_refuses_changed_model_parameters(tmp_path: Path) -> None:
     res = falsify("cut_in", "RSS", None, budget=10, seed=1)
     doc = cx.document(res)
-    doc["model_params"]["reaction_time"] = 0.1
-    with pytest.raises(InputError, match="parameters differ"):
+    doc["model_params"]["reaction_time"] = 0.1  # (RSS has a response_time)
+    doc["model_params"]["max_accel"] = 2.5
+    check = cx.replay(doc)[1]
+    assert not check["identical"] and check["problems"] == [
+        "model_params: 'reaction_time' is no parameter of model RSS",
+        "model_params.max_accel: file 2.5, model 3.0"]
+    del doc["model_params"]["response_time"]
+    with pytest.raises(InputError, match="model_params: missing response_time"):
         cx.replay(doc)
 
 
@@ -333,7 +339,8 @@ def test_bench_falsify_resumes_from_the_runs_it_saved(
     saved = sorted(runs.glob("run_*.json"))
     assert len(saved) == 4 and len(list(runs.glob("dense_*.json"))) == 1
     # One run is lost, one was made by other code, one is altered: a resumed bench computes
-    # the first two again and reads the third as saved (its best value is now ours).
+    # all three again (the altered one is noticed: tests/test_hostile_counterexamples.py has
+    # every kind of alteration), each with a note naming its file.
     saved[0].unlink()
     stale = json.loads(saved[1].read_text())
     saved[1].write_text(json.dumps({**stale, "source_digest": "other code"}))
@@ -342,16 +349,11 @@ def test_bench_falsify_resumes_from_the_runs_it_saved(
     saved[2].write_text(json.dumps(altered))
     assert main([*argv, "--resume"]) == 0
     out, err = capsys.readouterr()
-    assert "2 of 4 reused" in err and "1 of 1 reused" in err
+    assert "1 of 4 reused" in err and "1 of 1 reused" in err
+    assert f"{saved[1]}: not reused (made by other code" in err
+    assert f"{saved[2]}: not reused (its content does not match its digest" in err
     resumed = {(r["method"], r["budget"]): r for r in json.loads(out)["rows"]}
-    for row in first:
-        again = resumed[(row["method"], row["budget"])]
-        if altered["task"][3] == row["method"]:
-            assert again["best"] == -7.25
-        else:  # (its ratio to the altered method's median may differ)
-            ratio = "median_sims_ratio_vs_random"
-            assert {k: v for k, v in again.items() if k != ratio} == \
-                {k: v for k, v in row.items() if k != ratio}
+    assert list(resumed.values()) == first
     # Once more without alteration: every figure is read back exactly.
     assert main([*argv, "--resume"]) == 0
     out, err = capsys.readouterr()

@@ -92,6 +92,11 @@ RUN_KEYS = ("format", "task", "source_digest", "seconds", "threshold", "values_h
 DENSE_KEYS = ("format", "task", "source_digest", "min", "argmin", "fraction", "seconds",
               "content_sha256")
 """Every key of a saved run and of a saved dense reference (no more, no fewer)."""
+BEST_TOLERANCE = 1e-6
+"""A saved run's best value against its counterexample's objective (the best point replayed
+alone by the numeric simulator), relative above 1: ``auto``'s gradient stage evaluates with
+CasADi, which agrees with numpy to about 1e-9.  Not checked for the MPC, whose scenarios of a
+batch share solvers (millimetres, docs/falsification.md)."""
 
 
 class RunStore:
@@ -224,6 +229,11 @@ def _valid_run(doc: dict[str, Any], task: tuple[Any, ...], digest: str) -> dict[
     problems += cx.model_param_problems(ce["model_params"],
                                         get_model(model, get_case(case), reading.profile),
                                         "counterexample")
+    best = float(values.min())
+    if model not in PLANNERS and not abs(best - reading.value) <= BEST_TOLERANCE * max(
+            1.0, abs(best)):
+        problems.append(f"values_hex: the best value {best!r} is not its counterexample's "
+                        f"objective {reading.value!r}")
     if problems:
         raise InputError(problems[0])
     return {"task": task, "values": values, "seconds": seconds, "threshold": threshold,
@@ -233,8 +243,9 @@ def _valid_run(doc: dict[str, Any], task: tuple[Any, ...], digest: str) -> dict[
 def _valid_dense(doc: dict[str, Any], task: tuple[Any, ...], digest: str) -> dict[str, Any]:
     """A saved dense reference, checked in full: what can be recomputed from the saved hex
     values is (the failure fraction is a count over the points; the minimum is below the
-    threshold iff some point fails; its point lies in the box)."""
-    case, _, objective, n = task
+    threshold iff some point fails; its point lies in the box, and is simulated again to
+    give the minimum, except for the MPC, whose batch shares solvers)."""
+    case, model, objective, n = task
     r = _common(doc, task, digest, DENSE_FORMAT, DENSE_KEYS)
     seconds = _exact_number(r, doc["seconds"], "seconds", 0.0)
     low_value = _exact_number(r, doc["min"], "min")
@@ -251,6 +262,12 @@ def _valid_dense(doc: dict[str, Any], task: tuple[Any, ...], digest: str) -> dic
                          f"({', '.join(box.names)})")
     point = [_exact_number(r, v, f"argmin.{k}", lo, hi)
              for v, k, (lo, hi) in zip(argmin, box.names, box.ranges().values())]
+    if model not in PLANNERS:  # one simulation: a rule's batch and a lone run agree bit for bit
+        again = float(CaseSimulator(get_case(case), model, objective, box)(
+            np.array([point]))[0])
+        if not (again == low_value or (math.isnan(again) and math.isnan(low_value))):
+            raise InputError(f"min: {low_value!r} is not the objective at argmin "
+                             f"({again!r})")
     return {"task": task, "min": low_value, "argmin": point, "fraction": fraction,
             "seconds": seconds}
 

@@ -29,6 +29,7 @@ from verify import plugins
 from verify.api.provenance import model_params
 from verify.api.simulate import SimResult
 from verify.box import Box
+from verify.falsify.methods import METHODS
 from verify.falsify.objectives import OBJECTIVES
 from verify.falsify.search import FalsifyResult
 from verify.falsify.simulator import CaseSimulator
@@ -38,6 +39,9 @@ from verify.registry import get_case, get_model, get_profile, model_for_file
 from verify.report.files import json_ready, write_json
 
 FORMAT = "cutin-counterexample/1"
+MAX_MARGIN = 100.0
+"""m: the largest oracle margin an ``avoidable`` objective may ask for (the cases' roads are
+a few lanes wide; the default is 0.5 m)."""
 RECORDED = ("robustness", "contact_time", "impact_speed", "min_ttc", "max_deceleration")
 """The measures a replay must reproduce exactly (beside the objective's value)."""
 
@@ -242,7 +246,7 @@ def check(doc: dict[str, Any], where: str = "counterexample") -> Reading:
     if name not in OBJECTIVES:
         raise r.bad("objective.name", f"{name!r} is none of {', '.join(OBJECTIVES)}")
     threshold = r.number(objective, "threshold", "objective.threshold")
-    margin = r.number(objective, "margin", "objective.margin", 0.0)
+    margin = r.number(objective, "margin", "objective.margin", 0.0, MAX_MARGIN)
     value = r.exact(objective, "objective")
     falsified = r.flag(doc, "falsified", "falsified")
     if falsified != (value < threshold):
@@ -254,7 +258,7 @@ def check(doc: dict[str, Any], where: str = "counterexample") -> Reading:
     measures = {k: r.exact(r.get(measures_block, k, f"measures.{k}"), f"measures.{k}")
                 for k in RECORDED}
     r.obj(doc, "model_params", "model_params")  # compared in full with the model's by replay
-    _provenance(r, doc, dt, steps, params, name, margin)
+    _provenance(r, doc, case, dt, steps, params, name, margin)
     return Reading(case, get_profile(profile_name), dt, freq, steps, params, name, value,
                    threshold, margin, measures, r.problems)
 
@@ -299,16 +303,22 @@ def _params(r: FieldReader, doc: dict[str, Any], case: Case) -> dict[str, float]
     return params
 
 
-def _provenance(r: FieldReader, doc: dict[str, Any], dt: float, steps: int | None,
-                params: dict[str, float], objective: str, margin: float) -> None:
+def _provenance(r: FieldReader, doc: dict[str, Any], case: Case, dt: float,
+                steps: int | None, params: dict[str, float], objective: str, margin: float
+                ) -> None:
     """The provenance's types; where it repeats a field, it must agree, and the parameters
-    must lie in the box it says was searched."""
+    must lie in the box it says was searched (itself inside the case's ranges)."""
     prov = r.obj(doc, "provenance", "provenance")
     for key in PROVENANCE:
         r.get(prov, key, f"provenance.{key}")
     for key in ("package", "version", "case", "model", "profile", "python", "numpy",
                 "backend", "method", "objective"):
         r.name(prov, key, f"provenance.{key}")
+    r.number(prov, "dt", "provenance.dt")
+    r.number(prov, "margin", "provenance.margin")
+    if prov["method"] not in METHODS:
+        raise r.bad("provenance.method", f"{prov['method']!r} is none of "
+                                         f"{', '.join(METHODS)}")
     r.whole(prov, "seed", "provenance.seed", 0, 2**64)
     budget = r.whole(prov, "budget", "provenance.budget", 1, MAX_BUDGET)
     simulations = r.whole(prov, "simulations", "provenance.simulations", 1, MAX_BUDGET)
@@ -332,14 +342,16 @@ def _provenance(r: FieldReader, doc: dict[str, Any], dt: float, steps: int | Non
         r.problems.append(f"provenance.simulations: {simulations} exceed the budget "
                           f"{budget}")
     box = r.obj(prov, "box", "provenance.box")
-    if set(box) != set(params):
-        raise r.bad("provenance.box", f"must bound exactly {', '.join(params)}")
+    unknown = [k for k in box if k not in params]
+    if unknown:
+        raise r.bad("provenance.box", f"unknown parameter {unknown[0]!r}")
     for k, x in params.items():
-        bounds = box[k]
+        bounds = r.get(box, k, f"provenance.box.{k}")
         if not (isinstance(bounds, list) and len(bounds) == 2):
             raise r.bad(f"provenance.box.{k}", "must be [low, high]")
-        low = r.as_number(bounds[0], f"provenance.box.{k}")
-        high = r.as_number(bounds[1], f"provenance.box.{k}", low)
+        p = case.space[k]
+        low = r.as_number(bounds[0], f"provenance.box.{k}", p.low, p.high)
+        high = r.as_number(bounds[1], f"provenance.box.{k}", low, p.high)
         if not low <= x <= high:
             r.problems.append(f"params.{k}: {x!r} is outside the searched box "
                               f"[{low!r}, {high!r}]")
