@@ -342,8 +342,15 @@ def test_fuzzed_documents_are_refused_or_do_not_verify(genuine: dict[str, Any],
     InputError, or the replay does not verify, or the change tells no lie."""
     all_paths = list(paths(genuine))
     path = data.draw(st.sampled_from(all_paths))
+    old = at(genuine, path)
     delete = data.draw(st.booleans())
-    value = None if delete else data.draw(JSON_VALUES)
+    if delete:
+        value = None
+    elif isinstance(old, float) and data.draw(st.booleans()):  # a near miss
+        value = data.draw(st.sampled_from([math.nextafter(old, math.inf), old * 1.001,
+                                           old + 1.0, -old, int(old)]))
+    else:
+        value = data.draw(JSON_VALUES)
     doc = changed(genuine, path, value, delete)
     with tempfile.TemporaryDirectory() as folder:
         file = Path(folder) / "ce.json"
@@ -535,3 +542,24 @@ def test_a_tampered_saved_run_is_computed_again(
     assert "1 of 2 reused" in err and f"{path}: not reused" in err
     assert np.array_equal(results[0]["values"], run["values"])
     assert _same_result(store.load(RUN) or {}, {**run, "seconds": results[0]["seconds"]})
+
+
+def test_export_refuses_a_folder_as_its_target(genuine: dict[str, Any], tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    source = tmp_path / "ce.json"
+    source.write_text(json.dumps(genuine))
+    (tmp_path / "x.xosc").mkdir()
+    code, _, err = run_cli(["export-xosc", str(source), "--out", str(tmp_path / "x.xosc")],
+                           capsys)
+    assert code == 2 and "--out" in err and "folder" in err
+
+
+def test_bench_counterexamples_refuses_a_file_that_does_not_verify(
+        data_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    doc = json.loads((data_dir / "counterexamples" / "cut_in_RSS_avoidable.json").read_text())
+    doc["measures"]["impact_speed"]["value"] = 1.0  # the table would show it
+    (tmp_path / "ce.json").write_text(json.dumps(doc))
+    code, out, err = run_cli(["bench", "counterexamples", "--dir", str(tmp_path)], capsys)
+    lines = err.strip().splitlines()
+    assert code == 2 and not out and len(lines) == 1
+    assert "ce.json: does not verify (measures.impact_speed: value 1.0" in lines[0]

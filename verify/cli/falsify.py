@@ -111,6 +111,8 @@ def cmd_export_xosc(args: argparse.Namespace) -> int:
     if target.suffix != ".xosc":
         raise InputError(f"--out {_shown(target)!r}: expected a .xosc file name")
     _not_the_input(source, target)
+    if target.is_dir():
+        raise InputError(f"--out {_shown(target)}: is a folder, not a file name")
     check_writable(target.parent if str(target.parent) else Path("."), "--out")
     info = export_xosc(doc, target, plugin=args.model, where=_shown(source))
     if not info["replay_identical"]:

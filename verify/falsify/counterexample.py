@@ -99,7 +99,7 @@ PROVENANCE = ("package", "version", "case", "model", "profile", "dt", "steps", "
               "box", "simulations", "first_falsification")
 """The provenance keys the writer always records (a plug-in's run adds ``plugin``)."""
 
-INFORMATIONAL = ("package", "version", "python", "numpy", "seed", "method", "budget",
+INFORMATIONAL = ("version", "python", "numpy", "seed", "method", "budget",
                  "smooth", "simulations", "first_falsification")
 """Provenance keys that say how the counterexample was found, not what it is: their types
 and ranges are checked, but no replay can tell a changed seed or budget (nor an added note,
@@ -229,6 +229,8 @@ def check(doc: dict[str, Any], where: str = "counterexample") -> Reading:
     """Every field replay reads, with its type and range (InputError naming the field, before
     anything is allocated), and what can be verified without a simulation (the problems)."""
     r = FieldReader(where)
+    if not isinstance(doc, dict):
+        raise InputError(f"{where}: expected a JSON object")
     if doc.get("format") != FORMAT:
         raise r.bad("format", f"expected {FORMAT!r}")
     case_name = r.name(doc, "case", "case")
