@@ -364,7 +364,7 @@ def test_fuzzed_documents_are_refused_or_do_not_verify(genuine: dict[str, Any],
         assert (delete and path in OPTIONAL) or (
             not delete and _may_stay_identical(genuine, path, value)), (path, value)
     else:
-        assert check["problems"]
+        assert check["problems"] and all("\n" not in line for line in check["problems"])
 
 
 @settings(max_examples=60, deadline=None)

@@ -196,14 +196,14 @@ class FieldReader:
         value = self.get(entry, "value", f"{field}.value")
         if value is None:
             if math.isfinite(x):
-                self.problems.append(f"{field}: value null, but its hex {text} is {x!r}")
+                self.problems.append(f"{field}: value null, but its hex {x.hex()} is {x!r}")
             return x
         decimal = _finite(value)
         if decimal is None and not (isinstance(value, (int, float))
                                     and not isinstance(value, bool)):
             raise self.bad(f"{field}.value", "must be a number or null")
         if decimal is None or decimal != x:
-            self.problems.append(f"{field}: value {short(value)} is not its hex {text} "
+            self.problems.append(f"{field}: value {short(value)} is not its hex {x.hex()} "
                                  f"({x!r})")
         return x
 
