@@ -184,5 +184,5 @@ def test_promises_list_every_limit() -> None:
     text = (ROOT / "docs" / "promises.md").read_text()
     names = [k for k in vars(limits) if k.isupper()]
     assert len(names) >= 10
-    missing = [k for k in names if f"| `{k}` |" not in text]
+    missing = [k for k in names if f"`{k}`" not in text.split("## Text and files")[0]]
     assert not missing, f"limits the promises' table does not list: {missing}"

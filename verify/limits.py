@@ -54,3 +54,9 @@ MAX_TIMING = 1_000_000
 MIN_WIDTH = 2.0**-30
 """The smallest box side a certification may split down to, as a share of the box's range
 (``--min-width``): 30 halvings per parameter."""
+
+MIN_DT, MAX_DT = 0.001, 0.1
+"""s: the time step a run or a file may use (``--dt``; a counterexample's ``dt`` and
+``1/freq``).  Contact is tested at the samples: at 0.1 s and the cases' speed bounds the
+relative motion per step stays below two vehicle lengths; below 1 ms the runs get needlessly
+long (and ``MAX_STEPS`` is counted at 1 ms)."""
