@@ -288,7 +288,7 @@ def test_a_budgeted_run_is_deterministic() -> None:
     assert one.count("undecided") > 0 and one.count("safe") > 0
     a, b = document(one), document(two)
     for doc in (a, b):
-        del doc["seconds"]
+        del doc["seconds"], doc["sha256"]  # (the digest covers the seconds too)
     assert a == b
     assert [h[1:] for h in one.history] == [h[1:] for h in two.history]
     assert len(one.history) > 1
