@@ -19,6 +19,7 @@ from verify.cli.common import (
     respond,
 )
 from verify.inputs import load_json_object
+from verify.limits import MAX_CERTIFICATE_BYTES
 from verify.registry import get_case
 from verify.report.certify import print_certification, print_check, write_outputs
 from verify.report.progress import VolumeProgress
@@ -79,7 +80,8 @@ def cmd_certify(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    doc = load_json_object(args.file)
+    # (an RSS certificate of the default box is about 150 MB: not a small file)
+    doc = load_json_object(args.file, MAX_CERTIFICATE_BYTES)
     t0 = time.perf_counter()
     report = check(doc, plugin=args.model)
     out = report.as_dict() | {"file": args.file, "seconds": time.perf_counter() - t0}

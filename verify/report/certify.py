@@ -45,7 +45,8 @@ def print_check(file: str, report: CheckReport, seconds: float) -> None:
         print(f"{file}: accepted: {n_safe:,} safe and {n_unsafe:,} unsafe boxes "
               f"re-proven ({report.volume['safe']:.3%} safe, {report.volume['unsafe']:.3%} "
               f"unsafe of the volume), {seconds:.1f} s")
-    else:
-        print(f"{file}: REJECTED")
+    else:  # the verdict first, then every problem, one a line
+        print(f"REJECTED: {file}: the certificate does not verify "
+              f"({len(report.problems)} problem{'s' if len(report.problems) > 1 else ''})")
         for problem in report.problems:
             print(f"  {problem}")
