@@ -295,10 +295,7 @@ def test_every_field_tampered_is_refused_or_rejected(quick: dict[str, Any], chan
         doc = copy.deepcopy(quick)
         parent, key = at(doc, path[:-1]), path[-1]
         if change == "delete":
-            if isinstance(parent, list):
-                del parent[key]
-            else:
-                del parent[key]
+            del parent[key]
         else:
             parent[key] = (wrong_type if change == "type" else out_of_range)(parent[key])
         code, out, err = run_check(doc, tmp_path, capsys)
@@ -500,6 +497,16 @@ def test_the_tiling_check_agrees_with_brute_force(
         c = np.array(found.corner)
         meets = np.all(((lo == c) | (hi == c)) | ~span, axis=1)
         assert set(found.at_corner.tolist()) <= set(np.flatnonzero(meets).tolist())
+
+
+def test_a_root_of_zero_width_is_tiled_by_itself_alone() -> None:
+    point = np.array([1.0, 2.0])
+    one = check_tiling(point[None, :], point[None, :], point, point)
+    assert one.exact
+    two = check_tiling(np.stack([point, point]), np.stack([point, point]), point, point)
+    assert not two.exact and two.weight == 1 and two.duplicates.tolist() == [[0, 1]]
+    other = check_tiling(point[None, :] + 1, point[None, :] + 1, point, point)
+    assert not other.exact and other.outside.tolist() == [0] and other.weight == -1
 
 
 def test_the_digest_covers_every_number(genuine: dict[str, Any]) -> None:

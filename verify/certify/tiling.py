@@ -205,6 +205,9 @@ class _Ranks:
         """(earlier, later) pairs of boxes with equal bounds, sorted by the later one."""
         if self.n < 2:
             return np.zeros((0, 2), dtype=np.int64)
+        if self.d == 0:  # a root of zero width in every dimension: every box is the root
+            return np.stack([np.zeros(self.n - 1, dtype=np.int64), np.arange(1, self.n)],
+                            axis=1)
         both = np.concatenate([self.lo[:-1], self.hi[:-1]], axis=1)
         order = np.lexsort(both.T[::-1])
         same = np.all(both[order[1:]] == both[order[:-1]], axis=1)
