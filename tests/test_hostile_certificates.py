@@ -499,6 +499,24 @@ def test_the_tiling_check_agrees_with_brute_force(
         assert set(found.at_corner.tolist()) <= set(np.flatnonzero(meets).tolist())
 
 
+def test_a_fixed_parameter_is_the_root_s_in_every_box(tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str]
+                                                      ) -> None:
+    box = {"v_ego": (60.0, 70.0), "v_cut": (100.0, 130.0), "dx0": (30.0, 60.0),
+           "v_lat": (1.0, 1.0)}
+    cert = certify(get_case("cut_in"), "RSS", box, max_evaluations=256, workers=1)
+    doc: dict[str, Any] = json.loads(json.dumps(document(cert)))
+    assert check(doc).ok
+    doc["boxes"]["safe"][0][1][3] = 1.25  # v_lat 1:1.25 in a root of v_lat 1:1
+    problems = rejected(resign(doc), tmp_path, capsys)
+    assert problems[0].startswith("1 box(es) not inside the root box (first: safe #0 ")
+    doc["boxes"]["safe"][0][1][3] = 1.0
+    doc["boxes"]["safe"][1][1][0] = doc["boxes"]["safe"][1][0][0]  # zero width in v_ego
+    problems = rejected(resign(doc), tmp_path, capsys)
+    assert problems[0].startswith("1 box(es) of zero width in a parameter the root box spans")
+    assert any("they leave a gap" in p for p in problems)
+
+
 def test_a_root_of_zero_width_is_tiled_by_itself_alone() -> None:
     point = np.array([1.0, 2.0])
     one = check_tiling(point[None, :], point[None, :], point, point)

@@ -207,7 +207,7 @@ def check(doc: Any, *, batch: int = 4096, plugin: str | None = None) -> CheckRep
         problems.append("SAFE and UNSAFE boxes not re-proven: the certificate is for another "
                         "model or horizon (above)")
     else:
-        invalid = set(np.concatenate([tiling.outside, tiling.flat, tiling.off_root]).tolist())
+        invalid = set(np.concatenate([tiling.outside, tiling.flat]).tolist())
         checked, failed, unproven = _reprove(cert, labels, invalid, batch)
         problems += unproven
     return CheckReport(ok=not problems, problems=problems, checked=checked, failed=failed,
@@ -268,8 +268,7 @@ def _cover_problems(cert: Parsed, tiling: Tiling, labels: _Labels) -> list[str]:
     problems = []
     for found, what in ((tiling.outside, "not inside the root box"),
                         (tiling.flat, "of zero width in a parameter the root box spans "
-                                      "(zero volume proves nothing)"),
-                        (tiling.off_root, "not equal to the root box in a parameter it fixes")):
+                                      "(zero volume proves nothing)")):
         if found.size:
             problems.append(f"{found.size:,} box(es) {what} (first: {box(int(found[0]))})")
     if tiling.duplicates.size:
@@ -278,7 +277,7 @@ def _cover_problems(cert: Parsed, tiling: Tiling, labels: _Labels) -> list[str]:
                         f"{labels[int(again)]} is {labels[int(first)]} again)")
     if tiling.corner is not None:
         valid = np.setdiff1d(np.arange(rows.shape[0]),
-                             np.concatenate([tiling.outside, tiling.flat, tiling.off_root]))
+                             np.concatenate([tiling.outside, tiling.flat]))
         covered = math.fsum(box_volumes(rows[valid], cert.root).tolist())
         how = ("overlap" if covered > 1 + VOLUME_TOLERANCE else
                "leave a gap" if covered < 1 - VOLUME_TOLERANCE else

@@ -42,11 +42,10 @@ class Tiling:
     """What :func:`check_tiling` found; boxes are named by their row index."""
 
     outside: np.ndarray
-    """Boxes not inside the root box (or with low > high)."""
+    """Boxes not inside the root box (or with low > high); where the root has zero width, a
+    box inside it equals it."""
     flat: np.ndarray
     """Boxes of zero width in a dimension where the root has a positive one."""
-    off_root: np.ndarray
-    """Boxes that differ from the root in a dimension where it has zero width."""
     corner: tuple[float, ...] | None = None
     """The first corner (lexicographic, display units, every dimension) where the signed
     corners of the valid boxes and the root do not cancel; None when they all do."""
@@ -60,8 +59,7 @@ class Tiling:
     @property
     def exact(self) -> bool:
         """Every box valid, and together they tile the root exactly."""
-        return (self.corner is None and not self.outside.size and not self.flat.size
-                and not self.off_root.size)
+        return self.corner is None and not self.outside.size and not self.flat.size
 
 
 def check_tiling(lo: np.ndarray, hi: np.ndarray, root_lo: np.ndarray, root_hi: np.ndarray
@@ -69,10 +67,10 @@ def check_tiling(lo: np.ndarray, hi: np.ndarray, root_lo: np.ndarray, root_hi: n
     """Whether the boxes ``lo[i] ≤ x < hi[i]`` (arrays (n, d), finite) tile the root box."""
     varying = root_hi > root_lo
     inside = np.all((lo >= root_lo) & (hi <= root_hi) & (lo <= hi), axis=1)
+    # (inside the root, a box equals it where the root has zero width)
     flat = inside & np.any((hi <= lo) & varying, axis=1)
-    off_root = inside & ~np.all(((lo == root_lo) & (hi == root_hi)) | varying, axis=1)
-    valid = inside & ~flat & ~off_root
-    result = Tiling(np.flatnonzero(~inside), np.flatnonzero(flat), np.flatnonzero(off_root))
+    valid = inside & ~flat
+    result = Tiling(np.flatnonzero(~inside), np.flatnonzero(flat))
     rows = np.flatnonzero(valid)
     ranks = _Ranks(lo[rows][:, varying], hi[rows][:, varying], root_lo[varying],
                    root_hi[varying])
