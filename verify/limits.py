@@ -29,11 +29,12 @@ MAX_WORKERS = 256
 MAX_EVALUATIONS = 10**9
 """Box evaluations of one certification (``--max-evaluations``)."""
 
-MAX_CERTIFICATE_BOXES = 20_000_000
-"""Boxes of one certificate (an RSS certificate of the default box holds about 1.8 million)."""
+MAX_CERTIFICATE_BOXES = 8_000_000
+"""Boxes of one certificate (an RSS certificate of the default box holds about 1.8 million).
+Reading one takes about 1 GB of memory per million boxes (JSON's Python objects)."""
 
-MAX_CERTIFICATE_BYTES = 4 * 2**30
-"""A certificate file (about 80 bytes a box)."""
+MAX_CERTIFICATE_BYTES = 2**30
+"""A certificate file: about 66 bytes a box, so 8 million boxes fit in 1 GiB."""
 
 MAX_SMALL_FILE_BYTES = 64 * 2**20
 """Every other file the tool reads: counterexamples, grids and boxes (TOML), saved runs,
