@@ -238,3 +238,15 @@ def test_bad_input_is_one_line_exit_2(argv: list[str], culprit: str,
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert culprit in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_a_certification_never_writes_more_boxes_than_the_checker_reads(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from verify.certify import search
+
+    monkeypatch.setattr(search, "MAX_CERTIFICATE_BOXES", search.INITIAL_BOXES + 100)
+    cert = search.certify(CASE, "RSS", {"v_ego": (90.0, 110.0), "dx0": (1.0, 60.0)},
+                          max_evaluations=2000)
+    total = sum(cert.count(v) for v in ("safe", "unsafe", "undecided"))
+    assert search.INITIAL_BOXES < total <= search.INITIAL_BOXES + 100
+    assert cert.evaluations < 2000

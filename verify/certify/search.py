@@ -22,6 +22,7 @@ from verify.api.provenance import model_params, package_version
 from verify.box import certify_box
 from verify.certify.certificate import MAX_EVALUATIONS, Certificate, box_volumes
 from verify.certify.kernel import SAFE, UNDECIDED, UNSAFE, ProofSettings, prove, settings_for
+from verify.limits import MAX_CERTIFICATE_BOXES
 from verify.registry import get_case, make_model
 
 INITIAL_BOXES = 256
@@ -187,6 +188,11 @@ def certify(
                              max(remaining, 0.5))
                 n = MIN_BATCH if rate == 0 else int(np.clip(rate * target, MIN_BATCH,
                                                             MAX_BATCH * workers))
+            # A round of n boxes adds at most n (each splits in two): the certificate stays
+            # within what check-certificate reads.
+            n = min(n, MAX_CERTIFICATE_BOXES - sum(count.values()) - pending_lo.shape[0])
+            if n <= 0:
+                break
             rounds += 1
             lo, hi, axis = pending_lo[:n], pending_hi[:n], pending_axis[:n]
             pending_lo, pending_hi, pending_axis = pending_lo[n:], pending_hi[n:], \
