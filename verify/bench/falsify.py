@@ -23,7 +23,6 @@ import json
 import sys
 import time
 from collections.abc import Iterable
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +36,7 @@ from verify.falsify.objectives import get_objective
 from verify.falsify.search import falsify
 from verify.falsify.simulator import CaseSimulator
 from verify.inputs import name_list
+from verify.pools import start_pool
 from verify.registry import MODELS, PLANNERS, get_case, with_plugins
 from verify.report.files import write_json
 from verify.sources import package_sources, update
@@ -236,8 +236,8 @@ def _map(fn: Any, tasks: list[Any], processes: int, label: str,
         computed: Iterable[Any] = map(work, todo)
         pool = None
     else:
-        pool = ProcessPoolExecutor(processes)
-        computed = pool.map(work, todo)
+        pool = start_pool(processes)
+        computed = pool.imap(work, todo)
     try:
         done = iter(computed)
         for i, t in enumerate(tasks):
@@ -248,7 +248,7 @@ def _map(fn: Any, tasks: list[Any], processes: int, label: str,
             yield r
     finally:
         if pool is not None:
-            pool.shutdown(cancel_futures=True)
+            pool.terminate()
 
 
 def bench(models: list[str], cases: list[str], objectives: list[str], seeds: int,

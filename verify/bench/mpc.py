@@ -18,7 +18,6 @@ The simulations of the comparison are spread over ``--processes`` worker process
 
 from __future__ import annotations
 
-import multiprocessing
 import sys
 import time
 from dataclasses import dataclass
@@ -32,6 +31,7 @@ from verify.api.oracle import oracle_columns
 from verify.api.simulate import simulate
 from verify.api.summary import add_cc_avoided, summarize
 from verify.inputs import name_list
+from verify.pools import process_pool
 from verify.registry import MODELS, VARIANTS, get_case, get_model, model_names, with_plugins
 
 SETS: dict[str, tuple[str, tuple[str, ...]]] = {
@@ -171,8 +171,7 @@ def compare(sample: int | None, seed: int, processes: int, models: list[str] | N
               "scenarios)", file=sys.stderr, flush=True)
 
     if processes > 1:
-        ctx = multiprocessing.get_context("fork")
-        with ctx.Pool(processes) as pool:
+        with process_pool(processes) as pool:
             for result in pool.imap_unordered(_run_task, tasks, chunksize=1):
                 collect(result)
     else:

@@ -10,7 +10,6 @@ point the option at your own checkout, e.g. a script that times its per-scenario
 from __future__ import annotations
 
 import json
-import multiprocessing
 import resource
 import shlex
 import subprocess
@@ -24,6 +23,7 @@ from models.controller import Controller
 from models.ops import NUMPY
 from models.profile import JRC
 from models.simulate import run_world
+from verify.pools import child_ends_with_parent, process_pool
 from verify.registry import REFERENCE_MODELS, get_case, get_model
 
 GRIDS = ("jrc-high", "jrc-low")
@@ -79,12 +79,11 @@ def _time_single(repeat: int) -> tuple[float, int, dict[str, dict[str, int]]]:
 
 
 def _time_parallel(repeat: int, processes: int) -> tuple[float, int, dict[str, dict[str, int]]]:
-    ctx = multiprocessing.get_context("fork")
     best = np.inf
     total, crashes = 0, dict[str, dict[str, int]]()
     for _ in range(repeat):
         t0 = time.perf_counter()
-        with ctx.Pool(processes) as pool:
+        with process_pool(processes) as pool:
             # Two shares per (grid, model) and the heavy FSM tasks first balance the cores.
             tasks = sorted(_tasks(2), key=lambda t: t[1] != "FSM")
             total, crashes = _collect(pool.map(run_task, tasks, chunksize=1))
@@ -94,7 +93,9 @@ def _time_parallel(repeat: int, processes: int) -> tuple[float, int, dict[str, d
 
 def _reference(cmd: str) -> dict[str, float]:
     try:
-        proc = subprocess.run(shlex.split(cmd), capture_output=True, text=True, check=False)
+        # (the reference ends with this process, as the workers do)
+        proc = subprocess.run(shlex.split(cmd), capture_output=True, text=True, check=False,
+                              preexec_fn=child_ends_with_parent())
     except OSError as err:
         raise InputError(f"--reference-cmd: cannot run ({err.strerror})") from None
     if proc.returncode != 0:

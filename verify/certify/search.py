@@ -9,7 +9,6 @@ relative to the root box's ranges, down to ``min_width`` of each range.
 from __future__ import annotations
 
 import math
-import multiprocessing
 import time
 from collections.abc import Callable
 from typing import Any
@@ -22,6 +21,7 @@ from verify.api.provenance import model_params, package_version
 from verify.box import certify_box
 from verify.certify.certificate import MAX_EVALUATIONS, Certificate, box_volumes
 from verify.certify.kernel import SAFE, UNDECIDED, UNSAFE, ProofSettings, prove, settings_for
+from verify.pools import start_pool
 from verify.registry import get_case, make_model
 
 INITIAL_BOXES = 256
@@ -163,9 +163,8 @@ def certify(
     count = {SAFE: 0, UNSAFE: 0, UNDECIDED: 0}
     pool = None
     if workers > 1:
-        ctx = multiprocessing.get_context("fork")
-        pool = ctx.Pool(workers, initializer=_init_worker,
-                        initargs=(case.name, cert.model_spec, params or {}, settings))
+        pool = start_pool(workers, _init_worker,
+                          (case.name, cert.model_spec, params or {}, settings))
     else:
         _init_worker(case.name, cert.model_spec, params or {}, settings)
     rounds = 0

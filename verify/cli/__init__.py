@@ -2,20 +2,37 @@
 
 Every command accepts ``--json`` and then prints exactly one JSON object to stdout (progress
 goes to stderr).  The JSON keys are a contract: keys may be added, never renamed.
-Bad input gets a one-line error naming the culprit and exit code 2.
+Bad input gets a one-line error naming the culprit and exit code 2.  SIGINT and SIGTERM end a
+command with one line and exit code 130 or 143, a stdout closed by its reader quietly with
+141; whatever ends a command, its temporary files go and its output folders keep either the
+earlier run's files or all of its own (docs/cli.md).
 """
 
 from __future__ import annotations
 
 import argparse
+import io
+import os
+import signal
 import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager, suppress
+from types import FrameType
 
-from cases import InputError
-from verify.cli import bench, certify, falsify, listing, run, simulate, sweep
-from verify.cli.common import EXIT_BAD_INPUT, Parser
+from verify.cli.exits import (
+    EXIT_BAD_INPUT,
+    EXIT_BROKEN_PIPE,
+    EXIT_SIGINT,
+    EXIT_SIGTERM,
+    Terminated,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from verify.cli import bench, certify, falsify, listing, run, simulate, sweep
+    from verify.cli.common import Parser
+
     parser = Parser(prog="cutin", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for group in (simulate, sweep, run, bench, falsify, certify, listing):
@@ -24,16 +41,99 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    with _sigterm_raises():
+        try:
+            return _command(argv)
+        except KeyboardInterrupt:
+            return _fail("cutin: interrupted", EXIT_SIGINT)
+        except Terminated:
+            return _fail("cutin: terminated", EXIT_SIGTERM)
+        except BrokenPipeError:
+            _quiet_stdout()
+            return EXIT_BROKEN_PIPE
+        except OSError as err:  # (files name theirs; this is stdout, stderr or a path)
+            where = f"{os.fsdecode(err.filename)}: " if err.filename else ""
+            text = f"{where}{err.strerror or err}".encode("utf-8", "backslashreplace")
+            return _fail(f"cutin: error: {text.decode()}", EXIT_BAD_INPUT)
+
+
+def _command(argv: list[str] | None) -> int:
+    # Loaded here, once SIGTERM raises: a signal while the tool loads gets its one line too.
+    from cases import InputError
+    from verify.report.outputs import command_outputs
+
     parser = build_parser()
     args = parser.parse_args(argv)
     # The arguments as typed: the benchmarks write them above the tables they measured.
     args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        code: int = args.handler(args)
+        with command_outputs(), _paths_print_as_given():
+            code: int = args.handler(args)
         return code
     except InputError as err:
-        print(f"cutin: error: {err}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("cutin: interrupted", file=sys.stderr)
-        return 130
+        return _fail(f"cutin: error: {err}", EXIT_BAD_INPUT)
+
+
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    raise Terminated
+
+
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    """SIGTERM raises :class:`Terminated` during the command (SIGINT raises
+    KeyboardInterrupt already); the handlers are restored at its end.  A SIGTERM that the
+    caller ignores stays ignored."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.getsignal(s) for s in _SIGNALS}
+    if previous[signal.SIGTERM] == signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, signal.SIG_DFL if handler is None else handler)
+
+
+def _fail(message: str, code: int) -> int:
+    """One line on stderr; the exit code.  A second signal meanwhile is ignored: the command
+    is ending already."""
+    if threading.current_thread() is threading.main_thread():
+        for s in _SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
+    with suppress(OSError):
+        # (on a terminal, a progress bar's unfinished line is cleared first)
+        erase = "\r\033[K" if sys.stderr.isatty() else ""
+        print(erase + message, file=sys.stderr, flush=True)
+    return code
+
+
+def _quiet_stdout() -> None:
+    """Points a closed stdout at /dev/null, so that the interpreter's flush at exit has
+    nowhere to fail (it would print "Exception ignored … BrokenPipeError")."""
+    if sys.stdout is None or sys.stdout is not sys.__stdout__:
+        return  # (stdout replaced by a caller, e.g. a test capturing it)
+    with suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+
+
+@contextmanager
+def _paths_print_as_given() -> Iterator[None]:
+    """stdout writes a path's bytes that are not UTF-8 (which Python keeps as surrogate
+    escapes) back as they were given, where printing it would otherwise fail."""
+    stream = sys.stdout
+    if not isinstance(stream, io.TextIOWrapper) or stream.errors != "strict":
+        yield
+        return
+    stream.reconfigure(errors="surrogateescape")
+    try:
+        yield
+    finally:
+        with suppress(OSError, ValueError):
+            stream.reconfigure(errors="strict")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
@@ -12,16 +13,16 @@ from typing import Any, NoReturn
 import numpy as np
 
 from cases import InputError
-from verify.registry import CASES
-from verify.report.files import check_writable, json_ready
 
-EXIT_FAILED = 1
-"""Well-formed evidence that does not verify (a replay that differs, a certificate that does
-not re-prove): the first line gives the verdict, then every problem, one a line."""
-EXIT_BAD_INPUT = 2
-"""The input cannot be used: one line naming the culprit."""
-EXIT_SIGINT = 130
-EXIT_SIGTERM = 143
+# The exit codes are defined where the command line finds them before loading anything heavy.
+from verify.cli.exits import EXIT_BAD_INPUT as EXIT_BAD_INPUT
+from verify.cli.exits import EXIT_BROKEN_PIPE as EXIT_BROKEN_PIPE
+from verify.cli.exits import EXIT_FAILED as EXIT_FAILED
+from verify.cli.exits import EXIT_SIGINT as EXIT_SIGINT
+from verify.cli.exits import EXIT_SIGTERM as EXIT_SIGTERM
+from verify.registry import CASES
+from verify.report.files import IMAGE_FORMATS, check_file_target, json_ready
+from verify.report.outputs import claim, commit_outputs
 
 
 class Parser(argparse.ArgumentParser):
@@ -44,26 +45,31 @@ def freq_from_dt(dt: float) -> float:
 
 
 def out_path(path: str, what: str = "--out") -> Path:
-    """An output folder that can take files (checked before any computation)."""
+    """An output folder, claimed for this command before any computation: it can take files,
+    no other run writes there, and its manifest (if any) is valid
+    (:mod:`verify.report.outputs`)."""
     if not path.strip():
         raise InputError(f"{what}: empty folder name")
     p = Path(path)
-    check_writable(p, what)
+    claim(p, what)
     return p
 
 
 def optional_out(path: str | None) -> Path | None:
-    """``--out`` if given (see :func:`out_path`)."""
-    return out_path(path) if path else None
+    """``--out`` if given (see :func:`out_path`; an empty name is an error, not absent)."""
+    return None if path is None else out_path(path)
 
 
-def plot_path(path: str | None) -> Path | None:
+def plot_path(path: str | None, what: str = "--plot") -> Path | None:
+    """An image file to write: PNG, PDF or SVG by its extension (any other is refused), in
+    a folder that takes files."""
     if path is None:
         return None
-    if not path.strip() or Path(path).is_dir():
-        raise InputError(f"--plot {path!r}: expected a PNG file name")
     target = Path(path)
-    check_writable(target.parent if str(target.parent) else Path("."), "--plot")
+    if not path.strip() or target.suffix.lower() not in IMAGE_FORMATS:
+        raise InputError(f"{what} {path!r}: expected a file name ending in "
+                         f"{', '.join(IMAGE_FORMATS)}")
+    check_file_target(target, what)
     return target
 
 
@@ -94,10 +100,17 @@ def finish(parser: argparse.ArgumentParser, handler: Handler) -> None:
 
 
 def respond(as_json: bool, payload: Any, show: Callable[[], None], code: int = 0) -> int:
-    """One JSON object on stdout with ``--json``, else the text ``show`` prints; the exit
-    code."""
-    if as_json:
-        print(json.dumps(json_ready(payload)))
-    else:
-        show()
+    """Every command's end: its output folders' files moved into place, then one JSON object
+    on stdout with ``--json``, else the text ``show`` prints; the exit code."""
+    commit_outputs()
+    try:
+        if as_json:
+            print(json.dumps(json_ready(payload)))
+        else:
+            show()
+        sys.stdout.flush()
+    except BrokenPipeError:
+        raise
+    except OSError as err:  # (``show`` only prints)
+        raise InputError(f"stdout: cannot write ({err.strerror})") from None
     return code

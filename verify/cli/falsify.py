@@ -32,7 +32,7 @@ from verify.report.falsify import (
     replay_record,
     write_falsification,
 )
-from verify.report.files import check_writable
+from verify.report.files import check_file_target
 from verify.report.progress import Progress
 
 
@@ -61,7 +61,7 @@ def add_parsers(sub: Any) -> None:
 
     rp = sub.add_parser("replay", help="replay a counterexample file bit for bit")
     rp.add_argument("file", help="a counterexample JSON written by cutin falsify")
-    rp.add_argument("--plot", help="write a PNG of the replayed run")
+    rp.add_argument("--plot", help="write a plot (.png, .pdf or .svg) of the replayed run")
     rp.add_argument("--model", help=FILE_PLUGIN_HELP)
     finish(rp, cmd_replay)
 
@@ -102,9 +102,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 def cmd_export_xosc(args: argparse.Namespace) -> int:
     doc = cx.load(args.file)
-    target = Path(args.out) if args.out else Path(args.file).with_suffix(".xosc")
+    target = Path(args.out) if args.out is not None else Path(args.file).with_suffix(".xosc")
     if target.suffix != ".xosc":
         raise InputError(f"--out {str(target)!r}: expected a .xosc file name")
-    check_writable(target.parent if str(target.parent) else Path("."), "--out")
+    check_file_target(target, "--out")
     info = export_xosc(doc, target, plugin=args.model)
     return respond(args.json, info, lambda: print_export(target, info))

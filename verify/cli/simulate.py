@@ -29,7 +29,8 @@ def add_parsers(sub: Any) -> None:
         sim.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, help=text)
     sim.add_argument("--dt", type=float, default=0.1, help="time step (s), default 0.1")
     sim.add_argument("--horizon", type=float, help="simulated time (s), default profile")
-    sim.add_argument("--plot", help="write a PNG of trajectories, speeds, gaps and TTC")
+    sim.add_argument("--plot", help="write a plot (.png, .pdf or .svg) of trajectories, "
+                                     "speeds, gaps and TTC")
     finish(sim, cmd_simulate)
 
 

@@ -136,7 +136,6 @@ def write_bench_falsify(out: Path, result: dict[str, Any], budgets: list[int]) -
         files["rows"] = str(out / "bench_falsify.json")
         for (case, model, objective), r in sorted(best.items()):
             target = out / "counterexamples" / f"{case}_{model}_{objective}.json"
-            target.parent.mkdir(parents=True, exist_ok=True)
             write_counterexample(stage.path(target), r["counterexample"])
             files[f"{case}/{model}/{objective}"] = str(target)
         plot_falsify_bench(result["rows"], max(budgets), stage.path(out / "bench_falsify.png"))

@@ -1,12 +1,16 @@
 """Writing results: atomically (a temporary file renamed into place), so a failed run leaves
-no partial file and never destroys what an earlier run wrote."""
+no partial file and never destroys what an earlier run wrote.
+
+Temporary files are the tool's own recognisable, locked entries (:mod:`verify.report.temps`);
+several files that belong together go through a :class:`Stage`, and files for an output
+folder the command claimed (:mod:`verify.report.outputs`) appear together when it succeeds.
+"""
 
 from __future__ import annotations
 
 import json
 import math
 import os
-import tempfile
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
@@ -14,55 +18,84 @@ from typing import Any
 
 import numpy as np
 
+from cases.base import InputError
+from verify.report.outputs import claimed_for, shown
+from verify.report.temps import Temp, deferred_signals
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+IMAGE_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
+"""The formats a plot is written in, by the extension of its file name."""
+
+_TARGET_OF: dict[Path, Path] = {}
+"""Staged paths and the files they become: an error names the file the user asked for."""
 
 
-def _temporary(target: Path) -> Path:
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    # mkstemp makes the file private (0600); results are ordinary files.
-    os.chmod(tmp, 0o666 & ~_umask())
-    return Path(tmp)
+def _named(path: Path) -> Path:
+    return _TARGET_OF.get(path, path)
 
 
 @contextmanager
 def atomic_path(target: Path) -> Iterator[Path]:
-    """Yields a temporary path next to ``target``; renames it over ``target`` on success."""
-    tmp_path = _temporary(target)
+    """Yields a temporary path next to ``target``; renames it over ``target`` on success.
+    An OSError while writing (a full disk, a name too long) becomes a one-line InputError
+    naming ``target``."""
     try:
-        yield tmp_path
-        os.replace(tmp_path, target)
+        temp = Temp(target.parent)
+    except OSError as err:
+        raise InputError(f"{shown(_named(target))}: cannot write ({err.strerror})") from None
+    try:
+        try:
+            yield temp.path
+            with deferred_signals():
+                os.replace(temp.path, target)
+                temp.kept()
+        except OSError as err:
+            raise InputError(f"{shown(_named(target))}: cannot write ({err.strerror})"
+                             ) from None
     finally:
-        if tmp_path.exists():
-            tmp_path.unlink()
+        temp.remove()
 
 
 class Stage:
     """Several output files that appear together or not at all: each is written to a
-    temporary file next to its target, and all are renamed into place at the end."""
+    temporary folder next to its target, and all are renamed into place at the end.  Files
+    inside an output folder the command claimed wait for the command's end instead (with
+    every other file of that folder)."""
 
     def __init__(self) -> None:
         self._pending: list[tuple[Path, Path]] = []
+        self._folders: dict[Path, Temp] = {}
 
     def path(self, target: Path) -> Path:
-        tmp = _temporary(target)
-        self._pending.append((tmp, target))
+        claimed = claimed_for(target)
+        if claimed is not None:
+            tmp = claimed.stage(target)
+        else:
+            folder = self._folders.get(target.parent)
+            if folder is None:
+                try:
+                    folder = self._folders[target.parent] = Temp(target.parent, is_dir=True)
+                except OSError as err:
+                    raise InputError(f"{shown(target)}: cannot write ({err.strerror})"
+                                     ) from None
+            tmp = folder.path / target.name
+            self._pending.append((tmp, target))
+        _TARGET_OF[tmp] = target
         return tmp
 
     def commit(self) -> None:
-        for tmp, target in self._pending:
-            os.replace(tmp, target)
-        self._pending.clear()
+        with deferred_signals():
+            for tmp, target in self._pending:
+                try:
+                    os.replace(tmp, target)
+                except OSError as err:
+                    raise InputError(f"{shown(target)}: cannot write ({err.strerror})"
+                                     ) from None
+            self._pending.clear()
 
     def discard(self) -> None:
-        for tmp, _ in self._pending:
-            if tmp.exists():
-                tmp.unlink()
+        for folder in self._folders.values():
+            folder.remove()
+        self._folders.clear()
         self._pending.clear()
 
 
@@ -78,16 +111,31 @@ def staged() -> Iterator[Stage]:
 
 def check_writable(folder: Path, what: str) -> None:
     """Fails early (before any computation) if ``folder`` cannot take new files."""
-    from cases.base import InputError
-
-    if folder.exists() and not folder.is_dir():
-        raise InputError(f"{what} {folder}: exists and is not a folder")
+    if os.path.lexists(folder) and not folder.is_dir():
+        raise InputError(f"{what} {shown(folder)}: exists and is not a folder")
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        probe = _temporary(folder / ".write-test")
-        probe.unlink()
+        Temp(folder).remove()
     except OSError as err:
-        raise InputError(f"{what} {folder}: cannot write there ({err.strerror})") from None
+        raise InputError(f"{what} {shown(folder)}: cannot write there ({err.strerror})"
+                         ) from None
+
+
+def check_file_target(target: Path, what: str) -> None:
+    """Fails early if ``target`` cannot be written as a file: its folder must take files, its
+    name must fit the file system, and an existing ``target`` must be a regular file (a
+    device such as /dev/full, a fifo or a folder is never replaced)."""
+    if not target.name or target.name in (".", ".."):
+        raise InputError(f"{what} {shown(target)}: expected a file name")
+    if os.path.lexists(target) and not target.is_file():
+        raise InputError(f"{what} {shown(target)}: exists and is not a regular file")
+    folder = target.parent
+    check_writable(folder, what)
+    try:
+        longest = os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        longest = 255
+    if len(os.fsencode(target.name)) > longest:
+        raise InputError(f"{what} {shown(target)}: file name longer than {longest} bytes")
 
 
 def json_ready(obj: Any) -> Any:
