@@ -67,7 +67,7 @@ def _command(argv: list[str] | None) -> int:
     # The arguments as typed: the benchmarks write them above the tables they measured.
     args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        with command_outputs(), _paths_print_as_given():
+        with command_outputs(), _paths_print_escaped():
             code: int = args.handler(args)
         return code
     except InputError as err:
@@ -115,23 +115,25 @@ def _fail(message: str, code: int) -> int:
 def _quiet_stdout() -> None:
     """Points a closed stdout at /dev/null, so that the interpreter's flush at exit has
     nowhere to fail (it would print "Exception ignored … BrokenPipeError")."""
-    if sys.stdout is None or sys.stdout is not sys.__stdout__:
+    stream = sys.stdout
+    if stream is not sys.__stdout__ or stream is None:
         return  # (stdout replaced by a caller, e.g. a test capturing it)
     with suppress(OSError, ValueError):
         devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
+        os.dup2(devnull, stream.fileno())
         os.close(devnull)
 
 
 @contextmanager
-def _paths_print_as_given() -> Iterator[None]:
-    """stdout writes a path's bytes that are not UTF-8 (which Python keeps as surrogate
-    escapes) back as they were given, where printing it would otherwise fail."""
+def _paths_print_escaped() -> Iterator[None]:
+    """A path's bytes that are not UTF-8 (which Python keeps as surrogate escapes) print
+    escaped (``\\udcff``, as the one-line errors show them) where printing the path would
+    otherwise fail."""
     stream = sys.stdout
     if not isinstance(stream, io.TextIOWrapper) or stream.errors != "strict":
         yield
         return
-    stream.reconfigure(errors="surrogateescape")
+    stream.reconfigure(errors="backslashreplace")
     try:
         yield
     finally:

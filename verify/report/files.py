@@ -165,8 +165,9 @@ def write_table(target: Path, columns: Mapping[str, np.ndarray], fmt: str) -> No
         import pyarrow.parquet as pq
 
         table = pa.table({k: np.asarray(v) for k, v in columns.items()})
-        with atomic_path(target) as tmp:
-            pq.write_table(table, tmp)
+        # (a file object: pyarrow cannot encode a path whose bytes are not UTF-8)
+        with atomic_path(target) as tmp, tmp.open("wb") as fh:
+            pq.write_table(table, fh)
         return
     names = list(columns)
     arrays = [np.asarray(columns[n]) for n in names]

@@ -1,9 +1,10 @@
 """Output folders (``--out``): claimed for a command's whole run, written all at once.
 
-A claimed folder holds two files of the tool's own beside the results:
+A claimed folder holds files of the tool's own beside the results:
 
-- ``.cutin-lock``, locked (``flock``) by the run that writes there and holding its pid: a
-  second run into the same folder fails at once, naming that pid;
+- ``.cutin-lock`` while a run writes there, locked (``flock``) by it and holding its pid: a
+  second run into the same folder fails at once, naming that pid (the file goes when the
+  run ends; one left by a killed run holds no lock and is taken over);
 - ``.cutin-manifest.json``, the files the last run wrote there (paths relative to the folder).
 
 Files staged for a claimed folder are written into one temporary folder inside it
@@ -33,7 +34,7 @@ from typing import Any
 
 from cases.base import InputError
 from verify.inputs import _shown, load_json_object
-from verify.report.temps import TEMP_PREFIX, Temp, deferred_signals, remove_own_temps
+from verify.report.temps import TEMP_PREFIX, Temp, deferred_signals, remove_own_temps, same_file
 
 LOCK_NAME = ".cutin-lock"
 MANIFEST_NAME = ".cutin-manifest.json"
@@ -102,18 +103,32 @@ def _write_manifest(folder: Path, files: set[str], complete: bool) -> None:
 
 def _lock(folder: Path, what: str) -> int:
     """The folder's lock, taken without waiting (a second run fails at once)."""
-    fd = os.open(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        other = os.read(fd, 32).decode("ascii", "replace").strip()
+    path = folder / LOCK_NAME
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            other = os.read(fd, 32).decode("ascii", "replace").strip()
+            os.close(fd)
+            pid = f" (pid {other})" if other.isdigit() else ""
+            raise InputError(f"{what} {shown(folder)}: another cutin run{pid} is writing "
+                             "there; wait for it to end or choose another folder") from None
+        # The run that held it removes the file as it ends: a lock taken on the removed
+        # file guards nothing, so it is taken again on the new one.
+        if same_file(path, fd):
+            break
         os.close(fd)
-        pid = f" (pid {other})" if other.isdigit() else ""
-        raise InputError(f"{what} {shown(folder)}: another cutin run{pid} is writing there; "
-                         "wait for it to end or choose another folder") from None
     os.ftruncate(fd, 0)
     os.write(fd, f"{os.getpid()}\n".encode())
     return fd
+
+
+def _unlock(folder: Path, fd: int) -> None:
+    """Removes the lock file (still locked, see :func:`_lock`), then releases the lock."""
+    with suppress(FileNotFoundError):
+        os.unlink(folder / LOCK_NAME)
+    os.close(fd)
 
 
 def _inside(folder: Path, rel: str) -> Path | None:
@@ -147,7 +162,7 @@ class OutputFolder:
             self.owned = read_manifest(path)
             Temp(path).remove()  # (sweeps the stale entries, and proves the folder writable)
         except BaseException:
-            os.close(self._lock)
+            _unlock(path, self._lock)
             raise
 
     def holds(self, target: Path) -> bool:
@@ -215,7 +230,7 @@ class OutputFolder:
         if self._staging is not None:
             self._staging.remove()
             self._staging = None
-        os.close(self._lock)
+        _unlock(self.path, self._lock)
 
 
 def _relative(target: Path, folder: Path) -> str | None:

@@ -101,12 +101,13 @@ def _create(folder: Path, is_dir: bool) -> tuple[Path, int]:
         fcntl.flock(fd, fcntl.LOCK_EX)
         # Between creating the entry and locking it, another process's sweep may have found
         # it unlocked and removed it: then it is made again.
-        if _same(path, fd):
+        if same_file(path, fd):
             return path, fd
         os.close(fd)
 
 
-def _same(path: Path | str, fd: int) -> bool:
+def same_file(path: Path | str, fd: int) -> bool:
+    """Whether ``path`` is still the file (or folder) open as ``fd``."""
     try:
         st = os.stat(path, follow_symlinks=False)
     except FileNotFoundError:
@@ -129,7 +130,7 @@ def remove_stale(folder: Path) -> None:
             continue  # (gone already, a symbolic link, or not ours to read)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            if _same(entry.path, fd):
+            if same_file(entry.path, fd):
                 if entry.is_dir(follow_symlinks=False):
                     shutil.rmtree(entry.path, ignore_errors=True)
                 else:
