@@ -319,7 +319,7 @@ def test_certify_and_check_at_the_cli(tmp_path: Path, capsys: pytest.CaptureFixt
     assert summary["evaluations"] == 1500 and summary["boxes"]["undecided"] > 0
     assert math.isclose(sum(summary["volume"].values()), 1.0, rel_tol=1e-12)
     assert {p.name for p in out.iterdir()} == {"certificate.json", "summary.json", "map.png",
-                                               "progress.png"}
+                                               "progress.png", ".cutin-manifest.json"}
     assert main(["check-certificate", summary["certificate"]]) == 0
     doc = json.loads(Path(summary["certificate"]).read_text())
     assert doc["max_evaluations"] == 1500 and doc["evaluations"] == 1500

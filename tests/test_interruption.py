@@ -20,6 +20,8 @@ import time
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from tests.conftest import ROOT
 from verify.cli import main
@@ -470,3 +472,37 @@ def test_a_path_that_is_not_utf8_prints(tmp_path: Path, capsys: pytest.CaptureFi
     code, _, err = run([*SIM, "--plot", str(folder / "x.gif")], capsys)
     assert code == 2
     one_line(err, "\\udcff")
+
+
+_ENTRY = st.one_of(st.text(alphabet="ab./\\\0-_", max_size=8),
+                   st.sampled_from(["..", ".", "/", "a/../b", "a//b", "a/", ".cutin-lock",
+                                    ".cutin-manifest.json", "sub/.cutin-tmp-x", "ok/name"]),
+                   st.integers(), st.none())
+
+
+@settings(max_examples=200, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(files=st.lists(_ENTRY, max_size=6), complete=st.one_of(st.booleans(), st.integers()),
+       extra=st.booleans())
+def test_a_manifest_is_used_only_when_every_entry_is_safe(
+        files: list[object], complete: object, extra: bool, tmp_path: Path) -> None:
+    from cases import InputError
+    from verify.report.outputs import read_manifest
+
+    doc: dict[str, object] = {"format": "cutin-verifier output manifest", "version": 1,
+                              "complete": complete, "files": files}
+    if extra:
+        doc["note"] = "x"
+    (tmp_path / MANIFEST_NAME).write_text(json.dumps(doc))
+    try:
+        listed = read_manifest(tmp_path)
+    except InputError as err:
+        assert MANIFEST_NAME in str(err) and "\n" not in str(err)
+        return
+    assert not extra and isinstance(complete, bool) and len(listed) == len(files)
+    for entry in listed:
+        parts = entry.split("/")
+        assert entry and not entry.startswith("/") and "\0" not in entry and "\\" not in entry
+        assert all(p not in ("", ".", "..") for p in parts)
+        assert parts[0] not in (LOCK_NAME, MANIFEST_NAME)
+        assert not any(p.startswith(TEMP_PREFIX) for p in parts)
