@@ -506,3 +506,34 @@ def test_a_manifest_is_used_only_when_every_entry_is_safe(
         assert all(p not in ("", ".", "..") for p in parts)
         assert parts[0] not in (LOCK_NAME, MANIFEST_NAME)
         assert not any(p.startswith(TEMP_PREFIX) for p in parts)
+
+
+def test_a_commands_files_appear_together_at_its_end(tmp_path: Path) -> None:
+    from cases import InputError
+    from verify.report.files import staged, write_json
+    from verify.report.outputs import claim, command_outputs, commit_outputs
+
+    folder = tmp_path / "out"
+    with command_outputs():
+        claim(folder, "--out")
+        with staged() as stage:  # (as cutin run: the certification's files first)
+            write_json(stage.path(folder / "certify" / "summary.json"), {"a": 1})
+        with staged() as stage:
+            write_json(stage.path(folder / "summary.json"), {"b": 2})
+        assert results(folder) == set()  # nothing shows before the command succeeds
+        commit_outputs()
+    assert results(folder) == {"certify/summary.json", "summary.json"}
+    assert not temps(folder) and not (folder / LOCK_NAME).exists()
+    # A later run whose files cannot all go in place moves none of them.
+    (folder / "certify").rename(folder / "moved")
+    (folder / "certify").write_text("a file where the run needs a folder")
+    with command_outputs():
+        claim(folder, "--out")
+        with staged() as stage:
+            write_json(stage.path(folder / "summary.json"), {"b": 3})
+            write_json(stage.path(folder / "certify" / "summary.json"), {"a": 3})
+        with pytest.raises(InputError, match="is not a folder"):
+            commit_outputs()
+    assert json.loads((folder / "summary.json").read_text()) == {"b": 2}
+    assert manifest(folder)["files"] == ["certify/summary.json", "summary.json"]
+    assert not temps(folder)

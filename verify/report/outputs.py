@@ -92,13 +92,17 @@ def read_manifest(folder: Path) -> set[str]:
 def _write_manifest(folder: Path, files: set[str], complete: bool) -> None:
     doc = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION, "complete": complete,
            "files": sorted(files)}
-    temp = Temp(folder)
     try:
-        temp.path.write_text(json.dumps(doc, indent=1) + "\n")
-        os.replace(temp.path, folder / MANIFEST_NAME)
-        temp.kept()
-    finally:
-        temp.remove()
+        temp = Temp(folder)
+        try:
+            temp.path.write_text(json.dumps(doc, indent=1) + "\n")
+            os.replace(temp.path, folder / MANIFEST_NAME)
+            temp.kept()
+        finally:
+            temp.remove()
+    except OSError as err:
+        raise InputError(f"{shown(folder / MANIFEST_NAME)}: cannot write ({err.strerror})"
+                         ) from None
 
 
 def _lock(folder: Path, what: str) -> int:
@@ -183,12 +187,8 @@ class OutputFolder:
         """Moves the staged files into place, then removes the listed files this run did not
         write; the manifest lists the new files."""
         new, old = set(self._staged), self.owned
-        for rel in sorted(new - old):
-            if os.path.lexists(self.path / rel):
-                raise InputError(
-                    f"{self.what} {shown(self.path)}: {shown(rel)} exists and was not written "
-                    f"there by cutin (the folder's {MANIFEST_NAME} does not list it); move it "
-                    "away or choose another folder")
+        for rel in sorted(new):
+            self._check_free(rel, rel in old)
         if not new and not old:
             return
         with deferred_signals():
@@ -199,6 +199,21 @@ class OutputFolder:
                 self._remove(rel)
             _write_manifest(self.path, new, complete=True)
         self.owned, self._staged = new, {}
+
+    def _check_free(self, rel: str, owned: bool) -> None:
+        """Before anything moves: ``rel`` can be written without replacing a file the tool
+        does not own, and every folder on its way is one (not a file)."""
+        path = self.path
+        for part in PurePosixPath(rel).parts[:-1]:
+            path = path / part
+            if os.path.lexists(path) and not path.is_dir():
+                raise InputError(f"{self.what} {shown(self.path)}: {shown(path)} is not a "
+                                 "folder; move it away or choose another folder")
+        if not owned and os.path.lexists(self.path / rel):
+            raise InputError(
+                f"{self.what} {shown(self.path)}: {shown(rel)} exists and was not written "
+                f"there by cutin (the folder's {MANIFEST_NAME} does not list it); move it "
+                "away or choose another folder")
 
     def _move(self, rel: str) -> None:
         target = self.path / rel
