@@ -132,21 +132,21 @@ def read_bounded(path: str | Path, limit: int = MAX_SMALL_FILE_BYTES) -> bytes:
     try:
         # stat before open: opening a fifo would wait for a writer
         if not stat.S_ISREG(os.stat(p).st_mode):
-            raise InputError(f"{_shown(p)}: not a regular file")
+            raise InputError(f"{shown(p)}: not a regular file")
         with p.open("rb") as fh:
             data = fh.read(limit + 1)
     except FileNotFoundError:
-        raise InputError(f"{_shown(p)}: no such file") from None
+        raise InputError(f"{shown(p)}: no such file") from None
     except IsADirectoryError:
-        raise InputError(f"{_shown(p)}: is a folder, not a file") from None
+        raise InputError(f"{shown(p)}: is a folder, not a file") from None
     except OSError as err:
-        raise InputError(f"{_shown(p)}: cannot read ({err.strerror})") from None
+        raise InputError(f"{shown(p)}: cannot read ({err.strerror})") from None
     if len(data) > limit:
-        raise InputError(f"{_shown(p)}: larger than the limit of {limit:,} bytes")
+        raise InputError(f"{shown(p)}: larger than the limit of {limit:,} bytes")
     return data
 
 
-def _shown(p: Path) -> str:
+def shown(p: Path | str) -> str:
     """A path as text whatever bytes it holds (invalid UTF-8 shown escaped)."""
     return str(p).encode("utf-8", "backslashreplace").decode("utf-8")
 
@@ -156,11 +156,11 @@ def load_toml(path: str) -> dict[str, Any]:
     try:
         return tomllib.loads(data.decode("utf-8"))
     except UnicodeDecodeError:
-        raise InputError(f"{_shown(Path(path))}: not a UTF-8 text file") from None
+        raise InputError(f"{shown(Path(path))}: not a UTF-8 text file") from None
     except tomllib.TOMLDecodeError as err:
-        raise InputError(f"{_shown(Path(path))}: malformed TOML ({err})") from None
+        raise InputError(f"{shown(Path(path))}: malformed TOML ({err})") from None
     except RecursionError:
-        raise InputError(f"{_shown(Path(path))}: nested too deeply") from None
+        raise InputError(f"{shown(Path(path))}: nested too deeply") from None
 
 
 _STRING = re.compile(rb'"(?:[^"\\]|\\.)*"')
@@ -216,9 +216,9 @@ def load_json_object(path: str | Path, limit: int = MAX_SMALL_FILE_BYTES) -> dic
     """A JSON object from a file (counterexamples, certificates, saved runs): bounded in size
     and depth, strict (:func:`parse_json`); one-line errors name the file."""
     p = Path(path)
-    doc = parse_json(read_bounded(p, limit), _shown(p))
+    doc = parse_json(read_bounded(p, limit), shown(p))
     if not isinstance(doc, dict):
-        raise InputError(f"{_shown(p)}: expected a JSON object")
+        raise InputError(f"{shown(p)}: expected a JSON object")
     return doc
 
 

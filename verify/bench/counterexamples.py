@@ -17,7 +17,7 @@ from cases import InputError
 from verify import plugins
 from verify.api.oracle import oracle_columns
 from verify.falsify import counterexample as cx
-from verify.inputs import _shown
+from verify.inputs import shown
 from verify.registry import CASES, MODELS, PLANNERS, get_model, model_for_file
 
 DIRECTORY = Path("tests") / "data" / "counterexamples"
@@ -58,7 +58,7 @@ def _read(path: Path) -> tuple[dict[str, Any], cx.Reading]:
     """A counterexample file checked as ``cutin replay`` checks it before simulating (every
     field, each decimal against its hex, dt against the rate, the model's parameters in
     full); a file that does not verify cannot be used for the table (one line, exit 2)."""
-    where = _shown(path)
+    where = shown(path)
     doc = cx.load(path)
     got = cx.check(doc, where)
     name = model_for_file(plugins.recorded(doc["provenance"]), None, doc["model"], where)

@@ -24,7 +24,6 @@ import math
 import sys
 import time
 from collections.abc import Iterable
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +36,8 @@ from verify.falsify import counterexample as cx
 from verify.falsify.objectives import get_objective
 from verify.falsify.search import falsify
 from verify.falsify.simulator import CaseSimulator
-from verify.inputs import _shown, load_json_object, name_list
+from verify.inputs import load_json_object, name_list, shown
+from verify.pools import start_pool
 from verify.registry import MODELS, PLANNERS, get_case, get_model, with_plugins
 from verify.report.files import json_ready, write_json
 from verify.sources import package_sources, update
@@ -148,8 +148,8 @@ class RunStore:
             return (_valid_run(doc, task, self.digest) if len(task) == 6
                     else _valid_dense(doc, task, self.digest))
         except InputError as err:
-            why = str(err).removeprefix(f"{_shown(path)}: ")
-            print(f"  {_shown(path)}: not reused ({why}); computed again", file=sys.stderr,
+            why = str(err).removeprefix(f"{shown(path)}: ")
+            print(f"  {shown(path)}: not reused ({why}); computed again", file=sys.stderr,
                   flush=True)
             return None
 
@@ -378,8 +378,8 @@ def _map(fn: Any, tasks: list[Any], processes: int, label: str,
         computed: Iterable[Any] = map(work, todo)
         pool = None
     else:
-        pool = ProcessPoolExecutor(processes)
-        computed = pool.map(work, todo)
+        pool = start_pool(processes)
+        computed = pool.imap(work, todo)
     try:
         done = iter(computed)
         for i, t in enumerate(tasks):
@@ -390,7 +390,7 @@ def _map(fn: Any, tasks: list[Any], processes: int, label: str,
             yield r
     finally:
         if pool is not None:
-            pool.shutdown(cancel_futures=True)
+            pool.terminate()
 
 
 def bench(models: list[str], cases: list[str], objectives: list[str], seeds: int,

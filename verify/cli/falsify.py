@@ -25,7 +25,7 @@ from verify.falsify.methods import METHODS
 from verify.falsify.objectives import OBJECTIVES
 from verify.falsify.search import falsify
 from verify.falsify.xosc import export_xosc
-from verify.inputs import _shown
+from verify.inputs import shown
 from verify.limits import MAX_BUDGET
 from verify.registry import get_case
 from verify.report.falsify import (
@@ -37,7 +37,7 @@ from verify.report.falsify import (
     replay_record,
     write_falsification,
 )
-from verify.report.files import check_writable
+from verify.report.files import check_file_target
 from verify.report.progress import Progress
 
 
@@ -67,7 +67,7 @@ def add_parsers(sub: Any) -> None:
 
     rp = sub.add_parser("replay", help="replay a counterexample file bit for bit")
     rp.add_argument("file", help="a counterexample JSON written by cutin falsify")
-    rp.add_argument("--plot", help="write a PNG of the replayed run")
+    rp.add_argument("--plot", help="write a plot (.png, .pdf or .svg) of the replayed run")
     rp.add_argument("--model", help=FILE_PLUGIN_HELP)
     finish(rp, cmd_replay)
 
@@ -100,7 +100,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     doc = cx.load(args.file)
     plot = plot_path(args.plot)
     res, check = cx.replay(doc, trace=plot is not None, plugin=args.model,
-                           where=_shown(Path(args.file)))
+                           where=shown(Path(args.file)))
     if plot is not None:
         plot_replay(res, doc, plot)
     return respond(args.json, replay_record(res, check, plot),
@@ -110,14 +110,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
 def cmd_export_xosc(args: argparse.Namespace) -> int:
     source = Path(args.file)
     doc = cx.load(source)
-    target = Path(args.out) if args.out else source.with_suffix(".xosc")
+    target = Path(args.out) if args.out is not None else source.with_suffix(".xosc")
     if target.suffix != ".xosc":
-        raise InputError(f"--out {_shown(target)!r}: expected a .xosc file name")
+        raise InputError(f"--out {shown(target)!r}: expected a .xosc file name")
     _not_the_input(source, target)
     if target.is_dir():
-        raise InputError(f"--out {_shown(target)}: is a folder, not a file name")
-    check_writable(target.parent if str(target.parent) else Path("."), "--out")
-    info = export_xosc(doc, target, plugin=args.model, where=_shown(source))
+        raise InputError(f"--out {shown(target)}: is a folder, not a file name")
+    check_file_target(target, "--out")
+    info = export_xosc(doc, target, plugin=args.model, where=shown(source))
     if not info["replay_identical"]:
         return respond(args.json, info, lambda: print_export_refused(doc, info, target), 1)
     return respond(args.json, info, lambda: print_export(target, info))
@@ -133,5 +133,5 @@ def _not_the_input(source: Path, target: Path) -> None:
         except OSError:  # (unreadable: the writing fails with its own message)
             same = False
     if same:
-        raise InputError(f"--out {_shown(target)}: is the input file itself; name another "
+        raise InputError(f"--out {shown(target)}: is the input file itself; name another "
                          ".xosc file with --out")

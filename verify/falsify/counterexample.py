@@ -33,7 +33,7 @@ from verify.falsify.methods import METHODS
 from verify.falsify.objectives import OBJECTIVES
 from verify.falsify.search import FalsifyResult
 from verify.falsify.simulator import CaseSimulator
-from verify.inputs import _shown, load_json_object
+from verify.inputs import load_json_object, shown
 from verify.limits import MAX_BUDGET, MAX_DT, MAX_HORIZON, MAX_STEPS, MIN_DT
 from verify.registry import get_case, get_model, get_profile, model_for_file
 from verify.report.files import json_ready, write_json
@@ -378,9 +378,9 @@ def load(path: str | Path) -> dict[str, Any]:
     p = Path(path)
     doc = load_json_object(p)
     if doc.get("format") != FORMAT:
-        raise InputError(f"{_shown(p)}: not a counterexample file (expected format "
+        raise InputError(f"{shown(p)}: not a counterexample file (expected format "
                          f"{FORMAT!r})")
-    check(doc, _shown(p))
+    check(doc, shown(p))
     return doc
 
 
