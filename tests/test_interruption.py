@@ -451,14 +451,33 @@ def test_bad_out_folders_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixt
     assert a_file.read_text() == "x" and not temps(tmp_path)
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes everywhere")
-def test_a_folder_without_permission_is_one_line(tmp_path: Path,
-                                                 capsys: pytest.CaptureFixture[str]) -> None:
+def _without_root_file_powers() -> None:
+    """In the child before exec: drops root's power to write and search anywhere from its
+    capability bounding set, so that the exec'd program is refused what an ordinary user is
+    (prctl PR_CAPBSET_DROP of CAP_DAC_OVERRIDE and CAP_DAC_READ_SEARCH)."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    for capability in (1, 2):
+        if libc.prctl(24, capability, 0, 0, 0) != 0:
+            raise OSError(ctypes.get_errno(), "prctl(PR_CAPBSET_DROP)")
+
+
+def test_a_folder_without_permission_is_one_line(tmp_path: Path) -> None:
+    """A real refusal, also as root (CI): the command runs in a subprocess without root's
+    file powers, so the permission is refused by the kernel, not simulated."""
     locked = tmp_path / "locked"
-    locked.mkdir(mode=0o500)
-    code, _, err = run(sweep_into(locked / "out", SMALL, "RSS"), capsys)
-    assert code == 2
-    one_line(err, "--out", "Permission denied")
+    locked.mkdir(mode=0o555)
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-m", "verify.cli", *sweep_into(locked / "out", SMALL, "RSS")],
+            cwd=ROOT, capture_output=True, text=True, timeout=120,
+            preexec_fn=_without_root_file_powers if os.geteuid() == 0 else None)
+    finally:
+        locked.chmod(0o755)
+    assert proc.returncode == 2, proc.stderr
+    one_line(proc.stderr, "--out", "Permission denied")
+    assert not (locked / "out").exists()
 
 
 def test_a_path_that_is_not_utf8_prints(tmp_path: Path, capsys: pytest.CaptureFixture[str]
