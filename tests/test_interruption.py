@@ -556,3 +556,17 @@ def test_a_commands_files_appear_together_at_its_end(tmp_path: Path) -> None:
     assert json.loads((folder / "summary.json").read_text()) == {"b": 2}
     assert manifest(folder)["files"] == ["certify/summary.json", "summary.json"]
     assert not temps(folder)
+
+
+def test_a_signal_after_the_command_has_ended_changes_nothing() -> None:
+    """The command's files and output are complete: a SIGTERM or SIGINT on the interpreter's
+    way out must not turn exit 0 into a death by signal (the kill tests' random moments once
+    hit that window)."""
+    script = ("import os, signal, sys\nfrom verify.cli import main\n"
+              "sys.argv = ['cutin', 'list', '--json']\ncode = main()\n"
+              "os.kill(os.getpid(), signal.SIGTERM)\nos.kill(os.getpid(), signal.SIGINT)\n"
+              "sys.stderr.write('still here\\n')\nsys.exit(code)\n")
+    proc = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.strip() == "still here" and json.loads(proc.stdout)["cases"]

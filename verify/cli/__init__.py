@@ -41,7 +41,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    with _sigterm_raises():
+    """Runs one command; its exit code.  ``argv`` None: the process's own arguments, and the
+    command is the process (the ``cutin`` script, ``python -m verify.cli``): a signal that
+    arrives once it has ended is then ignored, since its files and output are complete, rather
+    than killing the interpreter on its way out (exit -15 instead of the command's code)."""
+    with _sigterm_raises(final=argv is None):
         try:
             return _command(argv)
         except KeyboardInterrupt:
@@ -85,10 +89,10 @@ _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 @contextmanager
-def _sigterm_raises() -> Iterator[None]:
+def _sigterm_raises(final: bool = False) -> Iterator[None]:
     """SIGTERM raises :class:`Terminated` during the command (SIGINT raises
-    KeyboardInterrupt already); the handlers are restored at its end.  A SIGTERM that the
-    caller ignores stays ignored."""
+    KeyboardInterrupt already); the handlers are restored at its end, or with ``final`` both
+    signals are ignored from then on.  A SIGTERM that the caller ignores stays ignored."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -99,7 +103,8 @@ def _sigterm_raises() -> Iterator[None]:
         yield
     finally:
         for s, handler in previous.items():
-            signal.signal(s, signal.SIG_DFL if handler is None else handler)
+            signal.signal(s, signal.SIG_IGN if final else
+                          signal.SIG_DFL if handler is None else handler)
 
 
 def _fail(message: str, code: int) -> int:
