@@ -318,6 +318,42 @@ def test_listed_files_are_never_reached_through_a_link(
     assert (elsewhere / "victim.txt").read_text() == "keep"
 
 
+def test_a_file_is_never_written_through_a_linked_folder(tmp_path: Path) -> None:
+    # ``cutin run`` writes into DIR/certify_rss/: a link there to another folder must not
+    # carry the new files out of --out (nor through a listed file's folder).
+    from cases.base import InputError
+    from verify.report.outputs import claim, claimed_for, command_outputs, commit_outputs
+    folder, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    folder.mkdir()
+    elsewhere.mkdir()
+    (folder / "sub").symlink_to(elsewhere)
+    (folder / MANIFEST_NAME).write_text(json.dumps(
+        {"format": "cutin-verifier output manifest", "version": 1, "complete": True,
+         "files": ["sub/owned.json"]}))
+    for name in ("new.json", "owned.json"):
+        with pytest.raises(InputError, match="sub is a symbolic link"), command_outputs():
+            claim(folder, "--out")
+            target = folder / "sub" / name
+            out = claimed_for(target)
+            assert out is not None
+            out.stage(target).write_text("new")
+            commit_outputs()
+        assert list(elsewhere.iterdir()) == [] and temps(folder) == []
+
+
+def test_a_fifo_named_as_a_temporary_entry_does_not_hang_the_sweep(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    folder = tmp_path / "out"
+    folder.mkdir()
+    os.mkfifo(folder / f"{TEMP_PREFIX}0123456789abcdef")  # (an open for reading would block)
+    signal.alarm(20)  # (a hang fails the test instead of the suite)
+    try:
+        assert run(sweep_into(folder, SMALL, "RSS", "--no-plots"), capsys)[0] == 0
+    finally:
+        signal.alarm(0)
+    assert temps(folder) == []
+
+
 def test_stale_temporary_entries_go_and_only_those(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     folder = tmp_path / "out"

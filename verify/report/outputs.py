@@ -197,13 +197,15 @@ class OutputFolder:
 
     def _check_free(self, rel: str, owned: bool) -> None:
         """Before anything moves: ``rel`` can be written without replacing a file the tool
-        does not own, and every folder on its way is one (not a file)."""
+        does not own, and every folder on its way is one (not a file, nor a symbolic link,
+        through which the file would land outside the folder)."""
         path = self.path
         for part in PurePosixPath(rel).parts[:-1]:
             path = path / part
-            if os.path.lexists(path) and not path.is_dir():
-                raise InputError(f"{self.what} {shown(self.path)}: {shown(path)} is not a "
-                                 "folder; move it away or choose another folder")
+            if path.is_symlink() or (os.path.lexists(path) and not path.is_dir()):
+                kind = "a symbolic link" if path.is_symlink() else "not a folder"
+                raise InputError(f"{self.what} {shown(self.path)}: {shown(path)} is {kind}; "
+                                 "move it away or choose another folder")
         if not owned and os.path.lexists(self.path / rel):
             raise InputError(
                 f"{self.what} {shown(self.path)}: {shown(rel)} exists and was not written "

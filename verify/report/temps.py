@@ -125,7 +125,8 @@ def remove_stale(folder: Path) -> None:
         return  # (a folder that cannot be listed: writing there fails with its own error)
     for entry in entries:
         try:
-            fd = os.open(entry.path, os.O_RDONLY | os.O_NOFOLLOW)
+            # O_NONBLOCK: a fifo given the prefix would block the open until a writer came.
+            fd = os.open(entry.path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
         except OSError:
             continue  # (gone already, a symbolic link, or not ours to read)
         try:
