@@ -8,6 +8,7 @@ run's, never a mix).  Subprocesses only where a real process is needed (signals,
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import fcntl
 import json
@@ -150,6 +151,29 @@ def _alive(pid: int) -> bool:
     except OSError:
         return False
     return state != "Z"  # (a zombie has ended; its new parent reaps it)
+
+
+def test_signals_repeated_while_the_command_ends_give_its_code_and_one_line(
+        tmp_path: Path) -> None:
+    # A second Ctrl-C (or SIGINT after SIGTERM) once the command's line is printed used to
+    # meet the restored default handlers while the interpreter shut down: the process then
+    # died by SIGINT (after "cutin: terminated"), or an exit handler printed a traceback.
+    # (A SIGINT that comes while a SIGTERM unwinds may take over: "interrupted", 130.)
+    either = {(130, "cutin: interrupted"), (143, "cutin: terminated")}
+    for first, wanted in ((signal.SIGINT, {(130, "cutin: interrupted")}),
+                          (signal.SIGTERM, either)):
+        proc = subprocess.Popen([*CLI, "sweep", "cut_in", "--values", BIG, "--no-plots"],
+                                cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        time.sleep(0.5)  # (past the interpreter's start, when no handler of ours is in place)
+        proc.send_signal(first)
+        while proc.poll() is None:  # (SIGINT again and again until it is gone)
+            with contextlib.suppress(ProcessLookupError):
+                proc.send_signal(signal.SIGINT)
+            time.sleep(0.0005)
+        assert proc.stderr is not None
+        err = proc.stderr.read().decode()
+        lines = [x for x in err.splitlines() if x.strip() and not x.startswith("  ")]
+        assert (proc.returncode, *lines) in wanted, err
 
 
 def _start_with_workers(argv: list[str]) -> tuple[subprocess.Popen[bytes], list[int]]:

@@ -41,7 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    with _sigterm_raises():
+    with _sigterm_raises(process_ends=argv is None):
         try:
             return _command(argv)
         except KeyboardInterrupt:
@@ -85,10 +85,13 @@ _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 @contextmanager
-def _sigterm_raises() -> Iterator[None]:
+def _sigterm_raises(process_ends: bool = False) -> Iterator[None]:
     """SIGTERM raises :class:`Terminated` during the command (SIGINT raises
     KeyboardInterrupt already); the handlers are restored at its end.  A SIGTERM that the
-    caller ignores stays ignored."""
+    caller ignores stays ignored.  ``process_ends``: main() is the process's own command
+    (the ``cutin`` script), so once :func:`_fail` has ignored the signals they stay ignored:
+    restored, a second Ctrl-C while the interpreter shuts down would kill the process by
+    SIGINT after "cutin: terminated", or print a traceback from an exit handler."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -98,8 +101,9 @@ def _sigterm_raises() -> Iterator[None]:
     try:
         yield
     finally:
-        for s, handler in previous.items():
-            signal.signal(s, signal.SIG_DFL if handler is None else handler)
+        if not (process_ends and signal.getsignal(signal.SIGINT) == signal.SIG_IGN):
+            for s, handler in previous.items():
+                signal.signal(s, signal.SIG_DFL if handler is None else handler)
 
 
 def _fail(message: str, code: int) -> int:
