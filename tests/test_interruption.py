@@ -365,6 +365,23 @@ def test_a_file_is_never_written_through_a_linked_folder(tmp_path: Path) -> None
         assert list(elsewhere.iterdir()) == [] and temps(folder) == []
 
 
+def test_a_folder_where_a_listed_file_was_fails_before_anything_moves(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # The summary's move used to fail after the rows had been replaced: new rows beside the
+    # old summary.
+    folder = tmp_path / "out"
+    assert run(sweep_into(folder, SMALL, "RSS", "--no-plots"), capsys)[0] == 0
+    summary = next(folder.glob("*_summary.json"))
+    summary.unlink()
+    summary.mkdir()
+    before = snapshot(folder)
+    code, _, err = run(sweep_into(folder, "v_ego=95;v_cut=40;dx0=1:21:10;v_lat=1", "RSS",
+                                  "--no-plots"), capsys)
+    assert code == 2
+    one_line(err, summary.name, "is a folder")
+    assert snapshot(folder) == before and manifest(folder)["complete"] is True
+
+
 def test_a_fifo_named_as_a_temporary_entry_does_not_hang_the_sweep(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     folder = tmp_path / "out"

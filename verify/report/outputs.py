@@ -206,6 +206,11 @@ class OutputFolder:
                 kind = "a symbolic link" if path.is_symlink() else "not a folder"
                 raise InputError(f"{self.what} {shown(self.path)}: {shown(path)} is {kind}; "
                                  "move it away or choose another folder")
+        target = self.path / rel
+        if target.is_dir() and not target.is_symlink():
+            # (found now: the move would fail after the files before it had been replaced)
+            raise InputError(f"{self.what} {shown(self.path)}: {shown(target)} is a folder; "
+                             "move it away or choose another folder")
         if not owned and os.path.lexists(self.path / rel):
             raise InputError(
                 f"{self.what} {shown(self.path)}: {shown(rel)} exists and was not written "
