@@ -382,6 +382,26 @@ def test_a_folder_where_a_listed_file_was_fails_before_anything_moves(
     assert snapshot(folder) == before and manifest(folder)["complete"] is True
 
 
+def test_the_saved_runs_are_never_written_through_a_link_or_into_a_file(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # bench falsify writes DIR/runs/ as it goes: through a link there the runs landed
+    # outside --out; a file there failed only after every run was computed.
+    argv = ["bench", "falsify", "--models", "RSS", "--cases", "cut_in", "--seeds", "1",
+            "--budgets", "10", "--dense", "10", "--processes", "1", "--resume"]
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    for kind, make in (("a symbolic link", lambda p: p.symlink_to(elsewhere)),
+                       ("not a folder", lambda p: p.write_text("mine"))):
+        folder = tmp_path / kind.replace(" ", "_")
+        folder.mkdir()
+        make(folder / "runs")
+        started = time.monotonic()
+        code, _, err = run([*argv, "--out", str(folder)], capsys)
+        assert code == 2 and time.monotonic() - started < 5
+        one_line(err, "runs", kind)
+        assert list(elsewhere.iterdir()) == [] and temps(folder) == []
+
+
 def test_a_fifo_named_as_a_temporary_entry_does_not_hang_the_sweep(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     folder = tmp_path / "out"

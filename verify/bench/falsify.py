@@ -21,6 +21,7 @@ import functools
 import hashlib
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Iterable
@@ -108,6 +109,12 @@ class RunStore:
     computed again, with a note on stderr naming the file and why."""
 
     def __init__(self, folder: Path, digest: str) -> None:
+        # Checked before any run: the store is written as the bench goes, and through a link
+        # it would be written outside --out.
+        if folder.is_symlink() or (os.path.lexists(folder) and not folder.is_dir()):
+            kind = "a symbolic link" if folder.is_symlink() else "not a folder"
+            raise InputError(f"--out {shown(folder.parent)}: {shown(folder)} (the saved runs) "
+                             f"is {kind}; move it away or choose another folder")
         self.folder, self.digest = folder, digest
 
     def _path(self, task: tuple[Any, ...]) -> Path:
