@@ -402,6 +402,20 @@ def test_the_saved_runs_are_never_written_through_a_link_or_into_a_file(
         assert list(elsewhere.iterdir()) == [] and temps(folder) == []
 
 
+def test_a_lock_file_linked_to_a_file_elsewhere_is_never_written(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # Taking the lock truncates the lock file to write the pid: a hard link there to a file
+    # outside --out used to lose that file's content.
+    folder, elsewhere = tmp_path / "out", tmp_path / "precious.txt"
+    folder.mkdir()
+    elsewhere.write_text("keep")
+    os.link(elsewhere, folder / LOCK_NAME)
+    code, _, err = run(sweep_into(folder, SMALL, "RSS", "--no-plots"), capsys)
+    assert code == 2
+    one_line(err, LOCK_NAME)
+    assert elsewhere.read_text() == "keep" and results(folder) == set()
+
+
 def test_a_fifo_named_as_a_temporary_entry_does_not_hang_the_sweep(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     folder = tmp_path / "out"

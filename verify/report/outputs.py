@@ -27,6 +27,7 @@ import errno
 import fcntl
 import json
 import os
+import stat
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from pathlib import Path, PurePosixPath
@@ -118,6 +119,11 @@ def _lock(folder: Path, what: str) -> int:
         if same_file(path, fd):
             break
         os.close(fd)
+    if not stat.S_ISREG(os.fstat(fd).st_mode) or os.fstat(fd).st_nlink != 1:
+        # (a hard link to a file elsewhere would be truncated to the pid below)
+        os.close(fd)
+        raise InputError(f"{what} {shown(folder)}: {shown(path)} is not the tool's lock file "
+                         "(not a regular file, or linked elsewhere); move it away")
     os.ftruncate(fd, 0)
     os.write(fd, f"{os.getpid()}\n".encode())
     return fd
