@@ -153,6 +153,14 @@ def _alive(pid: int) -> bool:
     return state != "Z"  # (a zombie has ended; its new parent reaps it)
 
 
+def test_a_closed_stdout_is_one_line() -> None:
+    # ``cutin list >&-`` printed an AttributeError traceback (sys.stdout is None), exit 1.
+    proc = subprocess.run(["sh", "-c", f"exec {sys.executable} -m verify.cli list >&-"],
+                          cwd=ROOT, capture_output=True)
+    assert proc.returncode == 2
+    one_line(proc.stderr.decode(), "stdout", "closed")
+
+
 def test_signals_repeated_while_the_command_ends_give_its_code_and_one_line(
         tmp_path: Path) -> None:
     # A second Ctrl-C (or SIGINT after SIGTERM) once the command's line is printed used to

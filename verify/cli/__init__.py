@@ -42,6 +42,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     with _sigterm_raises(process_ends=argv is None):
+        if sys.stdout is None:
+            # (descriptor 1 closed, ``cutin list >&-``: the results have nowhere to go, and
+            # the next file opened, a lock or a worker's pipe, would take its number)
+            return _fail("cutin: error: stdout: closed; give the command an output "
+                         "(>/dev/null to discard it)", EXIT_BAD_INPUT)
         try:
             return _command(argv)
         except KeyboardInterrupt:
