@@ -424,6 +424,24 @@ def test_a_lock_file_linked_to_a_file_elsewhere_is_never_written(
     assert elsewhere.read_text() == "keep" and results(folder) == set()
 
 
+@pytest.mark.parametrize("entry", ["b" * 256, "a/\ud800x"])
+def test_a_manifest_entry_no_file_system_takes_is_refused_before_anything_moves(
+        entry: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # Such an entry failed only while the old files were being removed, after the new ones
+    # had moved in (a lone surrogate with a traceback, exit 1), and every later run again.
+    folder = tmp_path / "out"
+    assert run(sweep_into(folder, SMALL, "RSS", "--no-plots"), capsys)[0] == 0
+    doc = manifest(folder)
+    doc["files"] = [*doc["files"], entry]  # type: ignore[misc]
+    (folder / MANIFEST_NAME).write_text(json.dumps(doc))
+    before = snapshot(folder)
+    code, _, err = run(sweep_into(folder, "v_ego=95;v_cut=40;dx0=1:21:10;v_lat=1", "RSS",
+                                  "--no-plots"), capsys)
+    assert code == 2
+    one_line(err, MANIFEST_NAME, "malformed")
+    assert snapshot(folder) == before and manifest(folder) == doc
+
+
 def test_a_fifo_named_as_a_temporary_entry_does_not_hang_the_sweep(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     folder = tmp_path / "out"

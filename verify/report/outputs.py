@@ -42,6 +42,9 @@ MANIFEST_NAME = ".cutin-manifest.json"
 MANIFEST_FORMAT = "cutin-verifier output manifest"
 MANIFEST_VERSION = 1
 RESERVED = (LOCK_NAME, MANIFEST_NAME)
+NAME_MAX = 255
+"""The longest file name (bytes) Linux's and macOS's file systems take: a manifest entry
+with a longer name cannot be a file the tool wrote."""
 
 
 def _manifest_error(path: Path, why: str) -> InputError:
@@ -60,6 +63,14 @@ def _checked_entry(entry: Any, path: Path) -> str:
         raise _manifest_error(path, f"{entry!r} is not a plain relative path")
     if parts[0] in RESERVED or any(p.startswith(TEMP_PREFIX) for p in parts):
         raise _manifest_error(path, f"{entry!r} is one of the tool's own files")
+    # A name no file system takes, or one that cannot be a file name at all (a lone
+    # surrogate), would fail only halfway through the commit, after files had moved.
+    try:
+        too_long = any(len(os.fsencode(p)) > NAME_MAX for p in parts)
+    except UnicodeEncodeError:
+        raise _manifest_error(path, f"{entry!r} is not a file name") from None
+    if too_long:
+        raise _manifest_error(path, f"{entry[:40]!r}... holds a name over {NAME_MAX} bytes")
     return entry
 
 
