@@ -8,6 +8,7 @@ run's, never a mix).  Subprocesses only where a real process is needed (signals,
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import fcntl
 import json
@@ -150,6 +151,37 @@ def _alive(pid: int) -> bool:
     except OSError:
         return False
     return state != "Z"  # (a zombie has ended; its new parent reaps it)
+
+
+def test_a_closed_stdout_is_one_line() -> None:
+    # ``cutin list >&-`` printed an AttributeError traceback (sys.stdout is None), exit 1.
+    proc = subprocess.run(["sh", "-c", f"exec {sys.executable} -m verify.cli list >&-"],
+                          cwd=ROOT, capture_output=True)
+    assert proc.returncode == 2
+    one_line(proc.stderr.decode(), "stdout", "closed")
+
+
+def test_signals_repeated_while_the_command_ends_give_its_code_and_one_line(
+        tmp_path: Path) -> None:
+    # A second Ctrl-C (or SIGINT after SIGTERM) once the command's line is printed used to
+    # meet the restored default handlers while the interpreter shut down: the process then
+    # died by SIGINT (after "cutin: terminated"), or an exit handler printed a traceback.
+    # (A SIGINT that comes while a SIGTERM unwinds may take over: "interrupted", 130.)
+    either = {(130, "cutin: interrupted"), (143, "cutin: terminated")}
+    for first, wanted in ((signal.SIGINT, {(130, "cutin: interrupted")}),
+                          (signal.SIGTERM, either)):
+        proc = subprocess.Popen([*CLI, "sweep", "cut_in", "--values", BIG, "--no-plots"],
+                                cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        time.sleep(0.5)  # (past the interpreter's start, when no handler of ours is in place)
+        proc.send_signal(first)
+        while proc.poll() is None:  # (SIGINT again and again until it is gone)
+            with contextlib.suppress(ProcessLookupError):
+                proc.send_signal(signal.SIGINT)
+            time.sleep(0.0005)
+        assert proc.stderr is not None
+        err = proc.stderr.read().decode()
+        lines = [x for x in err.splitlines() if x.strip() and not x.startswith("  ")]
+        assert (proc.returncode, *lines) in wanted, err
 
 
 def _start_with_workers(argv: list[str]) -> tuple[subprocess.Popen[bytes], list[int]]:
@@ -316,6 +348,111 @@ def test_listed_files_are_never_reached_through_a_link(
          "files": ["link/victim.txt"]}))
     assert run(sweep_into(folder, SMALL, "RSS", "--no-plots"), capsys)[0] == 0
     assert (elsewhere / "victim.txt").read_text() == "keep"
+
+
+def test_a_file_is_never_written_through_a_linked_folder(tmp_path: Path) -> None:
+    # ``cutin run`` writes into DIR/certify_rss/: a link there to another folder must not
+    # carry the new files out of --out (nor through a listed file's folder).
+    from cases.base import InputError
+    from verify.report.outputs import claim, claimed_for, command_outputs, commit_outputs
+    folder, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    folder.mkdir()
+    elsewhere.mkdir()
+    (folder / "sub").symlink_to(elsewhere)
+    (folder / MANIFEST_NAME).write_text(json.dumps(
+        {"format": "cutin-verifier output manifest", "version": 1, "complete": True,
+         "files": ["sub/owned.json"]}))
+    for name in ("new.json", "owned.json"):
+        with pytest.raises(InputError, match="sub is a symbolic link"), command_outputs():
+            claim(folder, "--out")
+            target = folder / "sub" / name
+            out = claimed_for(target)
+            assert out is not None
+            out.stage(target).write_text("new")
+            commit_outputs()
+        assert list(elsewhere.iterdir()) == [] and temps(folder) == []
+
+
+def test_a_folder_where_a_listed_file_was_fails_before_anything_moves(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # The summary's move used to fail after the rows had been replaced: new rows beside the
+    # old summary.
+    folder = tmp_path / "out"
+    assert run(sweep_into(folder, SMALL, "RSS", "--no-plots"), capsys)[0] == 0
+    summary = next(folder.glob("*_summary.json"))
+    summary.unlink()
+    summary.mkdir()
+    before = snapshot(folder)
+    code, _, err = run(sweep_into(folder, "v_ego=95;v_cut=40;dx0=1:21:10;v_lat=1", "RSS",
+                                  "--no-plots"), capsys)
+    assert code == 2
+    one_line(err, summary.name, "is a folder")
+    assert snapshot(folder) == before and manifest(folder)["complete"] is True
+
+
+def test_the_saved_runs_are_never_written_through_a_link_or_into_a_file(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # bench falsify writes DIR/runs/ as it goes: through a link there the runs landed
+    # outside --out; a file there failed only after every run was computed.
+    argv = ["bench", "falsify", "--models", "RSS", "--cases", "cut_in", "--seeds", "1",
+            "--budgets", "10", "--dense", "10", "--processes", "1", "--resume"]
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    for kind, make in (("a symbolic link", lambda p: p.symlink_to(elsewhere)),
+                       ("not a folder", lambda p: p.write_text("mine"))):
+        folder = tmp_path / kind.replace(" ", "_")
+        folder.mkdir()
+        make(folder / "runs")
+        started = time.monotonic()
+        code, _, err = run([*argv, "--out", str(folder)], capsys)
+        assert code == 2 and time.monotonic() - started < 5
+        one_line(err, "runs", kind)
+        assert list(elsewhere.iterdir()) == [] and temps(folder) == []
+
+
+def test_a_lock_file_linked_to_a_file_elsewhere_is_never_written(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # Taking the lock truncates the lock file to write the pid: a hard link there to a file
+    # outside --out used to lose that file's content.
+    folder, elsewhere = tmp_path / "out", tmp_path / "precious.txt"
+    folder.mkdir()
+    elsewhere.write_text("keep")
+    os.link(elsewhere, folder / LOCK_NAME)
+    code, _, err = run(sweep_into(folder, SMALL, "RSS", "--no-plots"), capsys)
+    assert code == 2
+    one_line(err, LOCK_NAME)
+    assert elsewhere.read_text() == "keep" and results(folder) == set()
+
+
+@pytest.mark.parametrize("entry", ["b" * 256, "a/\ud800x"])
+def test_a_manifest_entry_no_file_system_takes_is_refused_before_anything_moves(
+        entry: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # Such an entry failed only while the old files were being removed, after the new ones
+    # had moved in (a lone surrogate with a traceback, exit 1), and every later run again.
+    folder = tmp_path / "out"
+    assert run(sweep_into(folder, SMALL, "RSS", "--no-plots"), capsys)[0] == 0
+    doc = manifest(folder)
+    doc["files"] = [*doc["files"], entry]  # type: ignore[misc]
+    (folder / MANIFEST_NAME).write_text(json.dumps(doc))
+    before = snapshot(folder)
+    code, _, err = run(sweep_into(folder, "v_ego=95;v_cut=40;dx0=1:21:10;v_lat=1", "RSS",
+                                  "--no-plots"), capsys)
+    assert code == 2
+    one_line(err, MANIFEST_NAME, "malformed")
+    assert snapshot(folder) == before and manifest(folder) == doc
+
+
+def test_a_fifo_named_as_a_temporary_entry_does_not_hang_the_sweep(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    folder = tmp_path / "out"
+    folder.mkdir()
+    os.mkfifo(folder / f"{TEMP_PREFIX}0123456789abcdef")  # (an open for reading would block)
+    signal.alarm(20)  # (a hang fails the test instead of the suite)
+    try:
+        assert run(sweep_into(folder, SMALL, "RSS", "--no-plots"), capsys)[0] == 0
+    finally:
+        signal.alarm(0)
+    assert temps(folder) == []
 
 
 def test_stale_temporary_entries_go_and_only_those(

@@ -46,6 +46,11 @@ def main(argv: list[str] | None = None) -> int:
     arrives once it has ended is then ignored, since its files and output are complete, rather
     than killing the interpreter on its way out (exit -15 instead of the command's code)."""
     with _sigterm_raises(final=argv is None):
+        if sys.stdout is None:
+            # (descriptor 1 closed, ``cutin list >&-``: the results have nowhere to go, and
+            # the next file opened, a lock or a worker's pipe, would take its number)
+            return _fail("cutin: error: stdout: closed; give the command an output "
+                         "(>/dev/null to discard it)", EXIT_BAD_INPUT)
         try:
             return _command(argv)
         except KeyboardInterrupt:
@@ -91,8 +96,11 @@ _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 @contextmanager
 def _sigterm_raises(final: bool = False) -> Iterator[None]:
     """SIGTERM raises :class:`Terminated` during the command (SIGINT raises
-    KeyboardInterrupt already); the handlers are restored at its end, or with ``final`` both
-    signals are ignored from then on.  A SIGTERM that the caller ignores stays ignored."""
+    KeyboardInterrupt already); the handlers are restored at its end.  A SIGTERM that the
+    caller ignores stays ignored.  ``final``: main() is the process's own command (the
+    ``cutin`` script), so both signals are ignored from its end on: restored, a second Ctrl-C
+    while the interpreter shuts down would kill the process by SIGINT after its one line, or
+    print a traceback from an exit handler."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return

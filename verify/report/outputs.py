@@ -27,6 +27,7 @@ import errno
 import fcntl
 import json
 import os
+import stat
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from pathlib import Path, PurePosixPath
@@ -41,6 +42,9 @@ MANIFEST_NAME = ".cutin-manifest.json"
 MANIFEST_FORMAT = "cutin-verifier output manifest"
 MANIFEST_VERSION = 1
 RESERVED = (LOCK_NAME, MANIFEST_NAME)
+NAME_MAX = 255
+"""The longest file name (bytes) Linux's and macOS's file systems take: a manifest entry
+with a longer name cannot be a file the tool wrote."""
 
 
 def _manifest_error(path: Path, why: str) -> InputError:
@@ -59,6 +63,14 @@ def _checked_entry(entry: Any, path: Path) -> str:
         raise _manifest_error(path, f"{entry!r} is not a plain relative path")
     if parts[0] in RESERVED or any(p.startswith(TEMP_PREFIX) for p in parts):
         raise _manifest_error(path, f"{entry!r} is one of the tool's own files")
+    # A name no file system takes, or one that cannot be a file name at all (a lone
+    # surrogate), would fail only halfway through the commit, after files had moved.
+    try:
+        too_long = any(len(os.fsencode(p)) > NAME_MAX for p in parts)
+    except UnicodeEncodeError:
+        raise _manifest_error(path, f"{entry!r} is not a file name") from None
+    if too_long:
+        raise _manifest_error(path, f"{entry[:40]!r}... holds a name over {NAME_MAX} bytes")
     return entry
 
 
@@ -118,6 +130,11 @@ def _lock(folder: Path, what: str) -> int:
         if same_file(path, fd):
             break
         os.close(fd)
+    if not stat.S_ISREG(os.fstat(fd).st_mode) or os.fstat(fd).st_nlink != 1:
+        # (a hard link to a file elsewhere would be truncated to the pid below)
+        os.close(fd)
+        raise InputError(f"{what} {shown(folder)}: {shown(path)} is not the tool's lock file "
+                         "(not a regular file, or linked elsewhere); move it away")
     os.ftruncate(fd, 0)
     os.write(fd, f"{os.getpid()}\n".encode())
     return fd
@@ -197,13 +214,20 @@ class OutputFolder:
 
     def _check_free(self, rel: str, owned: bool) -> None:
         """Before anything moves: ``rel`` can be written without replacing a file the tool
-        does not own, and every folder on its way is one (not a file)."""
+        does not own, and every folder on its way is one (not a file, nor a symbolic link,
+        through which the file would land outside the folder)."""
         path = self.path
         for part in PurePosixPath(rel).parts[:-1]:
             path = path / part
-            if os.path.lexists(path) and not path.is_dir():
-                raise InputError(f"{self.what} {shown(self.path)}: {shown(path)} is not a "
-                                 "folder; move it away or choose another folder")
+            if path.is_symlink() or (os.path.lexists(path) and not path.is_dir()):
+                kind = "a symbolic link" if path.is_symlink() else "not a folder"
+                raise InputError(f"{self.what} {shown(self.path)}: {shown(path)} is {kind}; "
+                                 "move it away or choose another folder")
+        target = self.path / rel
+        if target.is_dir() and not target.is_symlink():
+            # (found now: the move would fail after the files before it had been replaced)
+            raise InputError(f"{self.what} {shown(self.path)}: {shown(target)} is a folder; "
+                             "move it away or choose another folder")
         if not owned and os.path.lexists(self.path / rel):
             raise InputError(
                 f"{self.what} {shown(self.path)}: {shown(rel)} exists and was not written "
