@@ -563,3 +563,11 @@ def test_bench_counterexamples_refuses_a_file_that_does_not_verify(
     lines = err.strip().splitlines()
     assert code == 2 and not out and len(lines) == 1
     assert "ce.json: does not verify (measures.impact_speed: value 1.0" in lines[0]
+
+
+def test_an_unknown_field_is_refused(genuine: dict[str, Any]) -> None:
+    """As a certificate's: a field the reader does not know is a field nobody checked."""
+    assert set(genuine) == set(cx.FIELDS)
+    doc = json.loads(json.dumps(genuine)) | {"verified_by": "me"}
+    with pytest.raises(InputError, match="verified_by: not a field of a counterexample"):
+        cx.check(doc)

@@ -42,6 +42,9 @@ FORMAT = "cutin-counterexample/1"
 MAX_MARGIN = 100.0
 """m: the largest oracle margin an ``avoidable`` objective may ask for (the cases' roads are
 a few lanes wide; the default is 0.5 m)."""
+FIELDS = ("format", "case", "model", "model_params", "profile", "dt", "freq", "steps", "params",
+          "objective", "falsified", "contact", "measures", "provenance")
+"""The top-level fields of a counterexample file (:func:`document` writes them all)."""
 RECORDED = ("robustness", "contact_time", "impact_speed", "min_ttc", "max_deceleration")
 """The measures a replay must reproduce exactly (beside the objective's value)."""
 
@@ -233,6 +236,9 @@ def check(doc: dict[str, Any], where: str = "counterexample") -> Reading:
         raise InputError(f"{where}: expected a JSON object")
     if doc.get("format") != FORMAT:
         raise r.bad("format", f"expected {FORMAT!r}")
+    extra = sorted(set(doc) - set(FIELDS))
+    if extra:  # a field replay does not read is a field nobody checked
+        raise r.bad(extra[0], "not a field of a counterexample file")
     case_name = r.name(doc, "case", "case")
     if case_name not in CASES:
         raise r.bad("case", f"unknown case {case_name!r}")
