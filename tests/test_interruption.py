@@ -707,3 +707,21 @@ def test_a_signal_after_the_command_has_ended_changes_nothing() -> None:
                           text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr.strip() == "still here" and json.loads(proc.stdout)["cases"]
+
+
+@pytest.mark.parametrize("argv", [
+    [*SIM, "--plot", "y.pdf/"],
+    ["export-xosc", str(ROOT / "tests" / "data" / "counterexamples" /
+                        "cut_in_RSS_avoidable.json"), "--out", "a.xosc/"],
+    ["export-xosc", str(ROOT / "tests" / "data" / "counterexamples" /
+                        "cut_in_RSS_avoidable.json"), "--out", ""],
+])
+def test_a_file_name_that_is_empty_or_a_folders_is_refused(
+        argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Path("y.pdf/") is y.pdf: the name as typed is checked, before anything is written."""
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run(argv, capsys)
+    assert code == 2
+    one_line(err, repr(argv[-1]))
+    assert not list(tmp_path.iterdir())

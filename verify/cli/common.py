@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -55,13 +56,24 @@ def optional_out(path: str | None) -> Path | None:
     return None if path is None else out_path(path)
 
 
+def file_name(path: str, what: str) -> Path:
+    """A file to write, as typed: not empty, and not a folder's name (``y.pdf/``, which Path
+    would quietly read as ``y.pdf``)."""
+    if not path.strip():
+        raise InputError(f"{what} {path!r}: expected a file name")
+    if path.endswith(("/", os.sep)):
+        raise InputError(f"{what} {path!r}: names a folder (it ends with a slash), expected "
+                         "a file name")
+    return Path(path)
+
+
 def plot_path(path: str | None, what: str = "--plot") -> Path | None:
     """An image file to write: PNG, PDF or SVG by its extension (any other is refused), in
     a folder that takes files."""
     if path is None:
         return None
-    target = Path(path)
-    if not path.strip() or target.suffix.lower() not in IMAGE_FORMATS:
+    target = file_name(path, what)
+    if target.suffix.lower() not in IMAGE_FORMATS:
         raise InputError(f"{what} {path!r}: expected a file name ending in "
                          f"{', '.join(IMAGE_FORMATS)}")
     check_file_target(target, what)

@@ -13,6 +13,7 @@ from verify.box import box_option
 from verify.cli.common import (
     FILE_PLUGIN_HELP,
     PLUGIN_HELP,
+    file_name,
     finish,
     freq_from_dt,
     optional_out,
@@ -110,7 +111,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
 def cmd_export_xosc(args: argparse.Namespace) -> int:
     source = Path(args.file)
     doc = cx.load(source)
-    target = Path(args.out) if args.out is not None else source.with_suffix(".xosc")
+    target = (file_name(args.out, "--out") if args.out is not None
+              else source.with_suffix(".xosc"))
     if target.suffix != ".xosc":
         raise InputError(f"--out {shown(target)!r}: expected a .xosc file name")
     _not_the_input(source, target)
