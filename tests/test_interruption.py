@@ -537,7 +537,7 @@ def test_a_plot_has_the_format_its_name_says(tmp_path: Path,
 
 
 @pytest.mark.parametrize("name,culprit", [
-    ("run.jpg", ".png"), ("run", ".png"), ("", ".png"), ("/dev/full", "/dev/full"),
+    ("run.jpg", ".png"), ("run", ".png"), ("", "expected a file name"), ("/dev/full", "/dev/full"),
     ("x" * 300 + ".png", "longer than"), ("missing/" * 2 + "x" * 300 + ".svg", "longer than"),
 ])
 def test_a_plot_that_cannot_be_written_is_refused(name: str, culprit: str, tmp_path: Path,
