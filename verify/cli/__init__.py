@@ -86,8 +86,19 @@ def _command(argv: list[str] | None) -> int:
         return _fail(f"cutin: error: {err}", EXIT_BAD_INPUT)
 
 
-def _raise_terminated(signum: int, frame: FrameType | None) -> None:
-    raise Terminated
+_STOPPING: list[bool] = [False]
+"""Whether the command is stopping already: only the first signal raises."""
+
+
+def _stop(signum: int, frame: FrameType | None) -> None:
+    """SIGINT raises KeyboardInterrupt and SIGTERM :class:`Terminated`, once: a signal that
+    follows (a second Ctrl-C, SIGINT after SIGTERM) while the first unwinds or its line is
+    printed is swallowed, since any bytecode on the way out, the ending's own included, could
+    otherwise be cut by a second exception (a traceback, or death by the signal)."""
+    if _STOPPING[0]:
+        return
+    _STOPPING[0] = True
+    raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
 
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -95,9 +106,9 @@ _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 @contextmanager
 def _sigterm_raises(final: bool = False) -> Iterator[None]:
-    """SIGTERM raises :class:`Terminated` during the command (SIGINT raises
-    KeyboardInterrupt already); the handlers are restored at its end.  A SIGTERM that the
-    caller ignores stays ignored.  ``final``: main() is the process's own command (the
+    """SIGTERM raises :class:`Terminated` during the command and SIGINT KeyboardInterrupt,
+    the first of them only (:func:`_stop`); the handlers are restored at its end.  A SIGTERM
+    that the caller ignores stays ignored.  ``final``: main() is the process's own command (the
     ``cutin`` script), so both signals are ignored from its end on: restored, a second Ctrl-C
     while the interpreter shuts down would kill the process by SIGINT after its one line, or
     print a traceback from an exit handler."""
@@ -105,8 +116,11 @@ def _sigterm_raises(final: bool = False) -> Iterator[None]:
         yield
         return
     previous = {s: signal.getsignal(s) for s in _SIGNALS}
+    _STOPPING[0] = False
     if previous[signal.SIGTERM] == signal.SIG_DFL:
-        signal.signal(signal.SIGTERM, _raise_terminated)
+        signal.signal(signal.SIGTERM, _stop)
+    if previous[signal.SIGINT] is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _stop)
     try:
         yield
     finally:
