@@ -116,8 +116,6 @@ def cmd_export_xosc(args: argparse.Namespace) -> int:
     if target.suffix != ".xosc":
         raise InputError(f"--out {shown(target)!r}: expected a .xosc file name")
     _not_the_input(source, target)
-    if target.is_dir():
-        raise InputError(f"--out {shown(target)}: is a folder, not a file name")
     check_file_target(target, "--out")
     info = export_xosc(doc, target, plugin=args.model, where=shown(source))
     if not info["replay_identical"]:
@@ -128,12 +126,10 @@ def cmd_export_xosc(args: argparse.Namespace) -> int:
 def _not_the_input(source: Path, target: Path) -> None:
     """The export never replaces its input: not by the same name, a symbolic link or a hard
     link (``cutin export-xosc ce.xosc`` would otherwise overwrite ce.xosc by default)."""
-    same = target.resolve() == source.resolve()
-    if not same and target.exists():
-        try:
-            same = os.path.samefile(source, target)
-        except OSError:  # (unreadable: the writing fails with its own message)
-            same = False
+    try:
+        same = os.path.samefile(source, target)
+    except OSError:  # (no such target, or unreadable: the writing fails with its own message)
+        same = False
     if same:
         raise InputError(f"--out {shown(target)}: is the input file itself; name another "
                          ".xosc file with --out")

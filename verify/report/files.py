@@ -128,7 +128,8 @@ def check_file_target(target: Path, what: str) -> None:
     if not target.name or target.name in (".", ".."):
         raise InputError(f"{what} {shown(target)}: expected a file name")
     if os.path.lexists(target) and not target.is_file():
-        raise InputError(f"{what} {shown(target)}: exists and is not a regular file")
+        kind = " (a folder)" if target.is_dir() else ""
+        raise InputError(f"{what} {shown(target)}: exists and is not a regular file{kind}")
     folder = target.parent
     check_writable(folder, what)
     try:
