@@ -13,3 +13,6 @@ METHODS: dict[str, Optimiser] = {
     "cmaes": cmaes.search,
     "gradient": gradient.search,
 }
+
+VARIANTS: dict[str, Optimiser] = auto.VARIANTS
+"""``auto`` with one component off (the ablation table); ``falsify`` accepts their names."""

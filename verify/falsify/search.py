@@ -14,7 +14,7 @@ from cases import Case, InputError
 from verify.api.simulate import SimResult
 from verify.box import Box, case_box
 from verify.falsify.evaluator import Evaluator, History, Simulator
-from verify.falsify.methods import METHODS
+from verify.falsify.methods import METHODS, VARIANTS
 from verify.falsify.objectives import OBJECTIVES, Objective
 from verify.falsify.optimiser import Problem
 from verify.falsify.simulator import CaseSimulator
@@ -100,7 +100,7 @@ def falsify(
     ``threshold``: falsified iff value < threshold (the objective's default if None).
     ``prior``: ``auto`` first simulates the oracle's most critical points (our cases only).
     """
-    if method not in METHODS:
+    if method not in METHODS and method not in VARIANTS:
         raise InputError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
     if not isinstance(budget, int) or not 1 <= budget <= MAX_BUDGET:
         raise InputError(f"budget: {budget!r} must be a whole number of simulations from 1 "
@@ -147,7 +147,7 @@ def falsify(
     ev = Evaluator(simulator_fn, b, budget, thr, stop_at, progress)
     rng = np.random.default_rng(seed)
     t_start = time.perf_counter()
-    METHODS[method](ev, rng, Problem(sim, symbolic_ok, smooth, prior))
+    {**METHODS, **VARIANTS}[method](ev, rng, Problem(sim, symbolic_ok, smooth, prior))
     total = time.perf_counter() - t_start
     i = ev.best_index()
     best_x = ev.history.params[i]
