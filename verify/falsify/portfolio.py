@@ -14,10 +14,11 @@ whole budget.
   been tried (a third of it with the defaults).
 - **New basins** (after each global chunk): the point the quadratic surrogate finds most
   surprising (:mod:`verify.falsify.surprise`: far better than the trend of the others), if it
-  is surprising enough and far from every closed run, opens a new run — once a *hill-valley
-  test* says it lies in another basin than each open run: the midpoint between the point and
-  the run's best is worse than both (one evaluation per open run).  Without the test, points
-  of the basin a run is already descending open runs that only halve its share.  When no run
+  is surprising enough and far from every run, opens a new run — once a *hill-valley test*
+  says it lies in another basin than each open run: a point on the segment between it and the
+  run's best (a fifth and half of the way) is worse than both (two evaluations per open run).
+  Without the test, points of the basin a run is already descending open runs that only halve
+  its share.  When no run
   is open, the best point far from every closed run starts one.
 
 Every decision depends on the evaluations made so far, never on the budget: a smaller
@@ -59,6 +60,8 @@ class PortfolioConfig:
     """A closed run's best point keeps new starts at least tabu·√d away (unit cube)."""
     surprise_below: float = -2.0
     """Standardised residual below which a point may open a new run."""
+    surprise_clip: float = 0.9
+    """The surrogate's clip quantile (see :data:`~verify.falsify.surprise.CLIP_QUANTILE`)."""
     candidates: int = 8
     """The most surprising points looked at after each global step."""
     tests_per_step: int = 2
@@ -69,6 +72,10 @@ class PortfolioConfig:
     new_basins: bool = True
     """Open runs at surprising points."""
     hill_valley: bool = True
+    hill_valley_points: tuple[float, ...] = (0.2, 0.5)
+    """Where on the segment from a candidate to a run's best the hill-valley test looks (as
+    a fraction of the way): the midpoint alone misses the rim of a narrow basin, which lies
+    near the candidate, whenever the broad basin is already lower at the midpoint."""
     bandit: bool = True
     """Give each generation to the most progressing run (otherwise to the oldest)."""
 
@@ -116,14 +123,21 @@ def portfolio(ev: Evaluator, rng: np.random.Generator, sampler: Any,
     def far_from_closed(x: F64) -> bool:
         return all(np.linalg.norm(x - q) > reach for q in closed)
 
+    def far_from_runs(x: F64) -> bool:
+        """Not within reach of a closed run's best point or an open run's mean (an open
+        run's own points are the most surprising of all while it descends)."""
+        return far_from_closed(x) and all(
+            np.linalg.norm(x - np.asarray(r.es.mean)) > reach for r in runs)
+
     def in_another_basin(i: int) -> bool:
         for r in list(runs):
             if not math.isfinite(r.best):
                 continue
-            mid = pts.x[i] + 0.5 * (r.best_x - pts.x[i])
-            v = ev(mid[None, :], "hill-valley")
+            between = np.array([pts.x[i] + t * (r.best_x - pts.x[i])
+                                for t in cfg.hill_valley_points])
+            v = ev(between, "hill-valley")
             pts.sync()
-            if v.shape[0] == 0 or not float(v[0]) > max(pts.y[i], r.best):
+            if v.shape[0] < between.shape[0] or not np.any(v > max(pts.y[i], r.best)):
                 return False
         return True
 
@@ -137,11 +151,11 @@ def portfolio(ev: Evaluator, rng: np.random.Generator, sampler: Any,
             return
         if not cfg.new_basins or pts.y.shape[0] < 2 * d + 2:
             return
-        z = surprise(pts.x, pts.y)
+        z = surprise(pts.x, pts.y, cfg.surprise_clip)
         tries = 0
         for i in (int(j) for j in np.argsort(z, kind="stable")[:cfg.candidates]):
             if (z[i] >= cfg.surprise_below or i in tested or len(runs) >= cfg.max_runs
-                    or not far_from_closed(pts.x[i])):
+                    or not far_from_runs(pts.x[i])):
                 continue
             tested.add(i)
             tries += 1

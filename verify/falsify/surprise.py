@@ -31,7 +31,7 @@ def quadratic_features(x: F64) -> F64:
     return np.concatenate([np.ones((n, 1)), x, cross], axis=1)
 
 
-def surprise(x: F64, values: F64) -> F64:
+def surprise(x: F64, values: F64, clip: float = CLIP_QUANTILE) -> F64:
     """Standardised leave-one-out residuals of a least-squares quadratic fit (linear while
     there are fewer than twice as many points as quadratic terms): negative where a point is
     better than the others' trend predicts.  ``x`` (n, d) unit-cube points, ``values`` (n,)
@@ -40,7 +40,7 @@ def surprise(x: F64, values: F64) -> F64:
     features = quadratic_features(x)
     if 2 * features.shape[1] >= n:
         features = np.concatenate([np.ones((n, 1)), x], axis=1)
-    y = np.minimum(values, np.quantile(values, CLIP_QUANTILE))
+    y = np.minimum(values, np.quantile(values, clip))
     q, _ = np.linalg.qr(features)
     leverage = np.einsum("ij,ij->i", q, q)
     residual = (y - q @ (q.T @ y)) / np.maximum(1.0 - leverage, 1e-6)
