@@ -99,18 +99,18 @@ def _variant(config: AutoConfig) -> Optimiser:
     return search
 
 
-def _without(**switches: bool) -> AutoConfig:
-    return AutoConfig(portfolio=dataclasses.replace(PortfolioConfig(), **switches))
+def _without(switch: str) -> AutoConfig:
+    return AutoConfig(portfolio=dataclasses.replace(PortfolioConfig(), **{switch: False}))
 
 
 VARIANTS: dict[str, Optimiser] = {
     "auto/no-prior": _variant(AutoConfig(prior=False)),
     "auto/no-gradient": _variant(AutoConfig(gradient=False)),
-    "auto/no-global": _variant(_without(global_arm=False)),
-    "auto/no-restarts": _variant(_without(restarts=False)),
-    "auto/no-new-basins": _variant(_without(new_basins=False)),
-    "auto/no-hill-valley": _variant(_without(hill_valley=False)),
-    "auto/no-bandit": _variant(_without(bandit=False)),
+    "auto/no-global": _variant(_without("global_arm")),
+    "auto/no-restarts": _variant(_without("restarts")),
+    "auto/no-new-basins": _variant(_without("new_basins")),
+    "auto/no-hill-valley": _variant(_without("hill_valley")),
+    "auto/no-bandit": _variant(_without("bandit")),
     "auto/single-cmaes": _variant(AutoConfig(single_cmaes=True)),
 }
 """``auto`` with one component off, for the ablation table (names accepted by ``falsify``)."""
