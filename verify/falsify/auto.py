@@ -11,7 +11,6 @@ the best point with IPOP restarts), kept to measure what the portfolio adds.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -99,18 +98,14 @@ def _variant(config: AutoConfig) -> Optimiser:
     return search
 
 
-def _without(switch: str) -> AutoConfig:
-    return AutoConfig(portfolio=dataclasses.replace(PortfolioConfig(), **{switch: False}))
-
-
 VARIANTS: dict[str, Optimiser] = {
     "auto/no-prior": _variant(AutoConfig(prior=False)),
     "auto/no-gradient": _variant(AutoConfig(gradient=False)),
-    "auto/no-global": _variant(_without("global_arm")),
-    "auto/no-restarts": _variant(_without("restarts")),
-    "auto/no-new-basins": _variant(_without("new_basins")),
-    "auto/no-hill-valley": _variant(_without("hill_valley")),
-    "auto/no-bandit": _variant(_without("bandit")),
+    "auto/no-global": _variant(AutoConfig(portfolio=PortfolioConfig(global_arm=False))),
+    "auto/no-restarts": _variant(AutoConfig(portfolio=PortfolioConfig(restarts=False))),
+    "auto/no-new-basins": _variant(AutoConfig(portfolio=PortfolioConfig(new_basins=False))),
+    "auto/no-hill-valley": _variant(AutoConfig(portfolio=PortfolioConfig(hill_valley=False))),
+    "auto/no-bandit": _variant(AutoConfig(portfolio=PortfolioConfig(bandit=False))),
     "auto/single-cmaes": _variant(AutoConfig(single_cmaes=True)),
 }
 """``auto`` with one component off, for the ablation table (names accepted by ``falsify``)."""
