@@ -35,9 +35,11 @@ Methods (all seeded and reproducible):
   several Sobol starts; ``smooth`` replaces each ``where`` on a comparison by a sigmoid blend for
   the gradient (the value recorded is always the exact one); the best point is replayed by the
   numeric simulator;
-- ``auto`` (default): a Sobol batch, then refinement of the most promising points: gradient
-  starts from the best points where the model and the objective allow it, then CMA-ES around
-  the best point until the budget is spent.
+- ``auto`` (default): the physics prior's most critical points (our cases), a Sobol batch,
+  gradient starts from the best points where the model and the objective allow it, then a
+  portfolio of local CMA-ES runs (scored by their progress, closed when it dies out) and
+  global Sobol points, with new runs where a surrogate finds an unexplored basin
+  (:mod:`verify.falsify.portfolio`); ``auto/...`` names its ablation variants.
 
 Black-box use: pass ``simulator=f`` with ``f(X) -> values``, ``X`` an (n, d) array of parameter
 vectors in the box's order, to falsify any batch simulator (``case`` and ``model`` are then
