@@ -1,17 +1,35 @@
-"""Logical scenarios: parameter spaces, named grids, worlds per profile."""
+"""Logical scenarios: parameter spaces, named grids, worlds per profile.
+
+``CASES`` and ``Case`` load on first use (PEP 562): ``from cases import InputError`` alone, as
+a black-box falsification needs, must not import every case and model and with them CasADi.
+"""
 
 from __future__ import annotations
 
-from cases import car_following, cut_in, cut_in_brake, cut_in_traffic, cut_out
-from cases.base import Case, InputError
+from typing import TYPE_CHECKING, Any
 
-CASES: dict[str, Case] = {
-    cut_in.CASE.name: cut_in.CASE,
-    cut_in_brake.CASE.name: cut_in_brake.CASE,
-    cut_in_traffic.CASE.name: cut_in_traffic.CASE,
-    cut_out.CASE.name: cut_out.CASE,
-    car_following.CASE.name: car_following.CASE,
-}
-"""Every case by name."""
+from cases.errors import InputError
+
+if TYPE_CHECKING:
+    from cases.base import Case
+
+    CASES: dict[str, Case]
+    """Every case by name."""
+
+
+def __getattr__(name: str) -> Any:
+    if name == "Case":
+        from cases.base import Case
+
+        return Case
+    if name == "CASES":
+        from cases import car_following, cut_in, cut_in_brake, cut_in_traffic, cut_out
+
+        found = {c.CASE.name: c.CASE for c in (cut_in, cut_in_brake, cut_in_traffic, cut_out,
+                                                car_following)}
+        globals()["CASES"] = found  # one dictionary for every caller, as before
+        return found
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = ["CASES", "Case", "InputError"]

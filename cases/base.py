@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from cases.errors import InputError
 from models.base import GRAVITY, FollowingDistance, SafetyModel
 from models.ops import Ops
 from models.profile import Profile
@@ -29,10 +30,6 @@ MAX_SCENARIOS = 20_000_000
 
 REFERENCE_FREQ = 10.0
 """Hz, the JRC reference's sample rate (global_parameters.freq)."""
-
-
-class InputError(Exception):
-    """Bad user input: the message names the culprit (the CLI prints it on one line)."""
 
 
 @dataclass(frozen=True)

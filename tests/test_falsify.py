@@ -103,12 +103,12 @@ def test_stop_threshold_zero_stops_and_none_spends_the_budget() -> None:
     stopped = falsify("synthetic", "ball", BOX, budget=400, seed=3, method="auto",
                       simulator=_ball, stop_at=0.0)
     full = falsify("synthetic", "ball", BOX, budget=400, seed=3, method="auto",
-                   simulator=_ball)
+                   simulator=_ball, stop_at=None)
     assert stopped.falsified
     assert stopped.simulations < full.simulations == 400
-    # It stopped right after the first falsifying batch, and found the same first point.
-    assert stopped.first_falsification == full.first_falsification
-    assert stopped.simulations - stopped.first_falsification < 16
+    # It stopped at the first falsifying point (a black box's simulator is then called one
+    # point at a time), the same first point as the full run's.
+    assert stopped.first_falsification == full.first_falsification == stopped.simulations
 
 
 def test_threshold_zero_is_not_the_default() -> None:

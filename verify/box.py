@@ -11,12 +11,18 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from cases.base import MAX_SCENARIOS, Case, InputError, parse_box
-from verify.inputs import load_toml, toml_values
+from cases.errors import InputError
+
+if TYPE_CHECKING:
+    from cases.base import Case
+
+# The cases' modules (and with them the models and CasADi) load only where a case's box is
+# read: a black-box falsification uses Box alone.
 
 F64 = NDArray[np.float64]
 
@@ -95,6 +101,8 @@ def certify_box(case: Case, box: Ranges | None) -> Box:
 
 def resolve_box(spec: str, case: Case) -> Ranges:
     """A named box of the case, or ``NAME=LOW:HIGH,...`` (the rest keep the case's bounds)."""
+    from cases.base import parse_box
+
     if spec in case.boxes:
         return dict(case.boxes[spec])
     if "=" not in spec:
@@ -119,6 +127,9 @@ def box_option(spec: str | None, case: Case) -> Ranges | None:
 
 def box_from_toml(path: str, case: Case) -> Ranges:
     """The ``[box]`` table of a TOML file: ``NAME = [LOW, HIGH]`` per parameter."""
+    from cases.base import parse_box
+    from verify.inputs import load_toml, toml_values
+
     doc = load_toml(path)
     table = doc.get("box")
     if not isinstance(table, dict):
@@ -136,6 +147,8 @@ def sample_box(box: Mapping[str, tuple[float, float]], n: int, seed: int
                ) -> dict[str, np.ndarray]:
     """``n`` scrambled-Sobol points in the box (display units), reproducible by ``seed``."""
     from scipy.stats import qmc
+
+    from cases.base import MAX_SCENARIOS
 
     if n <= 0:
         raise InputError(f"--samples: {n} must be positive")

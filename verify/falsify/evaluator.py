@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cases import InputError
+from cases.errors import InputError
 from verify.box import F64, Box
 
 Simulator = Callable[[F64], F64]
@@ -30,21 +30,32 @@ class History:
 
 
 class Evaluator:
-    """Counts, records and times the evaluations of one run; enforces the budget."""
+    """Counts, records and times the evaluations of one run; enforces the budget.
+
+    ``nan``: what a NaN value means — ``"worst"``, no verdict: recorded as +inf (never a
+    falsification) and counted in :attr:`nan_evaluations`; ``"error"``: an InputError naming
+    the parameter vector.  ``one_at_a_time``: call the simulator with one point at a time and
+    end at the stop (a black box's simulations may each cost real time: none is spent past the
+    point that stops the run; our cases' simulator is vectorised, and a batch costs about one
+    point)."""
 
     def __init__(self, simulator: Simulator, box: Box, budget: int, threshold: float,
-                 stop_at: float | None, progress: Callable[[int, int, float], None] | None
-                 ) -> None:
+                 stop_at: float | None, progress: Callable[[int, int, float], None] | None,
+                 *, nan: str = "worst", one_at_a_time: bool = False) -> None:
         self.simulator = simulator
         self.box = box
         self.budget = budget
         self.threshold = threshold
         self.stop_at = stop_at
         self.progress = progress
+        self.nan = nan
+        self.one_at_a_time = one_at_a_time
         self.history = History()
         self.sim_seconds = 0.0
         self.best = math.inf
         self.first: int | None = None
+        self.nan_evaluations = 0
+        """Values that were NaN, recorded as +inf (``nan="worst"``)."""
         self.prior_seconds = 0.0
         """Of the optimiser's time, what a method spent ranking candidates (auto's prior)."""
 
@@ -61,19 +72,41 @@ class Evaluator:
         u = np.atleast_2d(np.asarray(u, dtype=np.float64))[: max(self.left, 0)]
         if u.shape[0] == 0:
             return np.zeros(0)
-        x = self.box.to_params(u)
+        return self.at_params(self.box.to_params(u), stage)
+
+    def at_params(self, x: F64, stage: str) -> F64:
+        """Evaluates parameter vectors ``x`` (display units; at most the budget left) by
+        simulation: the values, fewer than the points where the budget or a stop ended it."""
+        x = np.atleast_2d(np.asarray(x, dtype=np.float64))[: max(self.left, 0)]
+        if not self.one_at_a_time:
+            return self._simulate(x, stage) if x.shape[0] else np.zeros(0)
+        values = []
+        for row in x:
+            if self.done:
+                break
+            values.append(self._simulate(row[None, :], stage))
+        return np.concatenate(values) if values else np.zeros(0)
+
+    def _simulate(self, x: F64, stage: str) -> F64:
         t0 = time.perf_counter()
-        y = np.asarray(self.simulator(x), dtype=np.float64).reshape(-1)
+        out = self.simulator(x)
         self.sim_seconds += time.perf_counter() - t0
-        if y.shape[0] != x.shape[0]:
-            raise InputError(f"the simulator returned {y.shape[0]} values for {x.shape[0]} "
-                             "parameter vectors")
+        y = simulator_values(out, x.shape[0])
         self.record(x, y, stage)
         return y
 
     def record(self, x: F64, y: F64, stage: str) -> None:
         for xi, yi in zip(np.atleast_2d(x), np.atleast_1d(y)):
-            value = math.inf if np.isnan(yi) else float(yi)  # NaN: no verdict; -inf stays
+            value = float(yi)  # -inf stays: a value below every threshold
+            if math.isnan(value):
+                if self.nan == "error":
+                    raise InputError(
+                        f"the simulator returned NaN at {self.point(xi)} (evaluation "
+                        f"{len(self.history) + 1}); return a number there, or pass "
+                        "nan='worst' to record a NaN as +inf (no verdict, never a "
+                        "falsification)")
+                self.nan_evaluations += 1
+                value = math.inf
             self.history.params.append(np.array(xi, dtype=np.float64))
             self.history.values.append(value)
             self.history.stages.append(stage)
@@ -84,5 +117,35 @@ class Evaluator:
         if self.progress is not None:
             self.progress(len(self.history), self.budget, self.best)
 
+    def point(self, x: F64) -> str:
+        """A parameter vector as ``name=value, ...`` (shortest round-tripping decimals)."""
+        return ", ".join(f"{k}={v!r}" for k, v in zip(self.box.names, np.asarray(x).tolist()))
+
     def best_index(self) -> int:
         return int(np.argmin(self.history.values))
+
+
+def simulator_values(out: object, n: int) -> F64:
+    """A simulator's answer for ``n`` parameter vectors as ``n`` float values, or an
+    InputError saying what it returned instead: numbers (not booleans: a verdict is no
+    objective value, and False would read as 0), one per vector, in a flat array (a column or a
+    row of them is one too)."""
+    try:
+        y = np.asarray(out)
+    except (TypeError, ValueError):  # ragged nested lists, objects numpy cannot read
+        y = np.asarray(None)
+    if y.dtype.kind not in "iuf":
+        what = (f"{_type_name(out)}" if y.dtype.kind == "O" or y.ndim == 0
+                else f"an array of {y.dtype}")
+        raise InputError(f"the simulator returned {what} for {n} parameter vectors; expected "
+                         f"{n} objective values (numbers, lower is worse)")
+    if y.size != n:
+        raise InputError(f"the simulator returned {y.size} values for {n} parameter vectors")
+    if sum(side > 1 for side in y.shape) > 1:
+        raise InputError(f"the simulator returned an array of shape {y.shape} for {n} "
+                         f"parameter vectors; expected shape ({n},)")
+    return np.asarray(y, dtype=np.float64).reshape(-1)
+
+
+def _type_name(out: object) -> str:
+    return "None" if out is None else f"a {type(out).__name__}"

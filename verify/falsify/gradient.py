@@ -7,17 +7,19 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cases import Case
-from models.base import SafetyModel
 from verify.box import F64, Box
 from verify.falsify.evaluator import Evaluator
 from verify.falsify.optimiser import Problem
-from verify.falsify.simulator import CaseSimulator
 from verify.falsify.sobol import next_sobol
+
+if TYPE_CHECKING:  # (types only: auto on a black box imports this module, not the models)
+    from cases import Case
+    from models.base import SafetyModel
+    from verify.falsify.simulator import CaseSimulator
 
 GRADIENT_STARTS = 8
 """gradient: IPOPT starts per round (Sobol points); rounds repeat until the budget is spent."""

@@ -1,15 +1,51 @@
 """The falsification methods by name (all seeded and reproducible); ``auto`` first, the
-default."""
+default.
+
+Each method's module loads when the method runs: ``import verify.falsify`` stays light for a
+black-box user (``auto`` and ``gradient`` reach the cases, the models and CasADi)."""
 
 from __future__ import annotations
 
-from verify.falsify import auto, cmaes, gradient, random, sobol
-from verify.falsify.optimiser import Optimiser
+import numpy as np
+
+from verify.falsify.evaluator import Evaluator
+from verify.falsify.optimiser import Optimiser, Problem
+
+
+def _auto(ev: Evaluator, rng: np.random.Generator, problem: Problem) -> None:
+    from verify.falsify import auto
+
+    auto.search(ev, rng, problem)
+
+
+def _random(ev: Evaluator, rng: np.random.Generator, problem: Problem) -> None:
+    from verify.falsify import random
+
+    random.search(ev, rng, problem)
+
+
+def _sobol(ev: Evaluator, rng: np.random.Generator, problem: Problem) -> None:
+    from verify.falsify import sobol
+
+    sobol.search(ev, rng, problem)
+
+
+def _cmaes(ev: Evaluator, rng: np.random.Generator, problem: Problem) -> None:
+    from verify.falsify import cmaes
+
+    cmaes.search(ev, rng, problem)
+
+
+def _gradient(ev: Evaluator, rng: np.random.Generator, problem: Problem) -> None:
+    from verify.falsify import gradient
+
+    gradient.search(ev, rng, problem)
+
 
 METHODS: dict[str, Optimiser] = {
-    "auto": auto.search,
-    "random": random.search,
-    "sobol": sobol.search,
-    "cmaes": cmaes.search,
-    "gradient": gradient.search,
+    "auto": _auto,
+    "random": _random,
+    "sobol": _sobol,
+    "cmaes": _cmaes,
+    "gradient": _gradient,
 }

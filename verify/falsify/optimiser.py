@@ -5,12 +5,15 @@ may use (the case's simulator, a symbolic closed loop) from the :class:`Problem`
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
+from verify.box import F64
 from verify.falsify.evaluator import Evaluator
-from verify.falsify.simulator import CaseSimulator
+
+if TYPE_CHECKING:  # (a type only: a black box's run never loads the cases' simulator)
+    from verify.falsify.simulator import CaseSimulator
 
 BATCH = 64
 """Points per simulator call of the space-filling stages (the simulator is vectorised)."""
@@ -28,6 +31,12 @@ class Problem:
     """gradient: the sigmoid scale that replaces each ``where`` on a comparison (None: exact)."""
     prior: bool = True
     """auto: simulate the physics prior's most critical points first (our cases only)."""
+    start: F64 | None = None
+    """The user's start point in the unit cube (None: none given).  falsify() has evaluated it
+    first (stage ``start``); a method may centre its local search on it."""
+    scale: float | None = None
+    """The user's initial step of the local search, as a fraction of each box side (0, 1]
+    (None: the method's own)."""
 
 
 class Optimiser(Protocol):

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from verify.box import F64
-from verify.falsify.simulator import CaseSimulator
+
+if TYPE_CHECKING:  # (types only: auto on a black box imports this module, not the models)
+    from verify.falsify.simulator import CaseSimulator
 
 
 def physics_prior(sim: CaseSimulator, rng: np.random.Generator, n: int = 4096) -> F64:
