@@ -4,12 +4,13 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 from pathlib import Path
 from typing import Any
 
 from cases import InputError
-from verify.box import box_option
+from verify.box import box_option, case_box
 from verify.cli.common import (
     FILE_PLUGIN_HELP,
     PLUGIN_HELP,
@@ -20,8 +21,9 @@ from verify.cli.common import (
     plot_path,
     respond,
 )
-from verify.cli.options import SEED, count
+from verify.cli.options import SEED, count, real
 from verify.falsify import counterexample as cx
+from verify.falsify.arguments import start_point
 from verify.falsify.methods import METHODS
 from verify.falsify.objectives import OBJECTIVES
 from verify.falsify.search import falsify
@@ -59,6 +61,12 @@ def add_parsers(sub: Any) -> None:
                     help="falsified iff objective < threshold (objective's default)")
     fz.add_argument("--stop-at", type=float,
                     help="stop as soon as a value below this is found (0 works)")
+    fz.add_argument("--start", type=point,
+                    help="NAME=VALUE,...: a point of the box simulated first (every searched "
+                         "parameter; auto and cmaes may start their local search there)")
+    fz.add_argument("--scale", type=real(0.0, 1.0, above=True),
+                    help="the local search's initial step, a fraction of each box side "
+                         "(0 to 1; default: the method's)")
     fz.add_argument("--margin", type=float, default=0.5,
                     help="avoidable: the oracle margin (m) a scenario must exceed")
     fz.add_argument("--smooth", type=float, help="gradient: sigmoid scale of where()")
@@ -83,10 +91,13 @@ def cmd_falsify(args: argparse.Namespace) -> int:
     case = get_case(args.case)
     freq = freq_from_dt(args.dt)
     box = box_option(args.box, case)
+    if args.start is not None:  # here, so that the error names the option
+        start_point(args.start, case_box(case, box), "--start")
     out = optional_out(args.out)
     bar = Progress(f"{args.model} on {case.name}")
     result = falsify(case, args.model, box, args.objective, args.budget, args.seed,
                      args.method, threshold=args.threshold, stop_at=args.stop_at,
+                     start=args.start, scale=args.scale,
                      margin=args.margin, smooth=args.smooth, freq=freq, progress=bar,
                      replay=out is not None)
     summary = result.summary()
@@ -95,6 +106,28 @@ def cmd_falsify(args: argparse.Namespace) -> int:
     summary["files"] = files
     return respond(args.json, summary,
                    lambda: print_falsification(result, summary, case, files))
+
+
+def point(text: str) -> dict[str, float]:
+    """``NAME=VALUE,...``: a point of the box (its names and ranges are checked against the
+    box by :func:`~verify.falsify.arguments.start_point`)."""
+    found: dict[str, float] = {}
+    for item in text.split(","):
+        name, eq, value = (part.strip() for part in item.partition("="))
+        if not (name and eq):
+            raise argparse.ArgumentTypeError(f"{item.strip()!r} is not NAME=VALUE")
+        if name in found:
+            raise argparse.ArgumentTypeError(f"{name} is given twice")
+        try:
+            found[name] = float(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}={value}: not a number") from None
+        if not math.isfinite(found[name]):
+            raise argparse.ArgumentTypeError(f"{name}={value}: not a finite number")
+    return found
+
+
+point.__name__ = "NAME=VALUE list"
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
