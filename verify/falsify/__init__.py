@@ -41,7 +41,10 @@ Methods (all seeded and reproducible):
 
 Black-box use: pass ``simulator=f`` with ``f(X) -> values``, ``X`` an (n, d) array of parameter
 vectors in the box's order, to falsify any batch simulator (``case`` and ``model`` are then
-labels only, and the gradient method is not available).
+labels only, and the gradient method is not available).  Such a run stops at its first
+falsification unless ``stop_at`` says otherwise, refuses a NaN unless ``nan="worst"``, and may
+start from a point (``start``) with a local step (``scale``); see docs/falsification.md.  This
+package loads neither the cases nor the models nor CasADi until a case is falsified.
 """
 
 from verify.falsify.search import FalsifyResult, falsify
