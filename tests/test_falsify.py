@@ -103,7 +103,7 @@ def test_stop_threshold_zero_stops_and_none_spends_the_budget() -> None:
     stopped = falsify("synthetic", "ball", BOX, budget=400, seed=3, method="auto",
                       simulator=_ball, stop_at=0.0)
     full = falsify("synthetic", "ball", BOX, budget=400, seed=3, method="auto",
-                   simulator=_ball)
+                   simulator=_ball, stop_at=None)
     assert stopped.falsified
     assert stopped.simulations < full.simulations == 400
     # It stopped right after the first falsifying batch, and found the same first point.

@@ -85,3 +85,22 @@ def test_auto_on_a_black_box_is_reproducible_and_a_smaller_budget_is_a_prefix() 
     assert small.history.values == large.history.values[:200]
     assert small.history.stages == large.history.stages[:200]
     assert "hill-valley" in large.history.stages or "global" in large.history.stages
+
+
+def test_the_variant_names_are_auto_s_variants() -> None:
+    from verify.falsify import auto, methods
+
+    assert tuple(methods.VARIANTS) == tuple(auto.VARIANTS) == methods.VARIANT_NAMES
+
+
+@pytest.mark.parametrize("method", ["auto", "cmaes"])
+def test_the_local_search_starts_at_the_start_point_with_the_scale(method: str) -> None:
+    """The first CMA-ES generation is drawn around ``start`` with step ``scale`` (the best
+    early point lies elsewhere: the start is on the basin's far side)."""
+    box = {f"x{i}": (0.0, 1.0) for i in range(4)}
+    start = {f"x{i}": 0.9 for i in range(4)}
+    res = falsify(None, simulator=_deceptive, box=box, budget=60, seed=3, method=method,
+                  start=start, scale=0.01, stop_at=None, threshold=-9.0)
+    first = [p for p, s in zip(res.history.params, res.history.stages) if s == "cmaes"][:6]
+    assert len(first) == 6
+    assert np.max(np.abs(np.array(first) - 0.9)) < 0.06

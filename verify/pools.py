@@ -67,8 +67,19 @@ def _start_worker(parent: int, initializer: Callable[..., None] | None,
     # (blocked by the parent around the fork, so that none arrived before these handlers)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _HANDLED)
     end_with_parent(parent)
+    pin_blas_threads()
     if initializer is not None:
         initializer(*initargs)
+
+
+def pin_blas_threads() -> None:
+    """One BLAS thread in this process: the pool's workers already fill the cores, and
+    OpenBLAS's own threads on top of them spin against each other (a 1500×91 least-squares
+    fit of ``auto``'s surrogate ran 30–100 times slower so).  Workers are forked after numpy
+    is loaded, so the environment variables are too late; threadpoolctl sets it at run time."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1, user_api="blas")
 
 
 def start_pool(processes: int, initializer: Callable[..., None] | None = None,

@@ -79,8 +79,7 @@ def run(ev: Evaluator, rng: np.random.Generator, problem: Problem,
         replay_best(ev)
     if ev.done:
         return
-    start = getattr(problem, "start", None)
-    scale = getattr(problem, "scale", None)
+    start, scale = problem.start, problem.scale
     if config.single_cmaes:
         x0 = ev.box.to_unit(ev.history.params[ev.best_index()]) if start is None else start
         cmaes(ev, rng, x0, sigma0=0.15 if scale is None else scale)

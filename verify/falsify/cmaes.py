@@ -1,5 +1,5 @@
 """``cmaes``: CMA-ES (the ``cma`` package, Hansen's reference implementation) in the unit cube
-with restarts of doubled population (IPOP); auto's last stage."""
+with restarts of doubled population (IPOP), each from a random point."""
 
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ from verify.falsify.optimiser import Problem
 
 def cmaes(ev: Evaluator, rng: np.random.Generator, x0: F64 | None = None,
            sigma0: float = 0.3) -> None:
-    """CMA-ES in the unit cube with IPOP restarts (each restart from the best point so far, or
-    a random one, with twice the population)."""
+    """CMA-ES in the unit cube from ``x0`` (default: a random point) with IPOP restarts (each
+    from a random point, with twice the population)."""
     import cma
 
     popsize = 4 + int(3 * math.log(ev.box.dim))
@@ -35,4 +35,4 @@ def cmaes(ev: Evaluator, rng: np.random.Generator, x0: F64 | None = None,
 
 
 def search(ev: Evaluator, rng: np.random.Generator, problem: Problem) -> None:
-    cmaes(ev, rng)
+    cmaes(ev, rng, problem.start, 0.3 if problem.scale is None else problem.scale)

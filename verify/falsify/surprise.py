@@ -15,12 +15,19 @@ well below a millisecond per refit at the sizes used here.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import solve_triangular
 
 from verify.box import F64
 
 CLIP_QUANTILE = 0.9
 """Values above this quantile are clipped before the fit: a plateau of "no event" values or a
 few huge ones would otherwise pull the trend and hide the residuals that matter."""
+
+
+RIDGE = 1e-10
+"""Relative ridge on the normal equations' diagonal: keeps the Cholesky factor defined when
+points repeat or sit on a face of the cube (CMA-ES's bound handling puts many there), and
+moves the residuals by far less than they are compared at."""
 
 
 def quadratic_features(x: F64) -> F64:
@@ -41,7 +48,14 @@ def surprise(x: F64, values: F64, clip: float = CLIP_QUANTILE) -> F64:
     if 2 * features.shape[1] >= n:
         features = np.concatenate([np.ones((n, 1)), x], axis=1)
     y = np.minimum(values, np.quantile(values, clip))
-    q, _ = np.linalg.qr(features)
-    leverage = np.einsum("ij,ij->i", q, q)
-    residual = (y - q @ (q.T @ y)) / np.maximum(1.0 - leverage, 1e-6)
+    # Normal equations with a Cholesky factor rather than a QR factorisation: the same
+    # residuals to rounding, and one matrix product of n·p² rather than LAPACK's QR, which
+    # is several times slower and far slower still when BLAS threads compete for the cores.
+    gram = features.T @ features
+    gram[np.diag_indices_from(gram)] += RIDGE * np.trace(gram) / gram.shape[0]
+    lower = np.linalg.cholesky(gram)
+    whitened = solve_triangular(lower, features.T, lower=True)  # L⁻¹ Fᵀ: hᵢᵢ = ‖column i‖²
+    leverage = np.einsum("ij,ij->j", whitened, whitened)
+    fitted = whitened.T @ (whitened @ y)
+    residual = (y - fitted) / np.maximum(1.0 - leverage, 1e-6)
     return residual / (np.std(residual) + 1e-12)
