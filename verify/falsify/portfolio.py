@@ -11,7 +11,7 @@ whole budget.
   and keeps its share only while it progresses.
 - **The global arm**: after every ``local_per_global`` local evaluations, ``global_chunk``
   more points of the scrambled Sobol sequence: the budget keeps reaching where nothing has
-  been tried (a third of it with the defaults).
+  been tried (a quarter of it with the defaults).
 - **New basins** (after each global chunk): the point the quadratic surrogate finds most
   surprising (:mod:`verify.falsify.surprise`: far better than the trend of the others), if it
   is surprising enough and far from every run, opens a new run — once a *hill-valley test*
@@ -48,8 +48,8 @@ class PortfolioConfig:
 
     global_chunk: int = 16
     """Sobol points per global step."""
-    local_per_global: int = 32
-    """Local evaluations between two global steps (global share: 16 / (16 + 32) = 1/3)."""
+    local_per_global: int = 48
+    """Local evaluations between two global steps (global share: 16 / (16 + 48) = 1/4)."""
     max_runs: int = 4
     """Local runs open at once."""
     sigma_first: float = 0.15
