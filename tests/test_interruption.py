@@ -172,7 +172,9 @@ def test_signals_repeated_while_the_command_ends_give_its_code_and_one_line(
                           (signal.SIGTERM, either)):
         proc = subprocess.Popen([*CLI, "sweep", "cut_in", "--values", BIG, "--no-plots"],
                                 cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        time.sleep(0.5)  # (past the interpreter's start, when no handler of ours is in place)
+        # Past the interpreter's start, when no handler of ours is in place: a fixed sleep
+        # was not always enough on a loaded machine.
+        assert _catches(proc, signal.SIGTERM)
         proc.send_signal(first)
         while proc.poll() is None:  # (SIGINT again and again until it is gone)
             with contextlib.suppress(ProcessLookupError):
@@ -182,6 +184,21 @@ def test_signals_repeated_while_the_command_ends_give_its_code_and_one_line(
         err = proc.stderr.read().decode()
         lines = [x for x in err.splitlines() if x.strip() and not x.startswith("  ")]
         assert (proc.returncode, *lines) in wanted, err
+
+
+def _catches(proc: subprocess.Popen[bytes], sig: signal.Signals) -> bool:
+    """Waits until the process has a handler of its own for ``sig`` (Linux: the SigCgt mask
+    of /proc/PID/status), or it ends."""
+    deadline = time.monotonic() + 60
+    while proc.poll() is None and time.monotonic() < deadline:
+        with contextlib.suppress(OSError):
+            status = Path(f"/proc/{proc.pid}/status").read_text()
+            caught = next(int(line.split()[1], 16) for line in status.splitlines()
+                          if line.startswith("SigCgt:"))
+            if caught >> (int(sig) - 1) & 1:
+                return True
+        time.sleep(0.005)
+    return False
 
 
 def _start_with_workers(argv: list[str]) -> tuple[subprocess.Popen[bytes], list[int]]:
