@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 LOCK := requirements.txt
 PIP := $(BIN)/python -m pip --disable-pip-version-check --quiet
 
-.PHONY: run test lint lock clean
+.PHONY: run test lint lock clean anchors
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -41,5 +41,19 @@ lock: $(STAMP)
 	$(BIN)/uv pip compile pyproject.toml requirements.in --extra test --universal \
 		--python-version 3.10 --generate-hashes --quiet --output-file $(LOCK)
 
+# The anchors of `cutin bench falsify --suite hard` (docs/falsification.md): psy-taliro in its
+# own environment, OUTSIDE the lock on purpose (it is a program we measure against, not a
+# dependency; the bench records the versions it ran and skips it, loudly, without it).
+ANCHOR_VENV := .venv-anchors
+TALIRO := psy-taliro==3.2.0
+
+anchors: $(ANCHOR_VENV)/.installed
+
+$(ANCHOR_VENV)/.installed:
+	$(PYTHON) -m venv $(ANCHOR_VENV)
+	$(ANCHOR_VENV)/bin/python -m pip --disable-pip-version-check --quiet install $(TALIRO)
+	$(ANCHOR_VENV)/bin/python -c "import staliro"
+	touch $@
+
 clean:
-	rm -rf $(VENV) results
+	rm -rf $(VENV) $(ANCHOR_VENV) results

@@ -292,15 +292,25 @@ def _run(task: RunTask, store: RunStore | None = None) -> dict[str, Any]:
     return out
 
 
+def dense_scan(case: str, model: str, objective: str, n: int,
+               box: dict[str, tuple[float, float]] | None = None
+               ) -> tuple[np.ndarray, np.ndarray, CaseSimulator]:
+    """The points (n, d), values and simulator of the dense reference: ``n`` scrambled-Sobol
+    points of the case's first box (``box``'s entries replacing its ranges), simulated in
+    vectorised chunks."""
+    c = get_case(case)
+    b = case_box(c, box)
+    pts = sample_box(b.ranges(), n, seed=12345)
+    x = np.stack([pts[k] for k in b.names], axis=1)
+    sim = CaseSimulator(c, model, objective, b)
+    values = np.concatenate([sim(x[i:i + 65536]) for i in range(0, n, 65536)])
+    return x, values, sim
+
+
 def _dense(task: DenseTask, store: RunStore | None = None) -> dict[str, Any]:
     case, model, objective, n = task
-    c = get_case(case)
-    box = case_box(c, None)
-    pts = sample_box(box.ranges(), n, seed=12345)
-    x = np.stack([pts[k] for k in box.names], axis=1)
-    sim = CaseSimulator(c, model, objective, box)
     t0 = time.perf_counter()
-    values = np.concatenate([sim(x[i:i + 65536]) for i in range(0, n, 65536)])
+    x, values, sim = dense_scan(case, model, objective, n)
     i = int(np.argmin(values))
     out = {"task": task, "min": float(values[i]), "argmin": x[i].tolist(),
            "fraction": float(np.mean(values < sim.objective.threshold)),

@@ -13,6 +13,8 @@ from verify.bench import certify as certify_bench
 from verify.bench import counterexamples as counterexamples_bench
 from verify.bench import falsify as falsify_bench
 from verify.bench import mpc as mpc_bench
+from verify.bench.hard import suite as hard_suite
+from verify.bench.hard.anchors import taliro as taliro_anchor
 from verify.bench.sweep import bench_sweep
 from verify.box import box_option
 from verify.certify.search import certifiable_model
@@ -96,7 +98,27 @@ def _falsify_arguments(bf: argparse.ArgumentParser) -> None:
                                   "each run is saved there as it finishes (DIR/runs/)")
     bf.add_argument("--resume", action="store_true",
                     help="reuse the runs saved in --out by the same code; compute the rest")
-    bf.add_argument("--results", help=RESULTS_HELP + " (robustness and avoidable objectives)")
+    bf.add_argument("--results", help=RESULTS_HELP + " (robustness and avoidable objectives; "
+                                                     "with --suite hard, its own section)")
+    hard = bf.add_argument_group(
+        "the hard suite (--suite hard: black boxes and narrow case boxes where failures are "
+        "rare, ARCH-COMP protocol, anchors side by side; it uses --seeds, --dense, "
+        "--processes, --out, --resume and --results, not --models, --cases, --objectives, "
+        "--budgets or --mpc-*)")
+    hard.add_argument("--suite", choices=("hard",),
+                      help="run the hard suite instead of the per-model bench")
+    hard.add_argument("--problems", help="comma-separated problems (default all: "
+                                         + ", ".join(hard_suite.PROBLEMS) + ")")
+    hard.add_argument("--methods",
+                      help="comma-separated methods: ours, the anchors, auto's ablation "
+                           "variants (default " + ",".join(hard_suite.DEFAULT_METHODS) + ")")
+    hard.add_argument("--ablation", action="store_true",
+                      help="add every ablation variant of auto the verifier offers")
+    hard.add_argument("--budget", type=count(1, MAX_BUDGET, " simulations"),
+                      help=f"simulations per run (default {hard_suite.BUDGET:,})")
+    hard.add_argument("--anchor-python",
+                      help="the Python of psy-taliro's environment (default "
+                           f"{taliro_anchor.DEFAULT_PYTHON}, made by `make anchors`)")
 
 
 def _certify_arguments(bc: argparse.ArgumentParser) -> None:
@@ -151,6 +173,13 @@ def cmd_bench_mpc(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_falsify(args: argparse.Namespace) -> int:
+    if args.suite == "hard":
+        return cmd_bench_falsify_hard(args)
+    for name in ("problems", "methods", "budget", "anchor_python"):
+        if getattr(args, name) is not None:
+            raise InputError(f"--{name.replace('_', '-')}: only with --suite hard")
+    if args.ablation:
+        raise InputError("--ablation: only with --suite hard")
     models = falsify_bench.model_list(args.models)
     cases = [s.strip() for s in args.cases.split(",") if s.strip()]
     objectives = [s.strip() for s in args.objectives.split(",") if s.strip()]
@@ -187,6 +216,30 @@ def cmd_bench_falsify(args: argparse.Namespace) -> int:
         print(f"  {result['seconds']:.0f} s")
 
     return respond(args.json, summary, show)
+
+
+def cmd_bench_falsify_hard(args: argparse.Namespace) -> int:
+    names = hard_suite.problem_list(args.problems)
+    methods = hard_suite.method_list(args.methods, args.ablation)
+    budget = hard_suite.BUDGET if args.budget is None else args.budget
+    python = Path(args.anchor_python if args.anchor_python is not None
+                  else taliro_anchor.DEFAULT_PYTHON)
+    out = optional_out(args.out)
+    if args.resume and out is None:
+        raise InputError("--resume: needs --out (the folder whose runs/ it reuses)")
+    results = _results(args, ["falsify-hard"])
+    result = hard_suite.bench(names, methods, args.seeds, budget, args.dense,
+                              min(args.processes, os.cpu_count() or 1), python, out,
+                              args.resume)
+    if out is not None:
+        result["files"] = report.write_bench_falsify_hard(out, result)
+    _write_results(results, args, report.results_bench_falsify_hard(result))
+
+    def show() -> None:
+        report.print_bench_falsify_hard(result)
+        print(f"  {result['seconds']:.0f} s")
+
+    return respond(args.json, result, show)
 
 
 def cmd_bench_certify(args: argparse.Namespace) -> int:

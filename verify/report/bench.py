@@ -361,3 +361,80 @@ def results_counterexamples(rows: list[dict[str, Any]]) -> dict[str, str]:
           number(r["robustness"], 2), number(r["contact_time"], 1),
           number(3.6 * r["impact_speed"], 0), number(r["oracle_margin"], 1),
           number(r["oracle_margin_causal"], 1)) for r in rows])}
+
+
+# --- bench falsify --suite hard ---------------------------------------------------------------
+
+
+def write_bench_falsify_hard(out: Path, result: dict[str, Any]) -> dict[str, str]:
+    """The rows, the skipped anchors and the anchors' versions (JSON)."""
+    target = out / "bench_falsify_hard.json"
+    with staged() as stage:
+        write_json(stage.path(target), {k: v for k, v in result.items() if k != "files"})
+    return {"rows": str(target)}
+
+
+def _interval(r: dict[str, Any]) -> str:
+    low, high = r["fr_interval"]
+    return f"[{low:.2f}, {high:.2f}]"
+
+
+def print_bench_falsify_hard(result: dict[str, Any]) -> None:
+    def f(x: Any, fmt: str) -> str:
+        return f"{'-':>{fmt.split('.')[0]}}" if x is None else format(x, fmt)
+
+    print(f"hard suite: {result['seeds']} runs per method, budget {result['budget']:,}, each "
+          "to its first falsification")
+    print(f"{'problem':22} {'d':>2} {'method':16} {'falsified':>9} {'95% CI':>12} "
+          f"{'median':>7} {'mean':>7} {'med.all':>7} {'mean.all':>8} {'opt ms':>6} "
+          f"{'fraction':>9}")
+    for r in result["rows"]:
+        print(f"{r['problem']:22} {r['dimension']:>2} {r['method']:16} "
+              f"{r['falsified']:>4}/{r['runs']:<4} {_interval(r):>12} "
+              f"{f(r['median_sims'], '7.1f')} {f(r['mean_sims'], '7.1f')} "
+              f"{r['median_sims_all']:7.1f} {r['mean_sims_all']:8.1f} "
+              f"{r['optimiser_ms_per_eval']:6.2f} {r['dense_failure_fraction']:9.2e}")
+    for name, versions in result["anchors"].items():
+        print(f"  anchor {name}: " + ", ".join(f"{k} {v}" for k, v in versions.items()))
+    for s in result["skipped"]:
+        print(f"  SKIPPED anchor {s['method']}: {s['reason']}")
+
+
+def results_bench_falsify_hard(result: dict[str, Any]) -> dict[str, str]:
+    """``falsify-hard``: per problem (its dimension, kind and failure fraction), each
+    method's falsified runs and median simulations to the first falsification (over its
+    falsified runs; counting a miss as the budget in brackets)."""
+    rows = result["rows"]
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    at = {(r["problem"], r["method"]): r for r in rows}
+    table = []
+    for problem in dict.fromkeys(r["problem"] for r in rows):
+        first = next(r for r in rows if r["problem"] == problem)
+        frac = first["dense_failure_fraction"]
+        how = "exact" if first["failure_fraction_exact"] else \
+            f"{_int(first['dense_points'])} points"
+        cells = []
+        for m in methods:
+            r = at.get((problem, m))
+            if r is None:
+                cells.append("—")
+                continue
+            med = "" if r["median_sims"] is None else f", {_count(r['median_sims'])}"
+            if r["falsified"] < r["runs"] and r["falsified"]:
+                med += f" ({_count(r['median_sims_all'])})"
+            cells.append(f"{r['falsified']}/{r['runs']}{med}")
+        table.append((f"{problem} ({first['kind']})", first["dimension"],
+                      f"{frac:.2e} ({how})", *cells))
+    skipped = "".join(f"\n\nSKIPPED anchor {s['method']}: {s['reason']}."
+                      for s in result["skipped"])
+    versions = "; ".join(f"{m}: " + ", ".join(f"{k} {v}" for k, v in vs.items())
+                         for m, vs in result["anchors"].items())
+    ms = "; ".join(f"`{m}` " + number(max(r["optimiser_ms_per_eval"] for r in rows
+                                          if r["method"] == m), 2) for m in methods)
+    return {"falsify-hard": markdown_table(
+        ("problem", "d", "failure fraction", *(f"`{m}`" for m in methods)), table) + (
+        f"\n\n{result['seeds']} runs per method at budget {_int(result['budget'])}, each ending "
+        "at its first falsification: falsified runs, median simulations to the first "
+        "falsification over them (in brackets: counting a run that never falsifies as the "
+        "budget). Largest optimiser time per evaluation over the problems: " + ms + "."
+        + (f" Anchors ran {versions}." if versions else "") + skipped)}

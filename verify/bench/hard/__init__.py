@@ -1,0 +1,2 @@
+"""``cutin bench falsify --suite hard``: the hard problems, the ARCH-COMP protocol and the
+anchors (docs/falsification.md, "The hard suite")."""
