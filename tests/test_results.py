@@ -38,6 +38,7 @@ BENCHES = [
     (["bench", "falsify"], "verify.bench.falsify.bench", "falsify-robustness"),
     (["bench", "falsify", "--objectives", "avoidable"], "verify.bench.falsify.bench",
      "falsify-avoidable"),
+    (["bench", "falsify", "--suite", "hard"], "verify.bench.hard.suite.bench", "falsify-hard"),
     (["bench", "certify"], "verify.bench.certify.bench_certify", "certify"),
     (["bench", "counterexamples"], "verify.bench.counterexamples.rows", "counterexamples"),
 ]

@@ -59,24 +59,30 @@ def _versions(h: Any, names: tuple[str, ...]) -> None:
             h.update(f"{name} absent;".encode())
 
 
-def problem_digest(problem: Problem) -> str:
-    """SHA-256 of what a problem's values depend on (module docstring)."""
+def simulator_sources() -> list[tuple[str, Path]]:
+    """The source files a case box's values depend on: cases, models, the planner and the
+    verifier without its search methods, benches, reports and CLI."""
     import cases
     import models
     import mpc
     import verify
+
+    files = [f for pkg in (cases, models, mpc) for f in package_sources(pkg)]
+    return files + [(rel, p) for rel, p in package_sources(verify)
+                    if not rel.startswith(SIMULATOR_EXCLUDED)
+                    and (not rel.startswith("verify/falsify/") or rel in SIMULATOR_FALSIFY)]
+
+
+def problem_digest(problem: Problem) -> str:
+    """SHA-256 of what a problem's values depend on (module docstring)."""
     from verify import plugins
 
     h = hashlib.sha256()
     _versions(h, ("numpy", "scipy"))
-    update(h, [("problems.py", Path(problems_module.__file__))])
+    update(h, [("problems.py", Path(str(problems_module.__file__)))])
     if isinstance(problem, CaseBox):
         _versions(h, NUMERIC_PACKAGES)
-        for pkg in (cases, models, mpc):
-            update(h, package_sources(pkg))
-        update(h, [(rel, p) for rel, p in package_sources(verify)
-                   if not rel.startswith(SIMULATOR_EXCLUDED)
-                   and (not rel.startswith("verify/falsify/") or rel in SIMULATOR_FALSIFY)])
+        update(h, simulator_sources())
         h.update(plugins.loaded_digest().encode())
     return h.hexdigest()
 

@@ -247,6 +247,7 @@ def bench(names: list[str], methods: list[str], seeds: int, budget: int, dense: 
 def _row(problem: Problem, method: str, budget: int, d: int, runs: list[dict[str, Any]],
          scan: dict[str, Any] | None, dense: int, versions: dict[str, str] | None
          ) -> dict[str, Any]:
+    where: dict[str, Any]
     if isinstance(problem, Synthetic):
         where = {"case": problem.name, "model": problem.kind, "objective": "f",
                  "kind": problem.kind, "box": None,
@@ -258,9 +259,14 @@ def _row(problem: Problem, method: str, budget: int, d: int, runs: list[dict[str
                  "objective": problem.objective, "kind": "case box", "box": problem.spec,
                  "dense_failure_fraction": scan["fraction"], "dense_points": dense,
                  "dense_min": scan["min"], "failure_fraction_exact": False}
+    figures = protocol.figures(runs, budget, THRESHOLD)
+    # (as in cutin bench falsify: runs whose best is within 0.1 of the dense minimum; the
+    # black boxes have no dense minimum)
+    dmin = where["dense_min"]
+    within = (None if dmin is None else
+              sum(float(np.min(r["values"])) <= dmin + 0.1 for r in runs))
     return {"problem": problem.name, "method": method, "dimension": d, "budget": budget,
-            **where, **protocol.figures(runs, budget, THRESHOLD),
-            "versions": versions or None}
+            **where, **figures, "within_0_1": within, "versions": versions or None}
 
 
 def check_budget(budget: int) -> None:
