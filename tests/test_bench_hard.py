@@ -150,12 +150,17 @@ def test_json_rows(capsys: Any, tmp_path: Path) -> None:
 
 def test_missing_anchor_is_skipped_loudly(capsys: Any, tmp_path: Path) -> None:
     missing = tmp_path / "no-python"
-    code, doc, err = _hard(["--methods", "random,taliro-da", "--anchor-python", str(missing)],
-                           capsys)
+    results = tmp_path / "results.md"
+    results.write_text((ROOT / "docs" / "results.md").read_text())
+    code, doc, err = _hard(["--methods", "random,taliro-da", "--anchor-python", str(missing),
+                            "--results", str(results)], capsys)
     assert code == 0
     assert f"SKIPPED anchor taliro-da: no interpreter {missing}" in err
     assert doc["skipped"] == [{"method": "taliro-da", "reason": doc["skipped"][0]["reason"]}]
     assert [r["method"] for r in doc["rows"]] == ["random"]
+    # The results section says it too, beside the row that ran.
+    section = results.read_text().split("<!-- results:falsify-hard -->")[1]
+    assert "SKIPPED anchor taliro-da" in section and "| `disc-2d` |" in section
 
 
 def test_hard_options_need_the_suite(capsys: Any) -> None:

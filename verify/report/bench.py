@@ -400,6 +400,11 @@ def print_bench_falsify_hard(result: dict[str, Any]) -> None:
         print(f"  SKIPPED anchor {s['method']}: {s['reason']}")
 
 
+def _sims(x: float) -> str:
+    """A median of simulations: whole, or with its half (1,175.5)."""
+    return number(x, 0 if float(x).is_integer() else 1)
+
+
 def results_bench_falsify_hard(result: dict[str, Any]) -> dict[str, str]:
     """``falsify-hard``: per problem (its dimension, kind and failure fraction), each
     method's falsified runs and median simulations to the first falsification (over its
@@ -419,11 +424,11 @@ def results_bench_falsify_hard(result: dict[str, Any]) -> dict[str, str]:
             if r is None:
                 cells.append("—")
                 continue
-            med = "" if r["median_sims"] is None else f", {_count(r['median_sims'])}"
+            med = "" if r["median_sims"] is None else f", {_sims(r['median_sims'])}"
             if r["falsified"] < r["runs"] and r["falsified"]:
-                med += f" ({_count(r['median_sims_all'])})"
+                med += f" ({_sims(r['median_sims_all'])})"
             cells.append(f"{r['falsified']}/{r['runs']}{med}")
-        table.append((f"{problem} ({first['kind']})", first["dimension"],
+        table.append((f"`{problem}`", first["kind"], first["dimension"],
                       f"{frac:.2e} ({how})", *cells))
     skipped = "".join(f"\n\nSKIPPED anchor {s['method']}: {s['reason']}."
                       for s in result["skipped"])
@@ -432,9 +437,11 @@ def results_bench_falsify_hard(result: dict[str, Any]) -> dict[str, str]:
     ms = "; ".join(f"`{m}` " + number(max(r["optimiser_ms_per_eval"] for r in rows
                                           if r["method"] == m), 2) for m in methods)
     return {"falsify-hard": markdown_table(
-        ("problem", "d", "failure fraction", *(f"`{m}`" for m in methods)), table) + (
+        ("problem", "kind", "d", "failure fraction", *(f"`{m}`" for m in methods)),
+        table) + (
         f"\n\n{result['seeds']} runs per method at budget {_int(result['budget'])}, each ending "
         "at its first falsification: falsified runs, median simulations to the first "
         "falsification over them (in brackets: counting a run that never falsifies as the "
-        "budget). Largest optimiser time per evaluation over the problems: " + ms + "."
+        "budget). Largest optimiser time per evaluation over the problems, in ms (an "
+        "anchor's includes its pipe and process start): " + ms + "."
         + (f" Anchors ran {versions}." if versions else "") + skipped)}
