@@ -163,6 +163,18 @@ def test_missing_anchor_is_skipped_loudly(capsys: Any, tmp_path: Path) -> None:
     assert "SKIPPED anchor taliro-da" in section and "| `disc-2d` |" in section
 
 
+def test_case_box_dense_reference(capsys: Any) -> None:
+    """A case box's row: its case and box named, its failure fraction the dense scan's."""
+    code, doc, err = _hard(["--problems", "cut_in-rss-4d", "--methods", "random", "--seeds",
+                            "1", "--budget", "5", "--dense", "256"], capsys)
+    assert code == 0, err
+    row = doc["rows"][0]
+    assert row["case"] == "cut_in v_cut=40:100,dx0=60:119" and row["model"] == "RSS"
+    assert (row["dimension"], row["dense_points"]) == (4, 256)
+    assert row["dense_failure_fraction"] * 256 == round(row["dense_failure_fraction"] * 256)
+    assert "dense scans: 1/1" in err
+
+
 def test_hard_options_need_the_suite(capsys: Any) -> None:
     assert main(["bench", "falsify", "--budget", "50"]) == 2
     assert main(["bench", "falsify", "--suite", "hard", "--problems", "nope"]) == 2

@@ -196,14 +196,20 @@ def _map(fn: Callable[..., dict[str, Any]], tasks: list[Any], processes: int, la
             r = saved.get(t)
             if r is None:
                 r = next(computed)
-                first = protocol.first_falsification(r["values"], THRESHOLD)
-                print(f"  {label}: {i + 1}/{len(tasks)} {' '.join(map(str, t))}: "
-                      + (f"first falsification {first}" if first else "none")
-                      + f", {r['seconds']:.1f} s", file=sys.stderr, flush=True)
+                print(f"  {label}: {i + 1}/{len(tasks)} {' '.join(map(str, t))}: {_said(r)}, "
+                      f"{r['seconds']:.1f} s", file=sys.stderr, flush=True)
             yield r
     finally:
         if pool is not None:
             pool.terminate()
+
+
+def _said(result: dict[str, Any]) -> str:
+    """A finished task in a few words: a run's first falsification, a scan's fraction."""
+    if "values" not in result:
+        return f"failure fraction {result['fraction']:.3g}"
+    first = protocol.first_falsification(result["values"], THRESHOLD)
+    return f"first falsification {first}" if first else "none"
 
 
 def bench(names: list[str], methods: list[str], seeds: int, budget: int, dense: int,
