@@ -118,7 +118,8 @@ def _falsify_arguments(bf: argparse.ArgumentParser) -> None:
                       help=f"simulations per run (default {hard_suite.BUDGET:,})")
     hard.add_argument("--anchor-python",
                       help="the Python of psy-taliro's environment (default "
-                           f"{taliro_anchor.DEFAULT_PYTHON}, made by `make anchors`)")
+                           f"{taliro_anchor.DEFAULT_PYTHON}, made by `make anchors`, here or "
+                           "in the checkout the verifier runs from)")
 
 
 def _certify_arguments(bc: argparse.ArgumentParser) -> None:
@@ -218,12 +219,21 @@ def cmd_bench_falsify(args: argparse.Namespace) -> int:
     return respond(args.json, summary, show)
 
 
+def _anchor_python() -> Path:
+    """``--anchor-python``'s default: .venv-anchors/bin/python here, else in the checkout the
+    verifier runs from (where `make anchors` made it); the first if neither exists (the
+    bench then says it is missing)."""
+    here = taliro_anchor.DEFAULT_PYTHON
+    checkout = Path(__file__).resolve().parents[2] / here
+    return here if here.exists() or not checkout.exists() else checkout
+
+
 def cmd_bench_falsify_hard(args: argparse.Namespace) -> int:
     names = hard_suite.problem_list(args.problems)
     methods = hard_suite.method_list(args.methods, args.ablation)
     budget = hard_suite.BUDGET if args.budget is None else args.budget
-    python = Path(args.anchor_python if args.anchor_python is not None
-                  else taliro_anchor.DEFAULT_PYTHON)
+    python = (Path(args.anchor_python) if args.anchor_python is not None
+              else _anchor_python())
     out = optional_out(args.out)
     if args.resume and out is None:
         raise InputError("--resume: needs --out (the folder whose runs/ it reuses)")
