@@ -32,7 +32,7 @@ lint: $(STAMP)
 # Test processes (pytest-xdist); 0 runs the suite in this process.
 TEST_WORKERS ?= 2
 
-test: $(STAMP) lint
+test: $(STAMP) anchors lint
 	$(BIN)/python -m pytest -n $(TEST_WORKERS)
 
 # Resolves the newest versions within pyproject.toml's ranges for every Python the project
@@ -40,18 +40,22 @@ test: $(STAMP) lint
 lock: $(STAMP)
 	$(BIN)/uv pip compile pyproject.toml requirements.in --extra test --universal \
 		--python-version 3.10 --generate-hashes --quiet --output-file $(LOCK)
+	$(BIN)/uv pip compile requirements-anchors.in --universal --python-version 3.10 \
+		--generate-hashes --quiet --output-file $(ANCHOR_LOCK)
 
 # The anchors of `cutin bench falsify --suite hard` (docs/falsification.md): psy-taliro in its
-# own environment, OUTSIDE the lock on purpose (it is a program we measure against, not a
-# dependency; the bench records the versions it ran and skips it, loudly, without it).
+# own environment, not the tool's (it is a program we measure against, not a dependency), from
+# its own lock; the bench records the versions it ran and skips it, loudly, without it. The
+# suite's anchor tests use it, so `make test` builds it.
 ANCHOR_VENV := .venv-anchors
-TALIRO := psy-taliro==3.2.0
+ANCHOR_LOCK := requirements-anchors.txt
 
 anchors: $(ANCHOR_VENV)/.installed
 
-$(ANCHOR_VENV)/.installed:
+$(ANCHOR_VENV)/.installed: $(ANCHOR_LOCK)
 	$(PYTHON) -m venv $(ANCHOR_VENV)
-	$(ANCHOR_VENV)/bin/python -m pip --disable-pip-version-check --quiet install $(TALIRO)
+	$(ANCHOR_VENV)/bin/python -m pip --disable-pip-version-check --quiet install \
+		--require-hashes -r $(ANCHOR_LOCK)
 	$(ANCHOR_VENV)/bin/python -c "import staliro"
 	touch $@
 

@@ -31,7 +31,7 @@ from verify.bench.hard.store import (
 )
 from verify.box import F64, case_box
 from verify.inputs import name_list
-from verify.pools import start_pool
+from verify.pools import pin_blas_threads, start_pool
 
 OURS = ("auto", "cmaes", "random", "sobol")
 ANCHORS = ("taliro-da", "taliro-ur", "scipy-da", "scipy-de")
@@ -81,6 +81,11 @@ def dimension(problem: Problem) -> int:
 
 
 def _ours(problem: Problem, method: str, budget: int, seed: int) -> dict[str, Any]:
+    # Loaded before the run is timed: a one-time cost of the process (1-3 s here), which
+    # would otherwise count as the first run's optimiser time per evaluation.
+    import cma  # noqa: F401
+    import scipy.stats  # noqa: F401
+
     from verify.falsify.search import falsify
 
     if isinstance(problem, Synthetic):
@@ -216,6 +221,7 @@ def bench(names: list[str], methods: list[str], seeds: int, budget: int, dense: 
           processes: int, anchor_python: Path, out: Path | None = None,
           resume: bool = False) -> dict[str, Any]:
     t0 = time.perf_counter()
+    pin_blas_threads()  # (the pool's workers pin themselves; this is for --processes 1)
     found, skipped = anchor_versions(methods, anchor_python)
     methods = [m for m in methods if m not in {s["method"] for s in skipped}]
     store = None
