@@ -1,7 +1,7 @@
 """Anchors ``taliro-da`` and ``taliro-ur``: psy-taliro's DualAnnealing and UniformRandom, run
-in their own environment (``make anchors``: psy-taliro is no dependency of ours; it has a lock
-of its own) by :mod:`taliro_child <verify.bench.hard.anchors.taliro_child>` through a
-JSON-lines pipe; this side evaluates the points it asks for with the problem's own simulator."""
+in their own environment (``make anchors``: psy-taliro is outside our lock) by
+:mod:`taliro_child <verify.bench.hard.anchors.taliro_child>` through a JSON-lines pipe; this
+side evaluates the points it asks for with the problem's own simulator."""
 
 from __future__ import annotations
 
