@@ -39,6 +39,8 @@ BENCHES = [
     (["bench", "falsify", "--objectives", "avoidable"], "verify.bench.falsify.bench",
      "falsify-avoidable"),
     (["bench", "falsify", "--suite", "hard"], "verify.bench.hard.suite.bench", "falsify-hard"),
+    (["bench", "falsify", "--suite", "hard", "--section", "falsify-hard-ablation"],
+     "verify.bench.hard.suite.bench", "falsify-hard-ablation"),
     (["bench", "certify"], "verify.bench.certify.bench_certify", "certify"),
     (["bench", "counterexamples"], "verify.bench.counterexamples.rows", "counterexamples"),
 ]

@@ -114,6 +114,10 @@ def _falsify_arguments(bf: argparse.ArgumentParser) -> None:
                            "variants (default " + ",".join(hard_suite.DEFAULT_METHODS) + ")")
     hard.add_argument("--ablation", action="store_true",
                       help="add every ablation variant of auto the verifier offers")
+    hard.add_argument("--section", choices=("falsify-hard", "falsify-hard-ablation"),
+                      default="falsify-hard",
+                      help="the section of the --results file to write (default "
+                           "falsify-hard; the ablation table is falsify-hard-ablation)")
     hard.add_argument("--budget", type=count(1, MAX_BUDGET, " simulations"),
                       help=f"simulations per run (default {hard_suite.BUDGET:,})")
     hard.add_argument("--anchor-python",
@@ -237,13 +241,14 @@ def cmd_bench_falsify_hard(args: argparse.Namespace) -> int:
     out = optional_out(args.out)
     if args.resume and out is None:
         raise InputError("--resume: needs --out (the folder whose runs/ it reuses)")
-    results = _results(args, ["falsify-hard"])
+    results = _results(args, [args.section])
     result = hard_suite.bench(names, methods, args.seeds, budget, args.dense,
                               min(args.processes, os.cpu_count() or 1), python, out,
                               args.resume)
     if out is not None:
         result["files"] = report.write_bench_falsify_hard(out, result)
-    _write_results(results, args, report.results_bench_falsify_hard(result))
+    _write_results(results, args, {args.section: report.results_bench_falsify_hard(
+        result)["falsify-hard"]})
 
     def show() -> None:
         report.print_bench_falsify_hard(result)
