@@ -104,3 +104,14 @@ def test_the_local_search_starts_at_the_start_point_with_the_scale(method: str) 
     first = [p for p, s in zip(res.history.params, res.history.stages) if s == "cmaes"][:6]
     assert len(first) == 6
     assert np.max(np.abs(np.array(first) - 0.9)) < 0.06
+
+
+def test_auto_on_a_case_is_a_prefix_of_a_larger_budget_through_the_portfolio() -> None:
+    """A rule-based model in a narrow box of cut_in where collisions are rare: past the
+    prior, the Sobol batch and the gradient stage into the portfolio's global steps."""
+    box = {"v_cut": (40.0, 100.0), "dx0": (60.0, 119.0)}
+    small = falsify("cut_in", "RSS", box, budget=150, seed=3, replay=False)
+    large = falsify("cut_in", "RSS", box, budget=260, seed=3, replay=False)
+    assert small.history.values == large.history.values[:150]
+    assert small.history.stages == large.history.stages[:150]
+    assert {"prior", "sobol", "gradient", "cmaes", "global"} <= set(large.history.stages)
