@@ -340,3 +340,52 @@ def test_import_and_a_black_box_run_load_neither_models_nor_casadi() -> None:
     out = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True,
                          text=True, timeout=60)
     assert out.returncode == 0 and out.stdout.strip() == "light", out.stderr
+
+
+# Found in review: one dimension, a simulator that writes into its argument, labels.
+
+
+@pytest.mark.parametrize("method", ["auto", "cmaes", "auto/single-cmaes"])
+def test_a_one_parameter_box_is_searched(method: str) -> None:
+    """cma 4.x failed in one dimension when it clipped its step to the bounds."""
+    def f(x: np.ndarray) -> np.ndarray:
+        return np.abs(x[:, 0] - 0.37) - 0.001
+
+    for seed in (0, 14):
+        res = falsify(None, simulator=f, box={"a": (0.0, 1.0)}, budget=400, seed=seed,
+                      method=method, scale=1.0)
+        assert res.falsified and abs(res.best_params["a"] - 0.37) < 0.001
+
+
+def test_a_simulator_that_writes_into_its_argument_does_not_change_the_record() -> None:
+    def f(x: np.ndarray) -> np.ndarray:
+        x *= 10.0
+        return np.hypot(x[:, 0] - 3, x[:, 1] - 7) - 0.5
+
+    res = falsify(None, simulator=f, box={"a": (0.0, 1.0), "b": (0.0, 1.0)}, budget=300,
+                  seed=1)
+    assert all(0.0 <= v <= 1.0 for p in res.history.params for v in p)
+    assert res.falsified and np.hypot(res.best_params["a"] - 0.3,
+                                      res.best_params["b"] - 0.7) < 0.05
+
+
+def test_a_black_box_s_objective_is_a_label_and_its_threshold_is_zero() -> None:
+    res = falsify(None, simulator=lambda x: x[:, 0] + 0.5, box={"a": (0.0, 1.0)}, budget=20,
+                  objective="ttc")
+    assert res.threshold == 0.0 and not res.falsified
+
+
+def test_auto_without_its_global_arm_still_spends_the_budget_on_a_plateau() -> None:
+    res = falsify(None, simulator=lambda x: np.ones(len(x)), box={"a": (0.0, 1.0),
+                  "b": (0.0, 1.0)}, budget=500, seed=3, method="auto/no-global")
+    assert res.simulations == 500
+
+
+@pytest.mark.parametrize("kw,culprit", [({"margin": "0.5"}, "margin"),
+                                         ({"smooth": "0.1"}, "smooth"),
+                                         ({"method": ["auto"]}, "method"),
+                                         ({"progress": 5}, "progress")])
+def test_more_bad_arguments_are_one_line(kw: dict[str, object], culprit: str) -> None:
+    with pytest.raises(InputError, match=culprit):
+        falsify(None, simulator=lambda x: x[:, 0], box={"a": (0.0, 1.0)}, budget=10,
+                **kw)  # type: ignore[arg-type]

@@ -9,6 +9,7 @@ import numpy as np
 
 from verify.box import F64
 from verify.falsify.evaluator import Evaluator
+from verify.falsify.localrun import one_dimension_options
 from verify.falsify.optimiser import Problem
 
 
@@ -21,7 +22,8 @@ def cmaes(ev: Evaluator, rng: np.random.Generator, x0: F64 | None = None,
     popsize = 4 + int(3 * math.log(ev.box.dim))
     start = rng.uniform(0, 1, ev.box.dim) if x0 is None else np.clip(x0, 0, 1)
     while not ev.done:
-        opts = {"bounds": [0.0, 1.0], "popsize": popsize, "seed": int(rng.integers(1, 2**31)),
+        opts = {**one_dimension_options(ev.box.dim),
+                "bounds": [0.0, 1.0], "popsize": popsize, "seed": int(rng.integers(1, 2**31)),
                 "verbose": -9, "tolfun": 1e-9, "tolx": 1e-9}
         es = cma.CMAEvolutionStrategy(list(start), sigma0, opts)
         while not es.stop() and not ev.done:

@@ -80,7 +80,8 @@ class Evaluator:
 
     def _simulate(self, x: F64, stage: str) -> F64:
         t0 = time.perf_counter()
-        out = self.simulator(x)
+        # A copy: a simulator that writes into its argument must not change the record.
+        out = self.simulator(x.copy())
         self.sim_seconds += time.perf_counter() - t0
         y = simulator_values(out, x.shape[0])
         self.record(x, y, stage)

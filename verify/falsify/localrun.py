@@ -27,6 +27,13 @@ def population(dim: int) -> int:
     return 4 + int(3 * math.log(dim))
 
 
+def one_dimension_options(dim: int) -> dict[str, Any]:
+    """cma 4.x fails in one dimension ("not yet initialized (dimension needed)") when it
+    clips the step size to the bounds' range: the clipping is switched off there (in two
+    dimensions and more nothing changes)."""
+    return {"maxstd_boundrange": math.inf} if dim == 1 else {}
+
+
 class LocalRun:
     """CMA-ES (Hansen's ``cma`` package) from one start in the unit cube.
 
@@ -47,7 +54,7 @@ class LocalRun:
         self.es: Any = cma.CMAEvolutionStrategy(
             list(self.start), sigma,
             {"bounds": [0.0, 1.0], "popsize": popsize, "seed": seed, "verbose": -9,
-             "tolfun": 1e-11, "tolx": 1e-11})
+             "tolfun": 1e-11, "tolx": 1e-11, **one_dimension_options(self.start.size)})
         self.best = math.inf
         self.best_x = self.start
         self.score = score

@@ -7,8 +7,9 @@ whole budget.
   whose progress has died out (it converged, perhaps above the threshold) is closed and its
   best point remembered, so that no later run starts within reach of it (*restarts*).
 - **The bandit**: each generation goes to the open run with the highest progress score (ties:
-  the oldest).  A new run starts with the score of the best open run, so it is tried at once,
-  and keeps its share only while it progresses.
+  the oldest).  A new run starts with the score of the best open run, so it is tried as soon
+  as that run's next generation brings no more progress than before, and keeps its share only
+  while it progresses.
 - **The global arm**: after every ``local_per_global`` local evaluations, ``global_chunk``
   more points of the scrambled Sobol sequence: the budget keeps reaching where nothing has
   been tried (a quarter of it with the defaults).
@@ -148,6 +149,10 @@ def portfolio(ev: Evaluator, rng: np.random.Generator, sampler: Any,
                 if far_from_closed(pts.x[i]):
                     open_run(pts.x[i], cfg.sigma_new)
                     return
+            if not cfg.global_arm:
+                # Every point is within reach of a closed run and no global step will bring
+                # new ones: restart from the best point rather than end before the budget.
+                open_run(pts.x[int(np.argmin(pts.y))], cfg.sigma_new)
             return
         if not cfg.new_basins or pts.y.shape[0] < 2 * d + 2:
             return
@@ -181,8 +186,6 @@ def portfolio(ev: Evaluator, rng: np.random.Generator, sampler: Any,
                     return
             new_basins()
             if not runs:
-                if not cfg.global_arm:
-                    return
                 continue
         k = max(range(len(runs)), key=lambda j: (runs[j].score, -j)) if cfg.bandit else 0
         run = runs[k]

@@ -7,7 +7,6 @@ it (tested)."""
 from __future__ import annotations
 
 import enum
-import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -20,7 +19,7 @@ from verify.box import Box
 from verify.falsify import arguments
 from verify.falsify.evaluator import Evaluator, History, Simulator
 from verify.falsify.methods import METHODS, VARIANTS
-from verify.falsify.objectives import OBJECTIVES, Objective
+from verify.falsify.objectives import Objective
 from verify.falsify.optimiser import Problem
 from verify.limits import MAX_BUDGET
 
@@ -128,12 +127,11 @@ def falsify(
     in the box's order, one objective value per row back (lower is worse); ``box`` is then a
     mapping name -> (low, high) with low < high, and ``case`` and ``model`` are labels.
     ``budget`` and ``seed``: whole numbers (numpy's integers too).
-    ``threshold``: falsified iff value < threshold (the objective's default if None; 0 for a
-    black box's own objective).
+    ``threshold``: falsified iff value < threshold (None: the objective's default for our
+    cases, 0 for a black box, whose ``objective`` is a label).
     ``stop_at``: end the run at the first value below it; None: spend the whole budget.  The
-    default is the threshold for a black box (stop at the first falsification; the simulator
-    is then called with one point at a time, so none is simulated past it) and None for our
-    cases.
+    default is the threshold for a black box (stop at the first falsification: the run ends
+    after the batch that holds it, every point of it counted) and None for our cases.
     ``nan``: what a NaN from a black box means: ``"error"``, an InputError naming the
     parameter vector; ``"worst"``, no verdict: recorded as +inf (never a falsification) and
     counted in the result's ``nan_evaluations``.  (Our cases' simulators give no NaN; one would
@@ -145,7 +143,7 @@ def falsify(
     (None: the method's own); ``random`` and ``sobol`` have no local search.
     ``prior``: ``auto`` first simulates the oracle's most critical points (our cases only).
     """
-    if method not in METHODS and method not in VARIANTS:
+    if not isinstance(method, str) or (method not in METHODS and method not in VARIANTS):
         raise InputError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
     budget = arguments.whole(budget, "budget", 1, MAX_BUDGET,
                              f"a whole number of simulations from 1 to the limit of "
@@ -153,10 +151,13 @@ def falsify(
     seed = arguments.whole(seed, "seed", 0, None, "a whole number, 0 or more")
     nan = arguments.nan_policy(nan)
     step = None if scale is None else arguments.scale(scale)
-    if smooth is not None and not (math.isfinite(smooth) and smooth > 0):
+    if smooth is not None and not arguments.real(smooth, "smooth") > 0:
         raise InputError(f"smooth: {smooth!r} must be a positive number")
-    if not (math.isfinite(margin) and margin >= 0):
+    if not arguments.real(margin, "margin") >= 0:
         raise InputError(f"margin: {margin!r} m must be a number >= 0")
+    if progress is not None and not callable(progress):
+        raise InputError(f"progress: {progress!r} must be a function (done, budget, best) or "
+                         "None")
     thr_given = None if threshold is None else arguments.real(threshold, "threshold")
     stop_given = (stop_at if stop_at is None or stop_at is STOP_DEFAULT
                   else arguments.real(stop_at, "stop_at"))
@@ -178,7 +179,8 @@ def falsify(
         if box is None:
             raise InputError(f"falsify with a simulator needs a box; {arguments.BOX_FORM}")
         b = arguments.black_box(box)
-        obj = OBJECTIVES.get(objective, Objective(objective, "", 0.0, "user objective", False))
+        # A black box's objective is its own, whatever its label: threshold 0 unless given.
+        obj = Objective(str(objective), "", 0.0, "user objective", False)
         simulator_fn = simulator
         model_name = str(model or "black-box")
         symbolic_ok = False
