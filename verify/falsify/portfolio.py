@@ -131,7 +131,7 @@ def portfolio(ev: Evaluator, rng: np.random.Generator, sampler: Any,
             np.linalg.norm(x - np.asarray(r.es.mean)) > reach for r in runs)
 
     def in_another_basin(i: int) -> bool:
-        for r in list(runs):
+        for r in runs:
             if not math.isfinite(r.best):
                 continue
             between = np.array([pts.x[i] + t * (r.best_x - pts.x[i])
@@ -154,13 +154,13 @@ def portfolio(ev: Evaluator, rng: np.random.Generator, sampler: Any,
                 # new ones: restart from the best point rather than end before the budget.
                 open_run(pts.x[int(np.argmin(pts.y))], cfg.sigma_new)
             return
-        if not cfg.new_basins or pts.y.shape[0] < 2 * d + 2:
-            return
+        if (not cfg.new_basins or len(runs) >= cfg.max_runs
+                or pts.y.shape[0] < 2 * d + 2):
+            return  # (no fit of the surrogate when no run could open anyway)
         z = surprise(pts.x, pts.y, cfg.surprise_clip)
         tries = 0
         for i in (int(j) for j in np.argsort(z, kind="stable")[:cfg.candidates]):
-            if (z[i] >= cfg.surprise_below or i in tested or len(runs) >= cfg.max_runs
-                    or not far_from_runs(pts.x[i])):
+            if z[i] >= cfg.surprise_below or i in tested or not far_from_runs(pts.x[i]):
                 continue
             tested.add(i)
             tries += 1
