@@ -98,3 +98,21 @@ are bounded by ``MAX_SMALL_FILE_BYTES``."""
 
 MAX_HIGHD_BENCH_VEHICLES = 4_000
 """Vehicles of ``bench highd-read`` (750 frames each: 3 million rows, about 215 MB of CSV)."""
+
+MAX_HIGHD_MINUTES = 30.0
+"""min of one generated highD recording (``highd generate --minutes``): at the densest traffic
+about 3 million rows, within ``MAX_HIGHD_TRACKS_BYTES``; highD's last about 17."""
+
+MAX_HIGHD_RECORDINGS = 99
+"""Recordings of one ``highd generate`` (``--recordings``; highD names them with two
+digits)."""
+
+MAX_HIGHD_FLOW = 3_600.0
+"""vehicles/h per lane of generated background traffic (``highd generate --flow``): one a
+second, above what the car-following law lets through."""
+
+MAX_HIGHD_CUT_INS = 500
+"""Planted cut-ins of one generated recording (``highd generate --cut-ins``)."""
+
+MAX_HIGHD_NOISE = 10.0
+"""The largest standard deviation of ``highd generate --noise`` (m, m/s, m/s²)."""
