@@ -108,7 +108,7 @@ class Settings:
     """min recorded (highD's recordings last about 17)."""
     seed: int = 0
     noise: Noise = field(default_factory=Noise)
-    flow: float = 2_200.0
+    flow: float = 3_000.0
     """vehicles/h per lane of background traffic (arrivals; fewer enter where planted
     manoeuvres keep their lanes free)."""
     cut_ins: int | None = None
@@ -756,7 +756,8 @@ def generate(settings: Settings, number: int = 1,
 
     live = list(groups)
     dropped = 0
-    for round_ in range(6):
+    # each round drops at least one group or ends: this ends (at worst with no group left)
+    for round_ in range(len(groups) + 1):
         sim = traffic.simulate(fleet, steps, record_from, blocked)
         rows, ids, truck = _rows(sim, fleet, record_from)
         view = _View.of(rows)
@@ -780,7 +781,7 @@ def generate(settings: Settings, number: int = 1,
             live.remove(g)
             dropped += 1
     else:
-        raise RuntimeError("planted events still failing after 6 rounds")
+        raise AssertionError("unreachable: the last round has no group left to fail")
     events = tuple(sorted((_label(g, ids, view, frame_of) for g in live),
                           key=lambda e: (e.frame, e.vehicle_id)))
     manoeuvres = {}

@@ -52,7 +52,7 @@ IDM_ACCEL = 1.2
 """m/s², the largest acceleration."""
 IDM_DECEL = 2.0
 """m/s², the comfortable deceleration."""
-IDM_HEADWAY = 1.2
+IDM_HEADWAY = 1.0
 """s, the desired time headway."""
 IDM_GAP = 2.0
 """m, the standstill gap."""
@@ -202,7 +202,7 @@ class Simulated:
 
 def lane_of(d: F64) -> I64:
     """The lane index (0 the right-hand lane) the centre's d lies in."""
-    return np.clip(np.floor(d / LANE_WIDTH), 0, LANES - 1).astype(np.int64)
+    return np.minimum(np.maximum(d // LANE_WIDTH, 0), LANES - 1).astype(np.int64)
 
 
 ATTRIBUTES = ("direction", "lane", "length", "width", "desired", "kind", "m_start",
@@ -234,20 +234,25 @@ def simulate(fleet: Fleet, steps: int, record_from: int,
     a: dict[str, np.ndarray] = {}
     man = np.zeros(0, dtype=np.int64)
     changed = True
+
+    def on_road() -> tuple[I64, dict[str, np.ndarray], I64]:
+        act = np.flatnonzero(status == 1)
+        a = {name: f[name][act] for name in ATTRIBUTES}
+        a["base"] = (a["lane"] + 0.5) * LANE_WIDTH
+        a["half"] = 0.5 * a["length"]
+        return act, a, np.flatnonzero(a["kind"] != NO_MANOEUVRE)
+
     for k in range(steps):
         t = k * DT
         if k in planted_due:
             due = planted_due[k]
             s[due], v[due], status[due] = f["spawn_s"][due], f["spawn_v"][due], 1
             changed = True
-        changed |= _spawn_background(k, f, queues, closed, s, v, status, spawn_step)
         if changed:
-            act = np.flatnonzero(status == 1)
-            a = {name: f[name][act] for name in ATTRIBUTES}
-            a["base"] = (a["lane"] + 0.5) * LANE_WIDTH
-            a["half"] = 0.5 * a["length"]
-            man = np.flatnonzero(a["kind"] != NO_MANOEUVRE)
+            act, a, man = on_road()
             changed = False
+        if _spawn_background(k, f, queues, closed, s, v, status, spawn_step, act, a):
+            act, a, man = on_road()
         if act.size == 0:
             continue
         sa, va = s[act], v[act]
@@ -306,12 +311,14 @@ def _background_queues(f: dict[str, np.ndarray]) -> dict[tuple[int, int], list[i
 
 def _spawn_background(k: int, f: dict[str, np.ndarray], queues: dict[tuple[int, int], list[int]],
                       closed: dict[tuple[int, int], np.ndarray], s: F64, v: F64,
-                      status: np.ndarray, spawn_step: I64) -> bool:
+                      status: np.ndarray, spawn_step: I64, act: I64,
+                      a: dict[str, np.ndarray]) -> bool:
     """Let the first waiting background vehicle of each lane enter at -ENTRY when it is due and
     the vehicle last in its lane is far enough ahead; it enters at its desired speed, or that
     vehicle's if it is near.  One due while its lane is closed (a planted manoeuvre's room) is
-    dropped, so that it cannot enter later into that room either.  Whether any entered."""
-    on: I64 | None = None
+    dropped, so that it cannot enter later into that room either.  ``act``, ``a``: the
+    vehicles on the road and their attributes (each lane takes at most one a step, so they need
+    no update within it).  Whether any entered."""
     entered = False
     for key, q in queues.items():
         if not q or spawn_step[q[-1]] > k:
@@ -322,21 +329,18 @@ def _spawn_background(k: int, f: dict[str, np.ndarray], queues: dict[tuple[int, 
             continue
         direction, lane = key
         i = q[-1]
-        if on is None:
-            on = np.flatnonzero(status == 1)
-        mine = on[(f["direction"][on] == direction) & (f["lane"][on] == lane)]
+        mine = act[(a["direction"] == direction) & (a["lane"] == lane)]
         speed = float(f["desired"][i])
         front = -ENTRY + 0.5 * f["length"][i]
         if mine.size:
             j = mine[np.argmin(s[mine])]
             gap = s[j] - 0.5 * f["length"][j] - front
-            if gap < IDM_GAP + IDM_HEADWAY * v[j] + 5.0:
+            if gap < IDM_GAP + IDM_HEADWAY * v[j]:
                 continue  # (waits; the lane's traffic is dense here)
             if gap < 150.0:
                 speed = min(speed, float(v[j]))
         q.pop()
         s[i], v[i], status[i] = -ENTRY, speed, 1
-        on = None
         entered = True
     return entered
 
@@ -351,40 +355,52 @@ def _accelerations(a: dict[str, np.ndarray], s: F64, v: F64, d: F64, t: float) -
     length, width, direction = a["length"], a["width"], a["direction"]
     n = s.size
     centre = lane_of(d)
-    left_edge = d + 0.5 * width
-    right_edge = d - 0.5 * width
-    over_left = (left_edge > (centre + 1) * LANE_WIDTH) & (centre < LANES - 1)
-    over_right = (right_edge < centre * LANE_WIDTH) & (centre > 0)
-    second = np.where(over_left, centre + 1, np.where(over_right, centre - 1, -1))
-    # leaders: every (vehicle, lane) its body occupies
-    lead_idx = np.concatenate([np.arange(n), np.flatnonzero(second >= 0)])
-    lead_lane = np.concatenate([centre, second[second >= 0]])
-    # lookers: those plus the target lane of a lane change under way
-    tau = t - a["m_start"]
-    changing = (a["kind"] == LANE_CHANGE) & (tau >= 0) & (tau <= a["m_duration"])
-    target = a["lane"] + np.rint(a["m_side"]).astype(np.int64)
-    extra = changing & (target != centre) & (target != second)
-    look_idx = np.concatenate([lead_idx, np.flatnonzero(extra)])
-    look_lane = np.concatenate([lead_lane, target[extra]])
+    # (only a manoeuvring vehicle's body can overlap a second lane)
+    moving = np.flatnonzero(a["kind"] != NO_MANOEUVRE)
+    lead_idx, lead_lane = np.arange(n), centre
+    look_idx, look_lane = lead_idx, lead_lane
+    if moving.size:
+        c, dm = centre[moving], d[moving]
+        over_left = (dm + 0.5 * width[moving] > (c + 1) * LANE_WIDTH) & (c < LANES - 1)
+        over_right = (dm - 0.5 * width[moving] < c * LANE_WIDTH) & (c > 0)
+        second = np.where(over_left, c + 1, np.where(over_right, c - 1, -1))
+        two = second >= 0
+        # lookers: also the target lane of a lane change under way
+        tau = t - a["m_start"][moving]
+        changing = ((a["kind"][moving] == LANE_CHANGE) & (tau >= 0)
+                    & (tau <= a["m_duration"][moving]))
+        target = a["lane"][moving] + np.rint(a["m_side"][moving]).astype(np.int64)
+        extra = changing & (target != c) & (target != second)
+        if two.any():
+            lead_idx = np.concatenate([lead_idx, moving[two]])
+            lead_lane = np.concatenate([lead_lane, second[two]])
+        look_idx, look_lane = lead_idx, lead_lane
+        if extra.any():
+            look_idx = np.concatenate([lead_idx, moving[extra]])
+            look_lane = np.concatenate([lead_lane, target[extra]])
     span = STRETCH + ENTRY + EXIT + 10_000.0
     lead_key = (direction[lead_idx] * LANES + lead_lane) * span + s[lead_idx]
     order = np.argsort(lead_key, kind="stable")
     sorted_key = lead_key[order]
-    look_key = (direction[look_idx] * LANES + look_lane) * span + s[look_idx]
-    pos = np.searchsorted(sorted_key, look_key, side="right")
+    look_key = lead_key if look_idx is lead_idx else (
+        (direction[look_idx] * LANES + look_lane) * span + s[look_idx])
     # (the looker's own entry has the same key and is skipped by side="right")
+    pos = np.searchsorted(sorted_key, look_key, side="right")
     has = pos < sorted_key.size
     cand = order[np.minimum(pos, sorted_key.size - 1)]
     leader = lead_idx[cand]
-    same = (direction[leader] == direction[look_idx]) & (lead_lane[cand] == look_lane)
-    has &= same & (leader != look_idx)
+    has &= (lead_key[cand] - look_key < LOOK_AHEAD + 50.0) & (leader != look_idx)
+    # (same direction and lane: the keys of two groups lie `span` apart)
     gap = s[leader] - s[look_idx] - 0.5 * (length[leader] + length[look_idx])
     has &= gap < LOOK_AHEAD
     acc_look = _idm(v[look_idx], a["desired"][look_idx], np.where(has, gap, np.inf),
                     np.where(has, v[look_idx] - v[leader], 0.0))
-    acc = np.full(n, np.inf)
-    np.minimum.at(acc, look_idx, acc_look)
-    return np.clip(acc, -MAX_DECEL, IDM_ACCEL)
+    if look_idx.size == n:
+        acc = acc_look
+    else:
+        acc = np.full(n, np.inf)
+        np.minimum.at(acc, look_idx, acc_look)
+    return np.minimum(np.maximum(acc, -MAX_DECEL), IDM_ACCEL)
 
 
 def _idm(v: F64, v0: F64, gap: F64, closing: F64) -> F64:
