@@ -18,9 +18,8 @@ from verify.highd import instant, rule, traffic
 from verify.highd.reader import Recording, read_recording
 
 DATA = Path(__file__).parent / "data" / "highd-generated"
-COMMAND = ["--minutes", "3", "--seed", "2", "--flow", "10", "--cut-ins", "10"]
+COMMAND = ["--minutes", "3", "--seed", "3", "--flow", "10", "--cut-ins", "10"]
 """The committed recording's command (its README)."""
-SETTINGS = gen.Settings(minutes=3, seed=2, flow=10, cut_ins=10)
 FPS = traffic.FRAME_RATE
 
 
@@ -37,7 +36,7 @@ def events() -> list[gen.PlantedEvent]:
 @pytest.fixture(scope="module")
 def clean() -> gen.Generated:
     """The committed recording's traffic without noise, in memory."""
-    return gen.generate(gen.Settings(minutes=3, seed=2, flow=10, cut_ins=10,
+    return gen.generate(gen.Settings(minutes=3, seed=3, flow=10, cut_ins=10,
                                      noise=gen.NO_NOISE))
 
 
@@ -199,7 +198,9 @@ def test_noise_is_modest_and_traffic_the_same(clean: gen.Generated, rec: Recordi
     assert np.array_equal(noisy["id"], clean.columns["id"])
     dx = noisy["x"] - clean.columns["x"]
     dv = noisy["xVelocity"] - clean.columns["xVelocity"]
-    assert 0.03 < np.std(dx) < 0.07 and 0.03 < np.std(dv) < 0.07
+    noise = gen.Noise()
+    assert abs(np.std(dx) / noise.position - 1) < 0.2
+    assert abs(np.std(dv) / noise.velocity - 1) < 0.3  # (rounded to 0.01 m/s)
     assert not np.array_equal(noisy["x"], clean.columns["x"])
 
 

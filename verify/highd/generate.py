@@ -93,8 +93,10 @@ class Noise:
 
     position: float = 0.05
     """m, on x and y."""
-    velocity: float = 0.05
-    """m/s, on xVelocity and yVelocity."""
+    velocity: float = 0.02
+    """m/s, on xVelocity and yVelocity.  Smaller than the position's: highD's velocities are
+    derivatives of smoothed tracks, and independent noise of 0.05 m/s on the bell of a slow
+    lane change (0.3-0.5 m/s peak) moves its reference instant by about a second."""
     acceleration: float = 0.05
     """m/s², on xAcceleration and yAcceleration."""
 

@@ -11,9 +11,9 @@ reader normalises); the writer turns it into image coordinates.
 The lateral motion is a function of time alone (it does not react to traffic): a lane change
 is a raised-cosine lateral speed of peak ``2 W / T`` over ``T`` seconds, a flicker a drift to
 the marking, a few oscillations across it and a drift back.  The longitudinal motion reacts to
-it: a vehicle follows the nearest vehicle ahead that physically occupies (some of its body is
-in) its lane, and a vehicle changing lanes also keeps its distance to the one ahead in the lane
-it moves into, so a follower brakes for a cut-in when its body enters the lane.
+it: a vehicle follows the nearest vehicle ahead whose centre is in its lane, and a vehicle
+changing lanes also keeps its distance to the one ahead in the lane it moves into, so a
+follower brakes for a cut-in once the cut-in's centre has crossed the marking.
 """
 
 from __future__ import annotations
@@ -348,33 +348,25 @@ def _spawn_background(k: int, f: dict[str, np.ndarray], queues: dict[tuple[int, 
 def _accelerations(a: dict[str, np.ndarray], s: F64, v: F64, d: F64, t: float) -> F64:
     """The car-following law's acceleration of each vehicle on the road.
 
-    A vehicle is a leader in every lane its body overlaps (two while it crosses a marking); a
-    vehicle looks for its leader in its centre's lane, in a lane its body overlaps, and during
-    a lane change in the lane it moves into; it follows the nearest leader of them all.
+    A vehicle is a leader in the lane of its centre (its laneId's): a follower reacts to a
+    vehicle cutting in when its centre crosses the marking, not before, which stands for the
+    follower's time to see and react (and keeps its speed undisturbed at the cut-in's
+    reference instant, which comes earlier).  A vehicle looks for its leader in its centre's
+    lane and, during a lane change, also in the lane it moves into (so it keeps its distance
+    to the vehicle ahead there); it follows the nearer of the two.
     """
-    length, width, direction = a["length"], a["width"], a["direction"]
+    length, direction = a["length"], a["direction"]
     n = s.size
     centre = lane_of(d)
     # (only a manoeuvring vehicle's body can overlap a second lane)
-    moving = np.flatnonzero(a["kind"] != NO_MANOEUVRE)
+    moving = np.flatnonzero(a["kind"] == LANE_CHANGE)
     lead_idx, lead_lane = np.arange(n), centre
     look_idx, look_lane = lead_idx, lead_lane
     if moving.size:
-        c, dm = centre[moving], d[moving]
-        over_left = (dm + 0.5 * width[moving] > (c + 1) * LANE_WIDTH) & (c < LANES - 1)
-        over_right = (dm - 0.5 * width[moving] < c * LANE_WIDTH) & (c > 0)
-        second = np.where(over_left, c + 1, np.where(over_right, c - 1, -1))
-        two = second >= 0
         # lookers: also the target lane of a lane change under way
         tau = t - a["m_start"][moving]
-        changing = ((a["kind"][moving] == LANE_CHANGE) & (tau >= 0)
-                    & (tau <= a["m_duration"][moving]))
         target = a["lane"][moving] + np.rint(a["m_side"][moving]).astype(np.int64)
-        extra = changing & (target != c) & (target != second)
-        if two.any():
-            lead_idx = np.concatenate([lead_idx, moving[two]])
-            lead_lane = np.concatenate([lead_lane, second[two]])
-        look_idx, look_lane = lead_idx, lead_lane
+        extra = (tau >= 0) & (tau <= a["m_duration"][moving]) & (target != centre[moving])
         if extra.any():
             look_idx = np.concatenate([lead_idx, moving[extra]])
             look_lane = np.concatenate([lead_lane, target[extra]])
