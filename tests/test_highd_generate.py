@@ -129,10 +129,10 @@ def test_negatives_are_no_cut_ins(rec: Recording, events: list[gen.PlantedEvent]
             assert len(runs) >= 3 and runs[-1][0] == own
             assert all(n < short for lane, _, n in runs if lane != own)
         elif e.kind == "enter_mid":
-            assert len(runs) == 2 and runs[0][2] < short / 2
+            assert len(runs) == 2 and runs[0][2] <= 0.8 * short
             assert track(rec, e.vehicle_id)["frame"][0] > e.frame  # it started off the stretch
         elif e.kind == "leave_mid":
-            assert len(runs) == 2 and runs[1][2] < short / 2
+            assert len(runs) == 2 and runs[1][2] <= 0.8 * short
         elif e.kind in ("lane_change_empty", "cut_out"):
             assert len(runs) == 2
             new_lane, change = runs[1][0], runs[1][1]

@@ -12,8 +12,8 @@ outcome is known (``KINDS``):
 - ``cut_out``: C leaves the lane ahead of F into a lane where nobody follows within 2·MAX_GAP;
 - ``flicker``: a vehicle rides the marking, its centre (and laneId) crossing it for half a
   second at a time, never MIN_STABLE in the other lane; a vehicle follows in that lane;
-- ``enter_mid``, ``leave_mid``: a lane change whose laneId switches 0.2 s after the vehicle
-  enters the recording or 0.2 s before it leaves (a follower behind): no stable lane before or
+- ``enter_mid``, ``leave_mid``: a lane change whose laneId switches 0.4 s after the vehicle
+  enters the recording or 0.4 s before it leaves (a follower behind): no stable lane before or
   after within the recording.
 
 Each group gets room: the planted vehicles are placed so that nobody of another group comes
@@ -68,7 +68,7 @@ SEPARATION = 2.3 * rule.MAX_GAP
 STABLE = 2 * rule.MIN_STABLE
 """s: a cut-in's lanes are stable at least this long before and after the change."""
 
-EDGE = 0.2
+EDGE = 0.4
 """s between entering (leaving) the recording and the laneId's switch of enter_mid
 (leave_mid): well under MIN_STABLE."""
 
@@ -203,6 +203,9 @@ class _Group:
     t0: float = 0.0
     fleet_index: list[int] = field(default_factory=list)
     spawn: float = 0.0
+    started: float = math.inf
+    """s, when the simulated manoeuvre started (it starts where planned, at the mover's
+    planned position then; inf: never)."""
 
     def lanes(self) -> set[int]:
         out = {m.lane for m in self.members}
@@ -399,8 +402,12 @@ def _kinds(settings: Settings, rng: np.random.Generator
 
 
 def _spawn_time(group: _Group, t0: float) -> float:
-    """Back from t0 at constant speeds to the instant every member is out of sight upstream."""
+    """Back from t0 at constant speeds to the instant every member is out of sight upstream
+    and short of the place its manoeuvre starts."""
     lead = max((m.s + m.length / 2 + 20.0) / m.v for m in group.members)
+    # (and every manoeuvre's starting place still ahead, 10 m at least)
+    lead = max([lead, *((10.0 - m.start * m.v) / m.v for m in group.members
+                        if m.kind != traffic.NO_MANOEUVRE)])
     return t0 - max(lead, 0.0)
 
 
@@ -525,7 +532,8 @@ def _fleet(groups: list[_Group], rng: np.random.Generator, flow: float, end: flo
                 direction=g.direction, lane=m.lane, length=m.length, width=m.width,
                 truck=m.truck, desired=m.v, spawn_time=g.spawn,
                 spawn_s=g.position(i, g.spawn), background=False, kind=m.kind,
-                m_start=g.t0 + m.start, m_duration=m.duration, m_side=float(m.side)))
+                m_trigger=(g.position(i, g.t0 + m.start) if m.kind != traffic.NO_MANOEUVRE
+                           else np.inf), m_duration=m.duration, m_side=float(m.side)))
         for lane in g.lanes():
             before, after = _room(g, lane)
             blocked.setdefault((g.direction, lane), []).append((g.spawn - before,
@@ -651,6 +659,8 @@ def _check(group: _Group, ids: I64, view: _View, frame_of: Callable[[float], int
     fid = int(ids[group.fleet_index[group.follower]]) if group.follower >= 0 else 0
     if vid == 0 or (group.follower >= 0 and fid == 0):
         return "a vehicle never recorded"
+    if not math.isfinite(group.started):
+        return "the manoeuvre never started"
     rows = view.rows
     me = view.span(vid)
     seg = segments(rows.lane[me])
@@ -667,7 +677,7 @@ def _check(group: _Group, ids: I64, view: _View, frame_of: Callable[[float], int
         return f"{len(seg)} lane segments"
     (_, _, n_before), (new_lane, at, n_after) = seg
     change = first_frame + at
-    edge = 0.5 * rule.MIN_STABLE * fps
+    edge = 0.8 * rule.MIN_STABLE * fps  # (planned: EDGE)
     if kind == "enter_mid":
         return "" if 1 <= n_before <= edge and n_after >= stable else "not mid-manoeuvre"
     if kind == "leave_mid":
@@ -677,7 +687,7 @@ def _check(group: _Group, ids: I64, view: _View, frame_of: Callable[[float], int
     if n_before < stable or n_after < stable:
         return "lane not stable"
     m = group.members[group.mover]
-    start, end = frame_of(group.t0 + m.start), frame_of(group.t0 + m.start + m.duration)
+    start, end = frame_of(group.started), frame_of(group.started + m.duration)
     if view.at(vid, start - stable) < 0 or view.at(vid, end + stable) < 0:
         return "manoeuvre not wholly recorded"
     if kind in ("lane_change_empty", "cut_out"):
@@ -708,10 +718,10 @@ def _label(group: _Group, ids: I64, view: _View, frame_of: Callable[[float], int
     vid = int(ids[group.fleet_index[group.mover]])
     fid = int(ids[group.fleet_index[group.follower]]) if group.follower >= 0 else 0
     m = group.members[group.mover]
-    start = frame_of(group.t0 + m.start)
+    start = frame_of(group.started)
     if group.kind != "cut_in":
         return PlantedEvent(group.kind, vid, fid, start)
-    end = frame_of(group.t0 + m.start + m.duration)
+    end = frame_of(group.started + m.duration)
     rows = view.rows
     lo, hi = view.at(vid, start), view.at(vid, end)
     toward = m.side * rows.vd[lo:hi + 1]
@@ -763,6 +773,8 @@ def generate(settings: Settings, number: int = 1,
         sim = traffic.simulate(fleet, steps, record_from, blocked)
         rows, ids, truck = _rows(sim, fleet, record_from)
         view = _View.of(rows)
+        for g in live:
+            g.started = float(sim.started[g.fleet_index[g.mover]])
         bad_ids = {i for pair in overlaps(rows) for i in pair[:2]}
         why = {id(g): _check(g, ids, view, frame_of)
                or ("overlap" if any(int(ids[j]) in bad_ids for j in g.fleet_index) else "")
@@ -790,7 +802,7 @@ def generate(settings: Settings, number: int = 1,
     for g in live:
         m = g.members[g.mover]
         manoeuvres[int(ids[g.fleet_index[g.mover]])] = (
-            frame_of(g.t0 + m.start), frame_of(g.t0 + m.start + m.duration))
+            frame_of(g.started), frame_of(g.started + m.duration))
     noisy = _noisy(rows, settings.noise, np.random.default_rng(noise_seq))
     columns = writer.track_columns(rows, noisy, view.near)
     vehicles = writer.vehicle_table(columns, rows.direction, truck)

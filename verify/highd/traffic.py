@@ -99,8 +99,9 @@ class Fleet:
     background: list[bool] = field(default_factory=list)
     kind: list[int] = field(default_factory=list)
     """the manoeuvre: NO_MANOEUVRE, LANE_CHANGE or FLICKER."""
-    m_start: list[float] = field(default_factory=list)
-    """s, when the manoeuvre starts."""
+    m_trigger: list[float] = field(default_factory=list)
+    """m: the manoeuvre starts at the first step the vehicle's centre is at or past this s
+    (a place, not a time: a vehicle slowed by traffic still manoeuvres where planned)."""
     m_duration: list[float] = field(default_factory=list)
     """s, a lane change's duration T."""
     m_side: list[float] = field(default_factory=list)
@@ -109,7 +110,7 @@ class Fleet:
     def add(self, *, direction: int, lane: int, length: float, width: float, truck: bool,
             desired: float, spawn_time: float, spawn_s: float = -ENTRY,
             spawn_v: float | None = None, background: bool = True, kind: int = NO_MANOEUVRE,
-            m_start: float = 0.0, m_duration: float = 1.0, m_side: float = 1.0) -> int:
+            m_trigger: float = np.inf, m_duration: float = 1.0, m_side: float = 1.0) -> int:
         """Add a vehicle, return its index."""
         self.direction.append(direction)
         self.lane.append(lane)
@@ -122,7 +123,7 @@ class Fleet:
         self.spawn_v.append(desired if spawn_v is None else spawn_v)
         self.background.append(background)
         self.kind.append(kind)
-        self.m_start.append(m_start)
+        self.m_trigger.append(m_trigger)
         self.m_duration.append(m_duration)
         self.m_side.append(m_side)
         return len(self.lane) - 1
@@ -130,7 +131,7 @@ class Fleet:
     def arrays(self) -> dict[str, np.ndarray]:
         return {name: np.asarray(getattr(self, name)) for name in (
             "direction", "lane", "length", "width", "truck", "desired", "spawn_time",
-            "spawn_s", "spawn_v", "background", "kind", "m_start", "m_duration", "m_side")}
+            "spawn_s", "spawn_v", "background", "kind", "m_trigger", "m_duration", "m_side")}
 
 
 def lateral(kind: np.ndarray, tau: F64, duration: F64, side: F64) -> tuple[F64, F64, F64]:
@@ -198,6 +199,8 @@ class Simulated:
     vd: F64
     a_s: F64
     a_d: F64
+    started: F64
+    """s, per fleet vehicle, when its manoeuvre started (inf: never)."""
 
 
 def lane_of(d: F64) -> I64:
@@ -205,7 +208,7 @@ def lane_of(d: F64) -> I64:
     return np.minimum(np.maximum(d // LANE_WIDTH, 0), LANES - 1).astype(np.int64)
 
 
-ATTRIBUTES = ("direction", "lane", "length", "width", "desired", "kind", "m_start",
+ATTRIBUTES = ("direction", "lane", "length", "width", "desired", "kind", "m_trigger",
               "m_duration", "m_side")
 """The fleet's per-vehicle constants the steps use, gathered for the vehicles on the road
 whenever that set changes (a few times a second), not at every step."""
@@ -229,6 +232,7 @@ def simulate(fleet: Fleet, steps: int, record_from: int,
                    for k in np.unique(spawn_step[planted])}
     queues = _background_queues(f)
     closed = _closed_steps(blocked, steps)
+    started = np.full(n, np.inf)
     rows: list[tuple[np.ndarray, ...]] = []
     act = np.zeros(0, dtype=np.int64)
     a: dict[str, np.ndarray] = {}
@@ -239,6 +243,7 @@ def simulate(fleet: Fleet, steps: int, record_from: int,
         act = np.flatnonzero(status == 1)
         a = {name: f[name][act] for name in ATTRIBUTES}
         a["base"] = (a["lane"] + 0.5) * LANE_WIDTH
+        a["m_start"] = started[act]
         a["half"] = 0.5 * a["length"]
         return act, a, np.flatnonzero(a["kind"] != NO_MANOEUVRE)
 
@@ -260,7 +265,12 @@ def simulate(fleet: Fleet, steps: int, record_from: int,
         vd = np.zeros(act.size)
         ad = np.zeros(act.size)
         if man.size:
-            off, vd[man], ad[man] = lateral(a["kind"][man], t - a["m_start"][man],
+            fresh = man[~np.isfinite(a["m_start"][man]) & (sa[man] >= a["m_trigger"][man])]
+            if fresh.size:
+                started[act[fresh]] = a["m_start"][fresh] = t
+            tau = t - a["m_start"][man]
+            tau[~np.isfinite(tau)] = -1.0  # (not started yet)
+            off, vd[man], ad[man] = lateral(a["kind"][man], tau,
                                             a["m_duration"][man], a["m_side"][man])
             d[man] += off
         acc = _accelerations(a, sa, va, d, t)
@@ -280,9 +290,10 @@ def simulate(fleet: Fleet, steps: int, record_from: int,
     if not rows:
         empty = np.zeros(0)
         return Simulated(empty.astype(np.int64), empty.astype(np.int64), empty, empty, empty,
-                         empty, empty, empty)
+                         empty, empty, empty, started)
     cols = [np.concatenate(c) for c in zip(*rows, strict=True)]
-    return Simulated(cols[0].astype(np.int64), cols[1].astype(np.int64), *cols[2:])
+    return Simulated(cols[0].astype(np.int64), cols[1].astype(np.int64), cols[2], cols[3],
+                     cols[4], cols[5], cols[6], cols[7], started)
 
 
 def _closed_steps(blocked: dict[tuple[int, int], list[tuple[float, float]]], steps: int
