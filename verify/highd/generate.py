@@ -16,13 +16,14 @@ outcome is known (``KINDS``):
   enters the recording or 0.4 s before it leaves (a follower behind): no stable lane before or
   after within the recording.
 
-Each group gets room: the planted vehicles are placed so that nobody of another group comes
-within ``SEPARATION`` of them while they matter, and no background vehicle enters their lanes
-for a while before and after (so none is ahead or behind within reach).  The room is planned
-with constant speeds; the noise-free simulation is then checked against the rule for every
-planted group (``check``), and a group that does not come out as planned (a background vehicle
-too near, a follower that braked its gap away) loses its manoeuvre and the traffic is simulated
-again, so every lane change of a recording is a planted, checked event.
+Each group gets room (``verify.highd.plant``): the planted vehicles are placed so that nobody
+of another group comes within ``plant.SEPARATION`` of them while they matter, and no
+background vehicle enters their lanes for a while before and after (so none is ahead or behind
+within reach).  The room is planned with constant speeds; the noise-free simulation is then
+checked against the rule for every planted group (``_check``), and a group that does not come
+out as planned (a background vehicle too near, a follower that braked its gap away) loses its
+manoeuvre and the traffic is simulated again, so every lane change of a recording is a
+planted, checked event.
 
 The labels (``PlantedEvent``) come from the noise-free simulation: for a cut-in the reference
 instant of ``verify.highd.instant`` applied to C's lateral speed toward F's lane over the
@@ -34,24 +35,20 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
-from verify.highd import instant, rule, schema, traffic, writer
-from verify.highd.traffic import DT, FRAME_RATE, LANE_WIDTH, LANES, STRETCH, Fleet
+from verify.highd import instant, rule, traffic, writer
+from verify.highd.plant import KINDS, NEGATIVES, STABLE, Group, fleet_of, schedule
+from verify.highd.traffic import DT, FRAME_RATE, Fleet
 from verify.highd.writer import Rows
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
-
-KINDS = ("cut_in", "lane_change_empty", "cut_out", "flicker", "enter_mid", "leave_mid")
-"""The planted events' kinds; all but ``cut_in`` are no cut-in by the rule."""
-
-NEGATIVES = KINDS[1:]
 
 EVENTS_FILE = "plantedEvents"
 """``NN_plantedEvents.csv``: the labels, our own file beside the recording (not highD's)."""
@@ -60,30 +57,6 @@ EVENT_COLUMNS = ("kind", "vehicle_id", "follower_id", "frame", "v_ego", "v_cut",
 
 WARM_UP = 40.0
 """s simulated before the first frame, so that the stretch is full of traffic at frame 1."""
-
-SEPARATION = 2.3 * rule.MAX_GAP
-"""m kept between the vehicles of two planted groups while either matters (more than the
-2·MAX_GAP a negative's empty lane promises)."""
-
-STABLE = 2 * rule.MIN_STABLE
-"""s: a cut-in's lanes are stable at least this long before and after the change."""
-
-EDGE = 0.4
-"""s between entering (leaving) the recording and the laneId's switch of enter_mid
-(leave_mid): well under MIN_STABLE."""
-
-V_BACKGROUND = (80.0, 140.0)
-"""km/h, the slowest and fastest desired speed of background traffic."""
-
-TRUCK_SHARE = (0.3, 0.1, 0.0)
-"""Share of trucks among background vehicles by lane (right, middle, left)."""
-
-CAR_SPEEDS = ((90.0, 110.0), (105.0, 125.0), (120.0, 140.0))
-"""km/h, background cars' desired speeds by lane; trucks drive 80-90 km/h."""
-
-_U_REF = math.acos(1 - 2 * instant.PLATEAU_SHARE) / (2 * math.pi)
-"""The share of a raised-cosine lane change at which its speed reaches the reference share of
-its peak (0.40): where the labels' reference instant falls, for planning the gaps."""
 
 
 @dataclass(frozen=True)
@@ -164,382 +137,6 @@ class Generated:
     @property
     def rows(self) -> int:
         return int(self.truth.id.size)
-
-
-# --- planning ---------------------------------------------------------------------------------
-
-
-@dataclass
-class _Member:
-    lane: int
-    s: float
-    """m, centre at the group's time t0."""
-    v: float
-    """m/s, desired and initial speed."""
-    length: float
-    width: float
-    truck: bool
-    kind: int = traffic.NO_MANOEUVRE
-    start: float = 0.0
-    """s after t0 that the manoeuvre starts."""
-    duration: float = 1.0
-    side: int = 1
-
-
-@dataclass
-class _Group:
-    kind: str
-    direction: int
-    members: list[_Member]
-    mover: int
-    """index in members of the vehicle that manoeuvres."""
-    follower: int
-    """index in members of the follower, -1 where none."""
-    window: tuple[float, float]
-    """s relative to t0 over which the group's vehicles matter (in the recording)."""
-    empty_lane: int
-    """the lane a negative moves into, kept free of background traffic SEPARATION behind the
-    group (-1: none)."""
-    t0: float = 0.0
-    fleet_index: list[int] = field(default_factory=list)
-    spawn: float = 0.0
-    started: float = math.inf
-    """s, when the simulated manoeuvre started (it starts where planned, at the mover's
-    planned position then; inf: never)."""
-
-    def lanes(self) -> set[int]:
-        out = {m.lane for m in self.members}
-        out |= {m.lane + m.side for m in self.members if m.kind != traffic.NO_MANOEUVRE}
-        return out
-
-    def position(self, i: int, t: float) -> float:
-        m = self.members[i]
-        return m.s + m.v * (t - self.t0)
-
-
-def _kmh(value: float) -> float:
-    return value / 3.6
-
-
-def _vehicle(rng: np.random.Generator, speed: float, truck_share: float) -> tuple[float, float,
-                                                                                  bool]:
-    """(length m, width m, truck) of a vehicle; trucks only at up to 95 km/h."""
-    truck = speed <= _kmh(95.0) and rng.random() < truck_share
-    if truck:
-        return round(float(rng.uniform(10.0, 18.0)), 2), 2.5, True
-    return round(float(rng.uniform(4.0, 5.0)), 2), round(float(rng.uniform(1.8, 2.0)), 2), False
-
-
-def _lanes_pair(rng: np.random.Generator) -> tuple[int, int]:
-    """(the lane moved into, the side the mover comes from: +1 left, -1 right)."""
-    target = int(rng.integers(0, LANES))
-    sides = [s for s in (1, -1) if 0 <= target + s < LANES]
-    return target, int(rng.choice(sides))
-
-
-def _plan_cut_in(rng: np.random.Generator, share: tuple[float, float]) -> _Group | None:
-    """A cut-in of C from lane B into lane A ahead of F, or None if the draw is infeasible.
-
-    t0 is 2·MIN_STABLE before the manoeuvre starts; both must be in the recording from t0 to
-    2·MIN_STABLE after it ends, so the whole bell and the stable lanes are recorded.
-    """
-    v_lat = 0.3 + 2.2 * share[0]
-    duration = 2 * LANE_WIDTH / v_lat
-    # a slow lane change takes long: only a slow pair stays on the stretch throughout
-    fastest = min(130.0, 3.6 * (STRETCH - 50.0) / (duration + 2 * STABLE))
-    if fastest < 40.0:
-        return None
-    v_f = _kmh(float(rng.uniform(40.0, fastest)))
-    v_c = v_f + _kmh(float(rng.uniform(-25.0, 25.0)))
-    dx0 = 5.0 + 55.0 * share[1]
-    if not _kmh(35.0) <= v_c <= _kmh(140.0):
-        return None
-    dv = v_c - v_f
-    tau_ref = _U_REF * duration
-    gap_start = dx0 - dv * tau_ref
-    gap_cross = dx0 + dv * (0.5 - _U_REF) * duration
-    gap_t0 = gap_start - dv * STABLE
-    # C ahead of F throughout, the crossing gap well inside (0, MAX_GAP), and F able to keep
-    # clear of a slower C with 4 m/s² of its 8
-    if min(gap_start, gap_t0) < 2.0 or not 3.0 <= gap_cross <= 0.7 * rule.MAX_GAP:
-        return None
-    if dv < 0 and dx0 - 3.0 < dv**2 / (2 * 4.0):
-        return None
-    len_f, wid_f, truck_f = _vehicle(rng, v_f, 0.2)
-    len_c, wid_c, truck_c = _vehicle(rng, v_c, 0.15)
-    span = duration + 2 * STABLE
-    slack = STRETCH - 4.0 - len_f - gap_t0 - len_c - max(v_c, v_f) * span
-    if slack < 0:
-        return None
-    target, side_from = _lanes_pair(rng)
-    rear_f = 2.0 + float(rng.uniform(0.0, slack))
-    s_f = rear_f + len_f / 2
-    s_c = rear_f + len_f + gap_t0 + len_c / 2
-    follower = _Member(target, s_f, v_f, len_f, wid_f, truck_f)
-    mover = _Member(target + side_from, s_c, v_c, len_c, wid_c, truck_c, traffic.LANE_CHANGE,
-                    STABLE, duration, -side_from)
-    return _Group("cut_in", 0, [mover, follower], 0, 1, (0.0, span), -1)
-
-
-def _plan_cut_out(rng: np.random.Generator) -> _Group | None:
-    v = _kmh(float(rng.uniform(70.0, 120.0)))
-    v_c = v + _kmh(float(rng.uniform(0.0, 5.0)))
-    gap = v * float(rng.uniform(1.4, 2.2))
-    v_lat = float(rng.uniform(0.8, 2.0))
-    duration = 2 * LANE_WIDTH / v_lat
-    len_f, wid_f, truck_f = _vehicle(rng, v, 0.2)
-    len_c, wid_c, truck_c = _vehicle(rng, v_c, 0.15)
-    span = duration + 2 * STABLE
-    slack = STRETCH - 4.0 - len_f - gap - len_c - v_c * span - (v_c - v) * span
-    if slack < 0:
-        return None
-    lane, side = _lanes_pair(rng)
-    rear_f = 2.0 + float(rng.uniform(0.0, slack))
-    follower = _Member(lane, rear_f + len_f / 2, v, len_f, wid_f, truck_f)
-    mover = _Member(lane, rear_f + len_f + gap + len_c / 2, v_c, len_c, wid_c, truck_c,
-                    traffic.LANE_CHANGE, STABLE, duration, side)
-    return _Group("cut_out", 0, [mover, follower], 0, 1, (0.0, span), lane + side)
-
-
-def _plan_empty(rng: np.random.Generator) -> _Group | None:
-    v = _kmh(float(rng.uniform(80.0, 130.0)))
-    v_lat = float(rng.uniform(0.5, 2.0))
-    duration = 2 * LANE_WIDTH / v_lat
-    length, width, truck = _vehicle(rng, v, 0.15)
-    span = duration + 2 * STABLE
-    slack = STRETCH - 4.0 - length - v * span
-    if slack < 0:
-        return None
-    target, side_from = _lanes_pair(rng)
-    s = 2.0 + float(rng.uniform(0.0, slack)) + length / 2
-    mover = _Member(target + side_from, s, v, length, width, truck, traffic.LANE_CHANGE,
-                    STABLE, duration, -side_from)
-    return _Group("lane_change_empty", 0, [mover], 0, -1, (0.0, span), target)
-
-
-def _plan_flicker(rng: np.random.Generator) -> _Group | None:
-    v = _kmh(float(rng.uniform(60.0, 90.0)))
-    gap = float(rng.uniform(20.0, 40.0))
-    length, width, truck = _vehicle(rng, v, 0.15)
-    len_f, wid_f, truck_f = _vehicle(rng, v, 0.0)
-    span = traffic.FLICKER_DURATION + 2 * STABLE
-    slack = STRETCH - 4.0 - len_f - gap - length - v * span
-    if slack < 0:
-        return None
-    other, side_from = _lanes_pair(rng)
-    rear_f = 2.0 + float(rng.uniform(0.0, slack))
-    follower = _Member(other, rear_f + len_f / 2, v, len_f, wid_f, truck_f)
-    mover = _Member(other + side_from, rear_f + len_f + gap + length / 2, v, length, width,
-                    truck, traffic.FLICKER, STABLE, traffic.FLICKER_DURATION, -side_from)
-    return _Group("flicker", 0, [mover, follower], 0, 1, (0.0, span), -1)
-
-
-def _plan_enter_mid(rng: np.random.Generator) -> _Group | None:
-    """t0: the first instant the mover's box is wholly on the stretch."""
-    v = _kmh(float(rng.uniform(80.0, 120.0)))
-    duration = 2 * LANE_WIDTH / float(rng.uniform(1.5, 2.2))
-    length, width, truck = _vehicle(rng, v, 0.15)
-    start = EDGE - duration / 2
-    target, side_from = _lanes_pair(rng)
-    mover = _Member(target + side_from, length / 2, v, length, width, truck,
-                    traffic.LANE_CHANGE, start, duration, -side_from)
-    return _Group("enter_mid", 0, [mover], 0, -1, (0.0, start + duration + STABLE), -1)
-
-
-def _plan_leave_mid(rng: np.random.Generator) -> _Group | None:
-    """t0: the last instant the mover's box is wholly on the stretch."""
-    v = _kmh(float(rng.uniform(80.0, 120.0)))
-    duration = 2 * LANE_WIDTH / float(rng.uniform(1.5, 2.2))
-    gap = float(rng.uniform(15.0, 40.0))
-    length, width, truck = _vehicle(rng, v, 0.15)
-    len_f, wid_f, truck_f = _vehicle(rng, v, 0.2)
-    start = -EDGE - duration / 2
-    target, side_from = _lanes_pair(rng)
-    s_c = STRETCH - length / 2
-    mover = _Member(target + side_from, s_c, v, length, width, truck, traffic.LANE_CHANGE,
-                    start, duration, -side_from)
-    follower = _Member(target, s_c - length / 2 - gap - len_f / 2, v, len_f, wid_f, truck_f)
-    return _Group("leave_mid", 0, [mover, follower], 0, 1, (start - STABLE, 0.0), -1)
-
-
-_PLANNERS: dict[str, Callable[[np.random.Generator], _Group | None]] = {
-    "cut_out": _plan_cut_out, "lane_change_empty": _plan_empty, "flicker": _plan_flicker,
-    "enter_mid": _plan_enter_mid, "leave_mid": _plan_leave_mid}
-
-
-def _draw(rng: np.random.Generator, kind: str, share: tuple[float, float]) -> _Group:
-    """A feasible group of ``kind``; a cut-in keeps its strata of v_lat and dx0 (``share``)
-    and draws the rest again until it fits."""
-    for _ in range(20_000):
-        group = _plan_cut_in(rng, share) if kind == "cut_in" else _PLANNERS[kind](rng)
-        if group is not None:
-            return group
-    raise RuntimeError(f"no feasible {kind} drawn")  # (the ranges above always allow some)
-
-
-def _kinds(settings: Settings, rng: np.random.Generator
-           ) -> Iterator[tuple[str, tuple[float, float]]]:
-    """The planted kinds in order, with each cut-in's shares of the ranges of v_lat and dx0:
-    stratified (a Latin hypercube) for a given number, so that a few cut-ins already spread
-    over both ranges."""
-    if settings.cut_ins is not None:
-        n = settings.cut_ins
-        a = (rng.permutation(n) + rng.random(n)) / max(n, 1)
-        b = (rng.permutation(n) + rng.random(n)) / max(n, 1)
-        kinds = [("cut_in", (float(x), float(y))) for x, y in zip(a, b, strict=True)]
-        # the negatives spread among the cut-ins
-        for j, kind in enumerate(NEGATIVES):
-            kinds.insert(min(len(kinds), round((j + 0.5) * (n + j) / len(NEGATIVES))),
-                         (kind, (0.0, 0.0)))
-        yield from kinds
-        return
-    k = 0
-    while True:
-        for _ in range(2):
-            yield ("cut_in", (float(rng.random()), float(rng.random())))
-        yield (NEGATIVES[k % len(NEGATIVES)], (0.0, 0.0))
-        k += 1
-
-
-def _spawn_time(group: _Group, t0: float) -> float:
-    """Back from t0 at constant speeds to the instant every member is out of sight upstream
-    and short of the place its manoeuvre starts."""
-    lead = max((m.s + m.length / 2 + 20.0) / m.v for m in group.members)
-    # (and every manoeuvre's starting place still ahead, 10 m at least)
-    lead = max([lead, *((10.0 - m.start * m.v) / m.v for m in group.members
-                        if m.kind != traffic.NO_MANOEUVRE)])
-    return t0 - max(lead, 0.0)
-
-
-def _fits(group: _Group, others: list[_Group]) -> bool:
-    """Whether the group's vehicles stay SEPARATION from those of earlier groups of their
-    direction while either group matters (the vehicles on the road; constant speeds)."""
-    end_self = group.t0 + group.window[1]
-    for other in others:
-        gone = max(other.t0 + (STRETCH + traffic.EXIT + m.length / 2 - m.s) / m.v
-                   for m in other.members)
-        if gone < group.spawn:
-            continue  # (its vehicles have left the road)
-        end = max(end_self, other.t0 + other.window[1])
-        for t in np.linspace(group.spawn, end, 16):
-            for j, p in enumerate(other.members):
-                sp = other.position(j, t)
-                if t < other.spawn or sp - p.length / 2 > STRETCH + traffic.EXIT:
-                    continue
-                for i, q in enumerate(group.members):
-                    sq = group.position(i, t)
-                    if abs(sp - sq) - (p.length + q.length) / 2 < SEPARATION:
-                        return False
-    return True
-
-
-def _schedule(settings: Settings, rng: np.random.Generator, start: float, end: float
-              ) -> list[_Group]:
-    """Place the planted groups in time, alternating directions, each as early as it fits."""
-    placed: dict[int, list[_Group]] = {1: [], 2: []}
-    earliest = {1: start, 2: start + 7.0}
-    groups: list[_Group] = []
-    full = {1: False, 2: False}
-    for i, (kind, share) in enumerate(_kinds(settings, rng)):
-        direction = 1 + i % 2
-        if full[direction]:
-            direction = 3 - direction
-            if full[direction]:
-                break
-        group = _draw(rng, kind, share)
-        group.direction = direction
-        t0 = earliest[direction] - group.window[0]
-        while True:
-            group.t0 = t0
-            group.spawn = _spawn_time(group, t0)
-            if t0 + group.window[1] > end:
-                break
-            if group.spawn >= 0 and _fits(group, placed[direction]):
-                break
-            t0 += 1.0
-        if t0 + group.window[1] > end:
-            if settings.cut_ins is not None:
-                raise ValueError(
-                    f"{settings.cut_ins} cut-ins and one event of each other kind do not fit "
-                    f"in {settings.minutes:g} minutes ({len(groups)} did): give more minutes")
-            full[direction] = True
-            if all(full.values()):
-                break
-            continue
-        placed[direction].append(group)
-        groups.append(group)
-        earliest[direction] = t0 + group.window[0] + (
-            3.0 if settings.cut_ins is not None else settings.spacing)
-    return groups
-
-
-AHEAD = traffic.LOOK_AHEAD
-"""m the last background vehicle before a group stays ahead of it however slow it drives:
-beyond the car-following law's reach, so that the group keeps its planned speeds."""
-
-
-def _room(group: _Group, lane: int) -> tuple[float, float]:
-    """(before, after) s around the group's spawn time in which no background vehicle enters
-    ``lane``: the last one before stays AHEAD of the group however slow it drives; the first
-    one after enters behind the group's vehicles, and behind a negative's empty lane it stays
-    SEPARATION behind however fast it drives (another following closer is harmless: it
-    follows)."""
-    slow, fast = _kmh(V_BACKGROUND[0]), _kmh(V_BACKGROUND[1])
-    before = 0.0
-    after = max((-traffic.ENTRY + 50.0 - group.position(i, group.spawn) + m.length / 2) / m.v
-                for i, m in enumerate(group.members))
-    for t in np.linspace(group.spawn, group.t0 + group.window[1], 24):
-        front = max(group.position(i, t) + m.length / 2 for i, m in enumerate(group.members))
-        rear = min(group.position(i, t) - m.length / 2 for i, m in enumerate(group.members))
-        dt = t - group.spawn
-        before = max(before, (AHEAD + front + traffic.ENTRY) / slow - dt)
-        if lane == group.empty_lane:
-            after = max(after, dt - (rear + traffic.ENTRY - SEPARATION) / fast)
-    return before + 1.0, max(after, 0.0) + 1.0
-
-
-def _background(fleet: Fleet, rng: np.random.Generator, flow: float, end: float) -> None:
-    """Arrivals at the entry, per lane a Poisson stream of ``flow`` vehicles/h with at least a
-    second between two."""
-    if flow <= 0:
-        return
-    mean = 3600.0 / flow
-    for direction in (1, 2):
-        for lane in range(LANES):
-            t = float(rng.uniform(0.0, mean))
-            while t < end:
-                truck = rng.random() < TRUCK_SHARE[lane]
-                if truck:
-                    speed = _kmh(float(rng.uniform(80.0, 90.0)))
-                    length, width = round(float(rng.uniform(10.0, 18.0)), 2), 2.5
-                else:
-                    speed = _kmh(float(rng.uniform(*CAR_SPEEDS[lane])))
-                    length = round(float(rng.uniform(4.0, 5.0)), 2)
-                    width = round(float(rng.uniform(1.8, 2.0)), 2)
-                fleet.add(direction=direction, lane=lane, length=length, width=width,
-                          truck=bool(truck), desired=speed, spawn_time=t)
-                t += 1.0 + float(rng.exponential(max(mean - 1.0, 0.01)))
-
-
-def _fleet(groups: list[_Group], rng: np.random.Generator, flow: float, end: float
-           ) -> tuple[Fleet, dict[tuple[int, int], list[tuple[float, float]]]]:
-    fleet = Fleet()
-    blocked: dict[tuple[int, int], list[tuple[float, float]]] = {}
-    for g in groups:
-        g.fleet_index = []
-        for i, m in enumerate(g.members):
-            g.fleet_index.append(fleet.add(
-                direction=g.direction, lane=m.lane, length=m.length, width=m.width,
-                truck=m.truck, desired=m.v, spawn_time=g.spawn,
-                spawn_s=g.position(i, g.spawn), background=False, kind=m.kind,
-                m_trigger=(g.position(i, g.t0 + m.start) if m.kind != traffic.NO_MANOEUVRE
-                           else np.inf), m_duration=m.duration, m_side=float(m.side)))
-        for lane in g.lanes():
-            before, after = _room(g, lane)
-            blocked.setdefault((g.direction, lane), []).append((g.spawn - before,
-                                                                g.spawn + after))
-    _background(fleet, rng, flow, end)
-    return fleet, blocked
 
 
 # --- the simulated rows -------------------------------------------------------------------
@@ -650,7 +247,7 @@ def _free_behind(view: _View, vid: int, lane: int, first: int, last: int) -> boo
     return not np.any(behind & (gap < 2 * rule.MAX_GAP))
 
 
-def _check(group: _Group, ids: I64, view: _View, frame_of: Callable[[float], int]) -> str:
+def _check(group: Group, ids: I64, view: _View, frame_of: Callable[[float], int]) -> str:
     """Why the group did not come out as planned, by the rule's own terms (noise-free); ""
     if it did."""
     fps = FRAME_RATE
@@ -713,7 +310,7 @@ def _check(group: _Group, ids: I64, view: _View, frame_of: Callable[[float], int
     return "" if 2.0 <= gap <= 0.8 * rule.MAX_GAP else f"gap {gap:.1f} m"
 
 
-def _label(group: _Group, ids: I64, view: _View, frame_of: Callable[[float], int]
+def _label(group: Group, ids: I64, view: _View, frame_of: Callable[[float], int]
            ) -> PlantedEvent:
     vid = int(ids[group.fleet_index[group.mover]])
     fid = int(ids[group.fleet_index[group.follower]]) if group.follower >= 0 else 0
@@ -759,9 +356,9 @@ def generate(settings: Settings, number: int = 1,
     frames = round(settings.minutes * 60.0 * FRAME_RATE)
     steps = record_from + frames
     start, end = record_from * DT, (steps - 1) * DT
-    groups = _schedule(settings, rng, start + 1.0, end - 1.0)
+    groups = schedule(settings.cut_ins, settings.spacing, rng, start + 1.0, end - 1.0)
     background_rng = np.random.default_rng(rng.integers(2**63))
-    fleet, blocked = _fleet(groups, background_rng, settings.flow, end)
+    fleet, blocked = fleet_of(groups, background_rng, settings.flow, end)
 
     def frame_of(t: float) -> int:
         return round(t / DT) - record_from + 1
@@ -840,4 +437,4 @@ def read_events(path: Path) -> list[PlantedEvent]:
 
 
 __all__ = ["KINDS", "NEGATIVES", "NO_NOISE", "Generated", "Noise", "PlantedEvent", "Settings",
-           "generate", "overlaps", "read_events", "schema", "segments", "write"]
+           "generate", "overlaps", "read_events", "segments", "write"]
