@@ -298,9 +298,9 @@ def _check(group: Group, ids: I64, view: _View, frame_of: Callable[[float], int]
     # cut_in: the follower in its lane throughout, mutual neighbours at the change, the gap
     # well inside (0, MAX_GAP)
     fr = view.span(fid)
-    f_first, f_count = int(rows.frame[fr.start]), view.count[fid]
-    if f_first > change - stable or f_first + f_count - 1 < change + stable:
-        return "follower not recorded around the change"
+    # (from before the manoeuvre, so also at the reference instant, to after the change)
+    if view.at(fid, start - stable) < 0 or view.at(fid, max(end, change + stable)) < 0:
+        return "follower not recorded around the manoeuvre"
     if np.any(rows.lane[fr] != new_lane):
         return "follower not in the lane"
     rf, rc = view.at(fid, change), view.at(vid, change)
