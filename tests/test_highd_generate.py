@@ -18,7 +18,7 @@ from verify.highd import instant, rule, traffic
 from verify.highd.reader import Recording, read_recording
 
 DATA = Path(__file__).parent / "data" / "highd-generated"
-COMMAND = ["--minutes", "3", "--seed", "3", "--flow", "10", "--cut-ins", "10"]
+COMMAND = ["--minutes", "3", "--seed", "4", "--flow", "15", "--cut-ins", "10"]
 """The committed recording's command (its README)."""
 FPS = traffic.FRAME_RATE
 
@@ -36,7 +36,7 @@ def events() -> list[gen.PlantedEvent]:
 @pytest.fixture(scope="module")
 def clean() -> gen.Generated:
     """The committed recording's traffic without noise, in memory."""
-    return gen.generate(gen.Settings(minutes=3, seed=3, flow=10, cut_ins=10,
+    return gen.generate(gen.Settings(minutes=3, seed=4, flow=15, cut_ins=10,
                                      noise=gen.NO_NOISE))
 
 
