@@ -91,6 +91,14 @@ MAX_UNROLLED_STEPS = 4_000
 """Time steps ``sensitivity closed-loop`` unrolls into one CasADi expression (the default 36 s
 horizon at 0.01 s takes about 20 s and 0.4 GB here; the graph grows with the steps)."""
 
+MAX_HIGHD_TRACKS_BYTES = 512 * 2**20
+"""A highD recording's ``NN_tracks.csv``: about 3.5 million rows at ~150 bytes a row, read into
+about 0.7 GB of arrays (a real recording has up to about 1.5 million rows).  Its two meta files
+are bounded by ``MAX_SMALL_FILE_BYTES``."""
+
+MAX_HIGHD_BENCH_VEHICLES = 4_000
+"""Vehicles of ``bench highd-read`` (750 frames each: 3 million rows, about 215 MB of CSV)."""
+
 MAX_HIGHD_MINUTES = 30.0
 """min of one generated highD recording (``highd generate --minutes``): at the densest traffic
 about 3 million rows, within ``MAX_HIGHD_TRACKS_BYTES``; highD's last about 17."""
@@ -108,11 +116,3 @@ MAX_HIGHD_CUT_INS = 500
 
 MAX_HIGHD_NOISE = 10.0
 """The largest standard deviation of ``highd generate --noise`` (m, m/s, m/s²)."""
-
-MAX_HIGHD_TRACKS_BYTES = 512 * 2**20
-"""A highD recording's ``NN_tracks.csv``: about 3.5 million rows at ~150 bytes a row, read into
-about 0.7 GB of arrays (a real recording has up to about 1.5 million rows).  Its two meta files
-are bounded by ``MAX_SMALL_FILE_BYTES``."""
-
-MAX_HIGHD_BENCH_VEHICLES = 4_000
-"""Vehicles of ``bench highd-read`` (750 frames each: 3 million rows, about 215 MB of CSV)."""

@@ -8,8 +8,8 @@ import sys
 from typing import Any
 
 from cases import InputError
+from verify.cli import highd_generate
 from verify.cli.common import finish, respond
-from verify.cli.highd_generate import add_parser as add_generate_parser
 from verify.highd.reader import read_recording, recordings_in
 from verify.highd.summary import summary
 
@@ -34,13 +34,13 @@ def recording_list(text: str) -> list[int]:
 def add_parsers(sub: Any) -> None:
     h = sub.add_parser("highd", help="recordings in the highD format")
     hsub = h.add_subparsers(dest="highd_command", required=True, parser_class=type(h))
-    add_generate_parser(hsub)
     r = hsub.add_parser("read", help="read and validate recordings, print a summary of each")
     r.add_argument("dir", help="folder holding NN_recordingMeta.csv, NN_tracksMeta.csv and "
                                "NN_tracks.csv")
     r.add_argument("--recordings", type=recording_list,
                    help="recording numbers, e.g. 01,02 (default every one in DIR)")
     finish(r, cmd_highd_read)
+    highd_generate.add_parser(hsub)
 
 
 def cmd_highd_read(args: argparse.Namespace) -> int:
