@@ -98,3 +98,17 @@ are bounded by ``MAX_SMALL_FILE_BYTES``."""
 
 MAX_HIGHD_BENCH_VEHICLES = 4_000
 """Vehicles of ``bench highd-read`` (750 frames each: 3 million rows, about 215 MB of CSV)."""
+
+MAX_EVENTS_BYTES = 512 * 2**20
+"""A cut-in events file (``highd extract --out``, Parquet): about 300 kB an event with its
+neighbours' tracks at 25 Hz, so some 1,700 events of full tracks (compressed, more)."""
+
+MAX_EVENTS = 100_000
+"""Events of one events file (the whole highD dataset holds a few thousand cut-ins)."""
+
+MAX_EVENT_VEHICLES = 256
+"""Tracks of one event (the follower, the cut-in and the others around them)."""
+
+MAX_EVENT_SAMPLES = 20_000_000
+"""Track samples of one events file, all events and tracks together: five float64 columns,
+800 MB once read."""
