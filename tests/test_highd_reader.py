@@ -274,7 +274,7 @@ def test_cli_summary(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 @pytest.mark.parametrize(("args", "culprit"), [
-    (["--recordings", "02"], "02_recordingMeta.csv: no such file"),
+    (["--recordings", "09"], "09_recordingMeta.csv: no such file"),
     (["--recordings", "0"], "--recordings"),
     (["--recordings", "01,1"], "named twice"),
 ])
