@@ -1,0 +1,256 @@
+"""Cut-in extraction and scoring, on the hand-written recordings of tests/data/highd (every
+expected value is worked out in its README.md) and on edits of them that break one part of the
+rule each."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cases.errors import InputError
+from verify.cli import main
+from verify.highd import extract as ex
+from verify.highd.events import read_events
+from verify.highd.instant import smooth
+from verify.highd.reader import read_recording
+from verify.highd.score import read_labels, score
+
+DATA = Path(__file__).parent / "data" / "highd"
+
+Row = dict[str, str]
+
+
+def rewrite(folder: Path, name: str, keep: Callable[[Row], bool] = lambda r: True,
+            change: Callable[[Row], None] = lambda r: None) -> None:
+    """Rewrites a CSV file of ``folder``: the rows ``keep`` keeps, each passed to ``change``."""
+    path = folder / name
+    rows = list(csv.DictReader(io.StringIO(path.read_text())))
+    header = list(rows[0])
+    out = io.StringIO()
+    w = csv.DictWriter(out, header, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        if keep(r):
+            change(r)
+            w.writerow(r)
+    path.write_text(out.getvalue())
+
+
+def copy(tmp_path: Path) -> Path:
+    folder = tmp_path / "rec"
+    shutil.copytree(DATA, folder)
+    return folder
+
+
+def test_recording_02_cut_in_as_worked_out() -> None:
+    x = ex.extract(read_recording(DATA, 2))
+    assert x.lane_changes == 4 and len(x.events) == 1
+    e = x.events[0]
+    assert (e.recording, e.cut_in_id, e.follower_id, e.frame) == (2, 2, 1, 6)
+    assert (e.direction, e.lane_from, e.lane_to, e.frame_rate) == (2, 5, 6, 2.0)
+    assert e.v_ego == pytest.approx(72.0) and e.v_cut == pytest.approx(64.8)
+    assert e.dx0 == pytest.approx(20.0) and e.v_lat == pytest.approx(1.5)
+    assert e.side == 1  # from lane 5, the left lane toward +x
+    np.testing.assert_allclose(e.follower.t, np.arange(-2.5, 4.01, 0.5))
+    np.testing.assert_allclose(e.follower.s, np.arange(-50.0, 80.1, 10.0))
+    np.testing.assert_allclose(e.follower.d, 0.0, atol=1e-12)
+    np.testing.assert_allclose(e.cut_in.t, e.follower.t)
+    np.testing.assert_allclose(e.cut_in.s, np.arange(-20.5, 96.6, 9.0))
+    np.testing.assert_allclose(e.cut_in.d, [3.5, 3.5, 3.5, 3.375, 3.0, 2.375, 1.625, 0.875,
+                                            0.25, 0, 0, 0, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(e.cut_in.vs, 18.0)
+    assert (e.follower.length, e.follower.width, e.cut_in.length, e.cut_in.width) == (
+        5.0, 2.0, 4.0, 1.8)
+    assert e.others == ()
+
+
+def test_recording_02_non_events_and_their_reasons() -> None:
+    x = ex.extract(read_recording(DATA, 2))
+    got = [(r.vehicle_id, r.follower_id, r.frame, r.reason) for r in x.rejected]
+    assert got == [(4, 3, 3, "lane not stable before or after"),
+                   (4, 0, 4, "lane not stable before or after"),
+                   (3, 0, 7, "no follower")]
+
+
+def test_recording_01_lane_change_is_too_short_to_be_stable() -> None:
+    # 25 Hz: MIN_STABLE is 25 frames; vehicle 3 is in lane 5 for 2 frames, in 6 for 1
+    assert ex.stable_frames(25.0) == 25 and ex.stable_frames(2.0) == 2
+    x = ex.extract(read_recording(DATA, 1))
+    assert x.events == [] and [(r.vehicle_id, r.frame) for r in x.rejected] == [(3, 4)]
+
+
+def _only_02(folder: Path) -> None:
+    for p in folder.glob("01_*"):
+        p.unlink()
+
+
+def _one_reason(folder: Path) -> str:
+    x = ex.extract(read_recording(folder, 2))
+    reasons = {(r.vehicle_id, r.frame): r.reason for r in x.rejected}
+    assert x.events == []
+    return reasons[(2, 7)]
+
+
+def test_not_mutual(tmp_path: Path) -> None:
+    folder = copy(tmp_path)
+
+    def no_preceding(r: Row) -> None:
+        if r["id"] == "1" and r["frame"] == "7":
+            r["precedingId"] = "0"
+
+    rewrite(folder, "02_tracks.csv", change=no_preceding)
+    assert _one_reason(folder) == "not mutual"
+
+
+def test_gap_over_max_gap(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # the gap at the crossing frame 7 is 19 m (README)
+    monkeypatch.setattr(ex, "MAX_GAP", 18.9)
+    assert _one_reason(DATA) == "gap over MAX_GAP"
+    monkeypatch.setattr(ex, "MAX_GAP", 19.1)
+    assert len(ex.extract(read_recording(DATA, 2)).events) == 1
+
+
+def test_follower_unstable_and_not_at_the_instant(tmp_path: Path) -> None:
+    # F recorded from frame 6 only: 1 frame in its lane before the crossing frame 7
+    folder = copy(tmp_path)
+    _drop_follower_before(folder, 6)
+    assert _one_reason(folder) == "follower's lane not stable"
+    # F from frame 5 (2 frames before the crossing) and C's lateral speed at its plateau from
+    # frame 4: the instant (frame 4) is before F's first frame
+    folder = copy(tmp_path / "b")
+    _drop_follower_before(folder, 5)
+
+    def quick(r: Row) -> None:
+        if r["id"] == "2" and r["frame"] in ("4", "5"):
+            r["yVelocity"] = "1.5"
+
+    rewrite(folder, "02_tracks.csv", change=quick)
+    assert _one_reason(folder) == "follower not recorded at the instant"
+
+
+def _drop_follower_before(folder: Path, first: int) -> None:
+    def keep(r: Row) -> bool:
+        return not (r["id"] == "1" and int(r["frame"]) < first)
+
+    def unname(r: Row) -> None:
+        if r["id"] == "2" and int(r["frame"]) < first:
+            r["rightFollowingId"] = "0"
+
+    rewrite(folder, "02_tracks.csv", keep, unname)
+
+    def meta(r: Row) -> None:
+        if r["id"] == "1":
+            r["initialFrame"], r["numFrames"] = str(first), str(15 - first)
+
+    rewrite(folder, "02_tracksMeta.csv", change=meta)
+
+
+def test_manoeuvre_not_recorded_whole(tmp_path: Path) -> None:
+    # C enters at frame 4, already moving sideways (0.5 m/s): its manoeuvre's start is not
+    # recorded, though it is 3 frames in lane 5 before the crossing
+    folder = copy(tmp_path)
+
+    def keep(r: Row) -> bool:
+        return not (r["id"] == "2" and int(r["frame"]) < 4)
+
+    def unname(r: Row) -> None:
+        if r["id"] == "1" and int(r["frame"]) < 4:
+            r["leftPrecedingId"] = "0"
+
+    rewrite(folder, "02_tracks.csv", keep, unname)
+
+    def meta(r: Row) -> None:
+        if r["id"] == "2":
+            r["initialFrame"], r["numFrames"] = "4", "11"
+
+    rewrite(folder, "02_tracksMeta.csv", change=meta)
+    assert _one_reason(folder) == "manoeuvre not recorded whole"
+
+
+def test_manoeuvre_window() -> None:
+    v = np.array([0.0, 0.0, 0.5, 1.0, 1.5, 1.0, 0.5, 0.0, 0.0])
+    assert ex.manoeuvre(v, 4, 2.0, False, False) == (1, 7)
+    # running into the track's start: not recorded whole; into a lane change: cut there
+    assert ex.manoeuvre(v[2:], 2, 2.0, False, False) is None
+    assert ex.manoeuvre(v[2:], 2, 2.0, True, False) == (0, 5)
+    assert ex.manoeuvre(v[:6], 4, 2.0, False, True) == (1, 5)
+    assert ex.manoeuvre(v[:6], 4, 2.0, False, False) is None
+    # at 25 Hz the window is found on the smoothed speed (11 frames): a single noisy frame
+    # below the threshold inside the bell does not end it
+    bell = np.concatenate([np.zeros(20), np.full(30, 1.0), np.zeros(20)])
+    bell[30] = 0.0
+    assert smooth(bell, 25.0)[30] > ex.MOVING
+    assert ex.manoeuvre(bell, 35, 25.0, False, False)[0] < 20
+
+
+def test_scoring_recording_02_and_its_labels() -> None:
+    rec = read_recording(DATA, 2)
+    labels = read_labels(DATA / "02_plantedEvents.csv")
+    s = score(ex.extract(rec).events, labels, rec.meta.frame_rate)
+    assert (s.planted, s.extracted, s.matched, s.precision, s.recall) == (1, 1, 1, 1.0, 1.0)
+    assert s.errors["dx0"]["max_abs"] == pytest.approx(0.0, abs=1e-9)
+    # a planted cut-in the extractor missed, and an event nobody planted
+    wrong = [labels[0].__class__(**{**labels[0].__dict__, "follower_id": 3})]
+    s = score(ex.extract(rec).events, wrong, rec.meta.frame_rate)
+    assert (s.matched, s.precision, s.recall) == (0, 0.0, 0.0)
+    assert s.missed == [{"vehicle_id": 2, "follower_id": 3, "frame": 6}]
+    assert s.false_positives[0]["label"] == "cut_in"
+
+
+@pytest.mark.parametrize(("line", "culprit"), [
+    ("cut_in,2,1,6,72.0,64.8,20.0", "row 1: 7 fields"),
+    ("cutin,2,1,6,72.0,64.8,20.0,1.5", "row 1, column 'kind'"),
+    ("cut_in,2,1,6,72.0,64.8,nan,1.5", "row 1, column 'dx0': 'nan' is not finite"),
+    ("cut_in,2,1,6,72.0,64.8,20.0,3.5", "row 1, column 'v_lat'"),
+    ("cut_in,2,0,6,72.0,64.8,20.0,1.5", "row 1, column 'follower_id'"),
+    ("cut_in,-2,1,6,72.0,64.8,20.0,1.5", "row 1, column 'vehicle_id'"),
+    ("cut_in,2,1,6.5,72.0,64.8,20.0,1.5", "row 1, column 'frame'"),
+])
+def test_labels_reader_refuses_bad_rows(tmp_path: Path, line: str, culprit: str) -> None:
+    path = tmp_path / "02_plantedEvents.csv"
+    path.write_text("kind,vehicle_id,follower_id,frame,v_ego,v_cut,dx0,v_lat\n" + line + "\n")
+    with pytest.raises(InputError) as err:
+        read_labels(path)
+    assert culprit in str(err.value) and "02_plantedEvents.csv" in str(err.value)
+
+
+def test_labels_reader_needs_every_column(tmp_path: Path) -> None:
+    path = tmp_path / "x.csv"
+    path.write_text("kind,vehicle_id,follower_id,frame,v_ego,v_cut,dx0\n")
+    with pytest.raises(InputError, match="column 'v_lat' missing"):
+        read_labels(path)
+
+
+def test_cli_extract_json_and_events_file(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "events.parquet"
+    assert main(["highd", "extract", str(DATA), "--recordings", "02", "--out", str(out),
+                 "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert [r["recording"] for r in payload["recordings"]] == [2]
+    (e,) = payload["events"]
+    assert {k: e[k] for k in ("recording", "cut_in_id", "follower_id", "frame")} == {
+        "recording": 2, "cut_in_id": 2, "follower_id": 1, "frame": 6}
+    assert e["dx0"] == pytest.approx(20.0) and e["vehicles"] == 2
+    (back,) = read_events(out)
+    assert (back.cut_in_id, back.frame, back.v_cut) == (2, 6, pytest.approx(64.8))
+
+
+def test_cli_score_and_bad_labels(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["highd", "score", str(DATA), "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert [r["recording"] for r in payload["recordings"]] == [1, 2]
+    assert payload["total"]["precision"] == payload["total"]["recall"] == 1.0
+    assert payload["total"]["matched"] == 1
+    folder = copy(tmp_path)
+    (folder / "02_plantedEvents.csv").write_text("kind\ncut_in\n")
+    assert main(["highd", "score", str(folder)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "02_plantedEvents.csv" in err[0], err

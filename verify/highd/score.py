@@ -1,0 +1,198 @@
+"""Extracted cut-ins scored against a generated recording's planted labels (docs/highd.md,
+"Scoring").
+
+A generated recording ``NN`` comes with ``NN_plantedEvents.csv``: one row per planted event,
+columns ``kind`` (``KINDS``), ``vehicle_id``, ``follower_id``, ``frame`` (the reference
+instant under ``verify.highd.instant``'s rule), ``v_ego``, ``v_cut`` (km/h), ``dx0`` (m) and
+``v_lat`` (m/s): the noise-free truth, 0 for the kinds other than ``cut_in``.
+
+An extracted event matches a planted cut-in when it names the same cut-in vehicle and follower
+and its frame is within ``FRAME_TOLERANCE`` of the planted one; each planted cut-in matches at
+most one event.  Precision is the share of extracted events that match, recall the share of
+planted cut-ins that are matched (1 where there is nothing to share: no event, no cut-in);
+parameter errors are the matched events' extracted minus planted values.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from cases.errors import InputError
+from cases.recorded import RecordedEvent
+from verify.inputs import read_bounded, shown
+from verify.limits import MAX_SMALL_FILE_BYTES
+
+KINDS = ("cut_in", "lane_change_empty", "cut_out", "flicker", "enter_mid", "leave_mid")
+COLUMNS = ("kind", "vehicle_id", "follower_id", "frame", "v_ego", "v_cut", "dx0", "v_lat")
+PARAMETERS = ("v_ego", "v_cut", "dx0", "v_lat")
+
+FRAME_TOLERANCE = 0.5
+"""s: how far an extracted event's reference instant may lie from the planted one (noise moves
+it by a frame or two; the next lane change of the same pair is seconds away)."""
+
+MAX_ID = 2**31 - 1
+
+
+@dataclass(frozen=True)
+class Planted:
+    kind: str
+    vehicle_id: int
+    follower_id: int
+    """0 where the kind has none."""
+    frame: int
+    v_ego: float
+    v_cut: float
+    dx0: float
+    v_lat: float
+
+
+def labels_path(folder: str | Path, number: int) -> Path:
+    return Path(folder) / f"{number:02d}_plantedEvents.csv"
+
+
+def read_labels(path: str | Path) -> list[Planted]:
+    """Reads and validates a labels file; an InputError names the file, row and column."""
+    p = Path(path)
+    data = read_bounded(p, MAX_SMALL_FILE_BYTES)
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise InputError(f"{shown(p)}: not a UTF-8 text file") from None
+    rows = [r for r in csv.reader(io.StringIO(text)) if r]
+    if not rows:
+        raise InputError(f"{shown(p)}: empty, a header row is due")
+    header = [h.strip() for h in rows[0]]
+    for name in COLUMNS:
+        if name not in header:
+            raise InputError(f"{shown(p)}: column {name!r} missing")
+    where = {h: i for i, h in enumerate(header)}
+    out = []
+    for n, r in enumerate(rows[1:], 1):
+        if len(r) != len(header):
+            raise InputError(f"{shown(p)}: row {n}: {len(r)} fields, the header has "
+                             f"{len(header)}")
+        out.append(_planted(p, n, {k: r[where[k]].strip() for k in COLUMNS}))
+    return out
+
+
+def _int(path: Path, row: int, column: str, text: str, low: int) -> int:
+    if not text.isdigit() or not low <= int(text) <= MAX_ID:
+        raise InputError(f"{shown(path)}: row {row}, column {column!r}: {text!r}, an integer "
+                         f"from {low} to {MAX_ID:,} is due")
+    return int(text)
+
+
+def _float(path: Path, row: int, column: str, text: str) -> float:
+    try:
+        value = float(text) if "_" not in text else float("x")
+    except ValueError:
+        raise InputError(f"{shown(path)}: row {row}, column {column!r}: {text!r} is not a "
+                         "number") from None
+    if not math.isfinite(value):
+        raise InputError(f"{shown(path)}: row {row}, column {column!r}: {text!r} is not finite")
+    return value
+
+
+def _planted(path: Path, row: int, cells: dict[str, str]) -> Planted:
+    from cases.cut_in import SPACE
+
+    kind = cells["kind"]
+    if kind not in KINDS:
+        raise InputError(f"{shown(path)}: row {row}, column 'kind': {kind!r}, one of "
+                         f"{', '.join(KINDS)} is due")
+    cut_in = kind == "cut_in"
+    values = {k: _float(path, row, k, cells[k]) for k in PARAMETERS}
+    if cut_in:
+        for prm in SPACE.parameters:
+            if not prm.low <= values[prm.name] <= prm.high:
+                raise InputError(f"{shown(path)}: row {row}, column {prm.name!r}: "
+                                 f"{values[prm.name]:g} outside the cut_in case's bounds "
+                                 f"[{prm.low:g}, {prm.high:g}] {prm.unit}")
+    follower = _int(path, row, "follower_id", cells["follower_id"], 1 if cut_in else 0)
+    vehicle = _int(path, row, "vehicle_id", cells["vehicle_id"], 1)
+    if follower == vehicle:
+        raise InputError(f"{shown(path)}: row {row}, column 'follower_id': the vehicle itself")
+    return Planted(kind, vehicle, follower, _int(path, row, "frame", cells["frame"], 0),
+                   **values)
+
+
+@dataclass(frozen=True)
+class Score:
+    planted: int
+    """planted cut-ins."""
+    extracted: int
+    matched: int
+    precision: float
+    recall: float
+    errors: dict[str, dict[str, float]]
+    """per parameter: ``max_abs`` and ``mean_abs`` of extracted minus planted (matched
+    events; 0 when none matched)."""
+    false_positives: list[dict[str, Any]]
+    """unmatched events: ids, frame and the kind of a planted label of the same vehicle near
+    that frame (``None``: no label)."""
+    missed: list[dict[str, Any]]
+    """unmatched planted cut-ins."""
+    worst: dict[str, dict[str, Any]]
+    """per parameter, the matched event of its largest error (ids, frame, both values)."""
+
+
+def score(events: Sequence[RecordedEvent], labels: Sequence[Planted],
+          frame_rate: float) -> Score:
+    """``events`` of one recording against its ``labels`` (see the module's docstring)."""
+    tol = max(1, round(FRAME_TOLERANCE * frame_rate))
+    cut_ins = [p for p in labels if p.kind == "cut_in"]
+    free = list(range(len(cut_ins)))
+    pairs: list[tuple[RecordedEvent, Planted]] = []
+    unmatched: list[RecordedEvent] = []
+    for e in sorted(events, key=lambda e: e.frame):
+        near = [i for i in free if cut_ins[i].vehicle_id == e.cut_in_id
+                and cut_ins[i].follower_id == e.follower_id
+                and abs(cut_ins[i].frame - e.frame) <= tol]
+        if near:
+            best = min(near, key=lambda i: abs(cut_ins[i].frame - e.frame))
+            free.remove(best)
+            pairs.append((e, cut_ins[best]))
+        else:
+            unmatched.append(e)
+    errors, worst = _errors(pairs)
+    n_ev, n_pl = len(events), len(cut_ins)
+    return Score(
+        planted=n_pl, extracted=n_ev, matched=len(pairs),
+        precision=len(pairs) / n_ev if n_ev else 1.0,
+        recall=len(pairs) / n_pl if n_pl else 1.0, errors=errors,
+        false_positives=[{"cut_in_id": e.cut_in_id, "follower_id": e.follower_id,
+                          "frame": e.frame, "label": _label_near(labels, e, 10 * tol)}
+                         for e in unmatched],
+        missed=[{"vehicle_id": cut_ins[i].vehicle_id, "follower_id": cut_ins[i].follower_id,
+                 "frame": cut_ins[i].frame} for i in free],
+        worst=worst)
+
+
+def _errors(pairs: list[tuple[RecordedEvent, Planted]]
+            ) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, Any]]]:
+    errors: dict[str, dict[str, float]] = {}
+    worst: dict[str, dict[str, Any]] = {}
+    for name in PARAMETERS:
+        diffs = [getattr(e, name) - getattr(p, name) for e, p in pairs]
+        absolute = [abs(d) for d in diffs]
+        errors[name] = {"max_abs": max(absolute, default=0.0),
+                        "mean_abs": sum(absolute) / len(absolute) if absolute else 0.0}
+        if pairs:
+            e, p = pairs[max(range(len(pairs)), key=lambda i: absolute[i])]
+            worst[name] = {"cut_in_id": e.cut_in_id, "follower_id": e.follower_id,
+                           "frame": e.frame, "planted_frame": p.frame,
+                           "extracted": getattr(e, name), "planted": getattr(p, name)}
+    return errors, worst
+
+
+def _label_near(labels: Sequence[Planted], e: RecordedEvent, frames: int) -> str | None:
+    for p in labels:
+        if p.vehicle_id == e.cut_in_id and abs(p.frame - e.frame) <= frames:
+            return p.kind
+    return None
