@@ -80,7 +80,7 @@ def cmd_highd_extract(args: argparse.Namespace) -> int:
         from verify.highd.events import write_events
 
         write_events(target, events)
-    payload = {"recordings": [_summary(n, rows, x) for n, rows, _, x in done],
+    payload: dict[str, Any] = {"recordings": [_summary(n, rows, x) for n, rows, _, x in done],
                "events": [event_row(e) for e in events],
                "out": None if target is None else str(target)}
 
