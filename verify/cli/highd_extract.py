@@ -113,7 +113,11 @@ def cmd_highd_score(args: argparse.Namespace) -> int:
     labels = {n: read_labels(labels_path(folder, n)) for n in numbers}
     out = []
     for n, _, rate, x in _extract_all(folder, numbers):
-        out.append({"recording": n, **asdict(score(x.events, labels[n], rate))})
+        found = asdict(score(x.events, labels[n], rate))
+        for m in found["missed"]:  # why the extractor passed it over
+            m["reason"] = next((r.reason for r in x.rejected if r.vehicle_id == m["vehicle_id"]
+                                and abs(r.frame - m["frame"]) <= 10 * rate), None)
+        out.append({"recording": n, **found})
     total = _total(out)
 
     def show() -> None:
@@ -122,7 +126,8 @@ def cmd_highd_score(args: argparse.Namespace) -> int:
             err = s["errors"]
             print(f"recording {name}: {s['matched']} of {s['planted']} planted cut-ins found, "
                   f"{s['extracted']} extracted: precision {s['precision']:.1%}, recall "
-                  f"{s['recall']:.1%}; largest errors v_ego {err['v_ego']['max_abs']:.2f} "
+                  f"{s['recall']:.1%}; {s['within']} within 1 km/h, 1 m, 0.05 m/s; "
+                  f"largest errors v_ego {err['v_ego']['max_abs']:.2f} "
                   f"km/h, v_cut {err['v_cut']['max_abs']:.2f} km/h, dx0 "
                   f"{err['dx0']['max_abs']:.2f} m, v_lat {err['v_lat']['max_abs']:.3f} m/s")
 
@@ -133,6 +138,7 @@ def _total(scores: list[dict[str, Any]]) -> dict[str, Any]:
     planted = sum(s["planted"] for s in scores)
     extracted = sum(s["extracted"] for s in scores)
     matched = sum(s["matched"] for s in scores)
+    within = sum(s["within"] for s in scores)
     names = ("v_ego", "v_cut", "dx0", "v_lat")
     errors = {}
     for k in names:
@@ -141,6 +147,6 @@ def _total(scores: list[dict[str, Any]]) -> dict[str, Any]:
                 if weight else 0.0)
         errors[k] = {"max_abs": max((s["errors"][k]["max_abs"] for s in scores), default=0.0),
                      "mean_abs": mean}
-    return {"planted": planted, "extracted": extracted, "matched": matched,
+    return {"planted": planted, "extracted": extracted, "matched": matched, "within": within,
             "precision": matched / extracted if extracted else 1.0,
             "recall": matched / planted if planted else 1.0, "errors": errors}

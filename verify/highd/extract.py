@@ -177,9 +177,10 @@ def extract(rec: Recording) -> Extraction:
                 for i, c in enumerate(cross) if reason[i] >= 0]
     events = []
     order = np.argsort(frame, kind="stable")
+    by_frame = (order, frame[order])
     lanes = _lane_order(rec)
     for i in np.flatnonzero(reason < 0):
-        made = _event(rec, rows, lanes, order, int(cross[i]), int(safe[i]))
+        made = _event(rec, rows, lanes, by_frame, int(cross[i]), int(safe[i]))
         if isinstance(made, str):
             rejected.append(Rejection(int(ids[cross[i]]), int(follower[i]),
                                       int(frame[cross[i]]), made))
@@ -213,8 +214,8 @@ def manoeuvre(toward: Array, crossing: int, frame_rate: float, cut_start: bool,
     return first, last
 
 
-def _event(rec: Recording, rows: _Rows, lanes: tuple[Array, Array], order: Array, c: int,
-           f_cross: int) -> RecordedEvent | str:
+def _event(rec: Recording, rows: _Rows, lanes: tuple[Array, Array],
+           by_frame: tuple[Array, Array], c: int, f_cross: int) -> RecordedEvent | str:
     """The event of the lane change whose crossing row is ``c`` (its follower's row there
     ``f_cross``), or the reason there is none."""
     t = rec.tracks
@@ -235,9 +236,9 @@ def _event(rec: Recording, rows: _Rows, lanes: tuple[Array, Array], order: Array
     rf = int(_row_at(rec, np.array([follower_id]), np.array([fi]))[0])
     if rf < 0:
         return REASONS[6]
+    rear, front = t["s"][r] - 0.5 * t["width"][r], t["s"][rf] + 0.5 * t["width"][rf]
     params = {"v_ego": KMH * float(t["vs"][rf]), "v_cut": KMH * float(t["vs"][r]),
-              "dx0": float((t["s"][r] - 0.5 * t["width"][r]) - (t["s"][rf] + 0.5 * t["width"][rf])),
-              "v_lat": float(v_lat)}
+              "dx0": float(rear - front), "v_lat": float(v_lat)}
     if not _in_space(params):
         return REASONS[7]
     f0, f1 = _window(rec, follower_id, fi)
@@ -247,7 +248,7 @@ def _event(rec: Recording, rows: _Rows, lanes: tuple[Array, Array], order: Array
     def track(vid: int) -> RecordedTrack:
         return _track(rec, vid, f0, f1, fi, s0, d0)
 
-    others = _neighbours(rec, order, follower_id, cut_in_id, f0, f1)
+    others = _neighbours(rec, by_frame, follower_id, cut_in_id, f0, f1)
     return RecordedEvent(
         recording=rec.meta.id, cut_in_id=cut_in_id, follower_id=follower_id, frame=fi,
         frame_rate=rate, direction=int(t["direction"][c]), lane_from=lane_from,
@@ -273,12 +274,13 @@ def _window(rec: Recording, follower_id: int, fi: int) -> tuple[int, int]:
             min(fi + round(AFTER * rate), int(v["finalFrame"][i])))
 
 
-def _neighbours(rec: Recording, order: Array, follower_id: int, cut_in_id: int, f0: int,
-                f1: int) -> Array:
+def _neighbours(rec: Recording, by_frame: tuple[Array, Array], follower_id: int,
+                cut_in_id: int, f0: int, f1: int) -> Array:
     """Ids of the other vehicles of the follower's carriageway that are within ``BEHIND`` ..
-    ``AHEAD`` of the follower's centre at some frame of ``f0 .. f1``."""
+    ``AHEAD`` of the follower's centre at some frame of ``f0 .. f1`` (``by_frame``: the rows
+    sorted by frame, and their frames)."""
     t = rec.tracks
-    frames = t["frame"][order]
+    order, frames = by_frame
     sel = order[np.searchsorted(frames, f0):np.searchsorted(frames, f1, side="right")]
     f_rows = _row_at(rec, np.full(f1 - f0 + 1, follower_id), np.arange(f0, f1 + 1))
     direction = t["direction"][f_rows[0]]

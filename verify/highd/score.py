@@ -32,9 +32,15 @@ KINDS = ("cut_in", "lane_change_empty", "cut_out", "flicker", "enter_mid", "leav
 COLUMNS = ("kind", "vehicle_id", "follower_id", "frame", "v_ego", "v_cut", "dx0", "v_lat")
 PARAMETERS = ("v_ego", "v_cut", "dx0", "v_lat")
 
-FRAME_TOLERANCE = 0.5
-"""s: how far an extracted event's reference instant may lie from the planted one (noise moves
-it by a frame or two; the next lane change of the same pair is seconds away)."""
+FRAME_TOLERANCE = 1.0
+"""s: how far an extracted event's reference instant may lie from the planted one.  Noise on
+the lateral speed moves it by a frame or two in a brisk lane change and by up to half a second
+in a slow one (a flat bell: 0.6 m/s peak over 12 s); the match is about identity, the
+parameters' errors are reported apart, and the same pair's next cut-in is far more than a
+second away (both lanes stable for MIN_STABLE around each)."""
+
+TOLERANCES = {"v_ego": 1.0, "v_cut": 1.0, "dx0": 1.0, "v_lat": 0.05}
+"""km/h, km/h, m, m/s: the issue's bounds on a matched event's parameter errors."""
 
 MAX_ID = 2**31 - 1
 
@@ -128,6 +134,8 @@ class Score:
     """planted cut-ins."""
     extracted: int
     matched: int
+    within: int
+    """matched events whose every parameter is within ``TOLERANCES`` of the planted value."""
     precision: float
     recall: float
     errors: dict[str, dict[str, float]]
@@ -164,6 +172,8 @@ def score(events: Sequence[RecordedEvent], labels: Sequence[Planted],
     n_ev, n_pl = len(events), len(cut_ins)
     return Score(
         planted=n_pl, extracted=n_ev, matched=len(pairs),
+        within=sum(all(abs(getattr(e, k) - getattr(p, k)) <= tol for k, tol in TOLERANCES.items())
+                   for e, p in pairs),
         precision=len(pairs) / n_ev if n_ev else 1.0,
         recall=len(pairs) / n_pl if n_pl else 1.0, errors=errors,
         false_positives=[{"cut_in_id": e.cut_in_id, "follower_id": e.follower_id,
