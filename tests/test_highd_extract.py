@@ -254,3 +254,17 @@ def test_cli_score_and_bad_labels(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert main(["highd", "score", str(folder)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "02_plantedEvents.csv" in err[0], err
+
+
+DOCS = Path(__file__).parent.parent / "docs" / "highd.md"
+
+
+@pytest.mark.parametrize("command", ["extract", "score"])
+def test_docs_output_is_the_commands(command: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """docs/highd.md shows what `cutin highd extract|score tests/data/highd` print."""
+    text = DOCS.read_text()
+    head = f"$ cutin highd {command} tests/data/highd\n"
+    shown = text[text.index(head) + len(head):]
+    shown = shown[:shown.index("```")]
+    assert main(["highd", command, str(DATA)]) == 0
+    assert capsys.readouterr().out == shown

@@ -50,6 +50,10 @@ def event_row(e: RecordedEvent) -> dict[str, Any]:
             "t_last": float(e.follower.t[-1])}
 
 
+def _n(count: int, what: str) -> str:
+    return f"{count:,} {what}{'' if count == 1 else 's'}"
+
+
 def _summary(number: int, rows: int, x: Extraction) -> dict[str, Any]:
     why = Counter(r.reason for r in x.rejected)
     return {"recording": number, "rows": rows, "lane_changes": x.lane_changes,
@@ -64,8 +68,8 @@ def _extract_all(folder: str, numbers: list[int]) -> list[tuple[int, int, float,
         out.append((n, rec.rows, rec.meta.frame_rate, x))
         del rec
         if len(numbers) > 1:
-            print(f"extracted recording {n:02d} ({i}/{len(numbers)}): {len(x.events)} "
-                  "cut-in(s)", file=sys.stderr)
+            print(f"extracted recording {n:02d} ({i}/{len(numbers)}): "
+                  f"{_n(len(x.events), 'cut-in')}", file=sys.stderr)
     return out
 
 
@@ -86,9 +90,9 @@ def cmd_highd_extract(args: argparse.Namespace) -> int:
 
     def show() -> None:
         for s in payload["recordings"]:
-            why = ", ".join(f"{k} {v}" for k, v in s["rejected"].items()) or "none"
-            print(f"recording {s['recording']:02d}: {s['lane_changes']} lane changes, "
-                  f"{s['events']} cut-in(s); no event: {why}")
+            why = "; ".join(f"{v} {k}" for k, v in s["rejected"].items())
+            print(f"recording {s['recording']:02d}: {_n(s['lane_changes'], 'lane change')}, "
+                  f"{_n(s['events'], 'cut-in')}" + (f" (not cut-ins: {why})" if why else ""))
         if events:
             print("rec  cut-in follower  frame   v_ego   v_cut    dx0  v_lat")
         for e in events:
