@@ -17,7 +17,7 @@ import pytest
 from cases.errors import InputError
 from verify.cli import main
 from verify.highd import extract as ex
-from verify.highd.events import read_events
+from verify.highd.events import read_events, write_events
 from verify.highd.instant import smooth
 from verify.highd.reader import read_recording
 from verify.highd.score import read_labels, score
@@ -268,3 +268,59 @@ def test_docs_output_is_the_commands(command: str, capsys: pytest.CaptureFixture
     shown = shown[:shown.index("```")]
     assert main(["highd", command, str(DATA)]) == 0
     assert capsys.readouterr().out == shown
+
+
+GENERATED = Path(__file__).parent / "data" / "highd-generated"
+
+
+def test_generated_recording_every_planted_cut_in_found_within_bounds(tmp_path: Path) -> None:
+    """The issue's bar on the committed generated recording (measurement noise included):
+    precision = recall = 100%, every cut-in's parameters within 1 km/h, 1 m, 0.05 m/s."""
+    rec = read_recording(GENERATED, 1)
+    x = ex.extract(rec)
+    labels = read_labels(GENERATED / "01_plantedEvents.csv")
+    s = score(x.events, labels, rec.meta.frame_rate)
+    assert s.planted == 10 and s.precision == s.recall == 1.0
+    assert s.errors["v_ego"]["max_abs"] <= 1.0 and s.errors["v_cut"]["max_abs"] <= 1.0
+    assert s.errors["dx0"]["max_abs"] <= 1.0 and s.errors["v_lat"]["max_abs"] <= 0.05
+    # every planted negative's vehicle makes no event
+    negatives = {p.vehicle_id for p in labels if p.kind != "cut_in"}
+    assert negatives and not negatives & {e.cut_in_id for e in x.events}
+    # the tracks: in the follower's frame, the follower's centre at s = 0 at t = 0; the cut-in
+    # in the follower's lane (|d| < half a lane) by the end of the window
+    for e in x.events:
+        i = int(np.flatnonzero(e.follower.t == 0)[0])
+        assert e.follower.s[i] == 0.0 and abs(e.follower.d[i]) < 0.5
+        j = int(np.flatnonzero(e.cut_in.t == 0)[0])
+        rear, front = e.cut_in.s[j] - e.cut_in.length / 2, e.follower.length / 2
+        assert rear - front == pytest.approx(e.dx0)
+        assert abs(e.cut_in.d[-1]) < 1.0 and e.follower.t[0] >= -ex.BEFORE
+        assert e.follower.t[-1] <= ex.AFTER
+    # the events file keeps them whole, others included
+    path = tmp_path / "events.parquet"
+    write_events(path, x.events)
+    back = read_events(path)
+    assert [(e.cut_in_id, e.frame, len(e.others)) for e in back] == [
+        (e.cut_in_id, e.frame, len(e.others)) for e in x.events]
+
+
+def test_neighbours_are_those_within_reach(tmp_path: Path) -> None:
+    rec = read_recording(GENERATED, 1)
+    t = rec.tracks
+    seen = [0, 0]
+    for e in ex.extract(rec).events:
+        f0 = e.frame + round(e.follower.t[0] * e.frame_rate)
+        f1 = e.frame + round(e.follower.t[-1] * e.frame_rate)
+        inside = (t["frame"] >= f0) & (t["frame"] <= f1) & (t["direction"] == e.direction)
+        ids = set(np.unique(t["id"][inside]).tolist()) - {e.follower_id, e.cut_in_id}
+        kept = {o.vehicle_id for o in e.others}
+        assert kept <= ids
+        seen[0] += len(kept)
+        seen[1] += len(ids - kept)
+        for vid in ids - kept:  # never within 40 m behind .. 150 m ahead of the follower
+            mine = inside & (t["id"] == vid)
+            rows_f = [int(np.flatnonzero((t["id"] == e.follower_id) & (t["frame"] == f))[0])
+                      for f in t["frame"][mine]]
+            rel = t["s"][mine] - t["s"][rows_f]
+            assert np.all((rel < -ex.BEHIND) | (rel > ex.AHEAD))
+    assert seen[0] > 0 and seen[1] > 0, seen  # (both cases occur)
