@@ -324,3 +324,12 @@ def test_neighbours_are_those_within_reach(tmp_path: Path) -> None:
             rel = t["s"][mine] - t["s"][rows_f]
             assert np.all((rel < -ex.BEHIND) | (rel > ex.AHEAD))
     assert seen[0] > 0 and seen[1] > 0, seen  # (both cases occur)
+
+
+def test_bench_parts_on_the_generated_recording() -> None:
+    from verify.highd.extract_bench import time_parts
+
+    out = time_parts(GENERATED)
+    assert out["rows"] == 14_342 and out["events"] == 10 and out["lane_changes"] == 24
+    assert out["score"]["planted"] == out["score"]["matched"] == out["score"]["within"] == 10
+    assert out["read_seconds"] > 0 and out["extract_seconds"] > 0

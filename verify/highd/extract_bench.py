@@ -66,11 +66,16 @@ def measure(folder: Path) -> dict[str, Any]:
                            "--json"])
     # (the largest resident set of the children waited for so far: the command alone, as it is
     # the first)
-    peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    peak_mb = usage.ru_maxrss / 1024
+    # (CPU time: what the command costs, whatever else the machine runs; pyarrow's reader
+    # uses several threads, so it can exceed the wall time on an idle machine)
+    cpu = usage.ru_utime + usage.ru_stime
     events = len(json.loads(stdout)["events"])
     parts, _ = _child(["verify.highd.extract_bench", str(folder)])
     size = (folder / "01_tracks.csv").stat().st_size
-    out = {"tracks_bytes": size, "command_seconds": wall, "command_peak_rss_mb": peak_mb,
+    out = {"tracks_bytes": size, "command_seconds": wall, "command_cpu_seconds": cpu,
+           "command_peak_rss_mb": peak_mb,
            "command_events": events, **json.loads(parts)}
     out["rows_per_second"] = out["rows"] / wall
     return out
@@ -81,6 +86,22 @@ def main(argv: list[str]) -> int:
     them as JSON (the child process of ``measure``)."""
     print(json.dumps(time_parts(Path(argv[0]))))
     return 0
+
+
+def bench_generated(minutes: float, flow: float, seed: int) -> dict[str, Any]:
+    """``measure`` on a recording of the traffic generator (with its default measurement
+    noise), written to a temporary folder."""
+    from verify.highd.generate import Settings, generate, write
+
+    with tempfile.TemporaryDirectory(prefix="highd-extract-bench-") as tmp:
+        start = time.perf_counter()
+        g = generate(Settings(minutes=minutes, seed=seed, flow=flow), 1)
+        write(Path(tmp), g)
+        written = time.perf_counter() - start
+        planted = sum(e.kind == "cut_in" for e in g.events)
+        return {"source": "generated", "minutes": minutes, "flow": flow, "seed": seed,
+                "rows_written": g.rows, "planted_cut_ins": planted, "write_seconds": written,
+                **measure(Path(tmp))}
 
 
 def bench_synthetic(vehicles: int) -> dict[str, Any]:
