@@ -259,14 +259,16 @@ def test_cli_score_and_bad_labels(tmp_path: Path, capsys: pytest.CaptureFixture[
 DOCS = Path(__file__).parent.parent / "docs" / "highd.md"
 
 
-@pytest.mark.parametrize("command", ["extract", "score"])
-def test_docs_output_is_the_commands(command: str, capsys: pytest.CaptureFixture[str]) -> None:
-    """docs/highd.md shows what `cutin highd extract|score tests/data/highd` print."""
+@pytest.mark.parametrize(("command", "folder"), [("extract", "highd"), ("score", "highd"),
+                                               ("score", "highd-generated")])
+def test_docs_output_is_the_commands(command: str, folder: str,
+                                     capsys: pytest.CaptureFixture[str]) -> None:
+    """docs/highd.md shows what `cutin highd extract|score tests/data/...` print."""
     text = DOCS.read_text()
-    head = f"$ cutin highd {command} tests/data/highd\n"
+    head = f"$ cutin highd {command} tests/data/{folder}\n"
     shown = text[text.index(head) + len(head):]
     shown = shown[:shown.index("```")]
-    assert main(["highd", command, str(DATA)]) == 0
+    assert main(["highd", command, str(DATA.parent / folder)]) == 0
     assert capsys.readouterr().out == shown
 
 

@@ -125,7 +125,7 @@ def cmd_highd_score(args: argparse.Namespace) -> int:
     total = _total(out)
 
     def show() -> None:
-        for s in [*out, {"recording": None, **total}]:
+        for s in [*out, {"recording": None, **total}] if len(out) > 1 else out:
             name = "all" if s["recording"] is None else f"{s['recording']:02d}"
             err = s["errors"]
             print(f"recording {name}: {s['matched']} of {s['planted']} planted cut-ins found, "
