@@ -152,11 +152,34 @@ def _lane_order(rec: Recording) -> tuple[Array, Array]:
 
 def extract(rec: Recording) -> Extraction:
     """Every cut-in of ``rec`` and every lane change that is none, with the reason."""
-    t = rec.tracks
+    ids, lane, frame = rec.tracks["id"], rec.tracks["laneId"], rec.tracks["frame"]
     rows = _rows(rec)
-    n_stable = stable_frames(rec.meta.frame_rate)
-    ids, lane, frame = t["id"], t["laneId"], t["frame"]
     cross = np.flatnonzero((ids[1:] == ids[:-1]) & (lane[1:] != lane[:-1])) + 1
+    reason, follower, f_row = _rule(rec, rows, cross)
+    rejected = [Rejection(int(ids[c]), int(follower[i]), int(frame[c]), REASONS[reason[i]])
+                for i, c in enumerate(cross) if reason[i] >= 0]
+    events = []
+    order = np.argsort(frame, kind="stable")
+    by_frame = (order, frame[order])
+    lanes = _lane_order(rec)
+    for i in np.flatnonzero(reason < 0):
+        made = _event(rec, rows, lanes, by_frame, int(cross[i]), int(f_row[i]))
+        if isinstance(made, str):
+            rejected.append(Rejection(int(ids[cross[i]]), int(follower[i]),
+                                      int(frame[cross[i]]), made))
+        else:
+            events.append(made)
+    rejected.sort(key=lambda r: (r.frame, r.vehicle_id))
+    return Extraction(events, rejected, int(cross.size))
+
+
+def _rule(rec: Recording, rows: _Rows, cross: Array) -> tuple[Array, Array, Array]:
+    """Per lane change (its crossing row in ``cross``): the index in ``REASONS`` of the first
+    part of the rule it fails (-1: none), the follower's id and the follower's row at the
+    crossing frame."""
+    t = rec.tracks
+    n_stable = stable_frames(rec.meta.frame_rate)
+    ids, lane = t["id"], t["laneId"]
     reason = np.full(cross.size, -1)
 
     def reject(code: int, bad: Array) -> None:
@@ -166,28 +189,14 @@ def extract(rec: Recording) -> Extraction:
            | (rows.run_end[cross] - cross < n_stable))
     follower = t["followingId"][cross]
     reject(1, follower == 0)
-    f_row = _row_at(rec, follower, frame[cross])
-    safe = np.maximum(f_row, 0)
+    f_row = _row_at(rec, follower, t["frame"][cross])
+    safe = np.maximum(f_row, 0)  # (rows of absent followers are rejected already)
     reject(2, (f_row < 0) | (t["precedingId"][safe] != ids[cross]) | (lane[safe] != lane[cross]))
     reject(3, (safe - rows.run_start[safe] < n_stable) | (rows.run_end[safe] - safe < n_stable))
-    half_c, half_f = 0.5 * t["width"][cross], 0.5 * t["width"][safe]
-    gap = (t["s"][cross] - half_c) - (t["s"][safe] + half_f)
+    gap = ((t["s"][cross] - 0.5 * t["width"][cross])
+           - (t["s"][safe] + 0.5 * t["width"][safe]))
     reject(4, gap > MAX_GAP)
-    rejected = [Rejection(int(ids[c]), int(follower[i]), int(frame[c]), REASONS[reason[i]])
-                for i, c in enumerate(cross) if reason[i] >= 0]
-    events = []
-    order = np.argsort(frame, kind="stable")
-    by_frame = (order, frame[order])
-    lanes = _lane_order(rec)
-    for i in np.flatnonzero(reason < 0):
-        made = _event(rec, rows, lanes, by_frame, int(cross[i]), int(safe[i]))
-        if isinstance(made, str):
-            rejected.append(Rejection(int(ids[cross[i]]), int(follower[i]),
-                                      int(frame[cross[i]]), made))
-        else:
-            events.append(made)
-    rejected.sort(key=lambda r: (r.frame, r.vehicle_id))
-    return Extraction(events, rejected, int(cross.size))
+    return reason, follower, safe
 
 
 def manoeuvre(toward: Array, crossing: int, frame_rate: float, cut_start: bool,
