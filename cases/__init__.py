@@ -23,10 +23,17 @@ def __getattr__(name: str) -> Any:
 
         return Case
     if name == "CASES":
-        from cases import car_following, cut_in, cut_in_brake, cut_in_traffic, cut_out
+        from cases import (
+            car_following,
+            cut_in,
+            cut_in_brake,
+            cut_in_traffic,
+            cut_out,
+            recorded_cut_in,
+        )
 
         found = {c.CASE.name: c.CASE for c in (cut_in, cut_in_brake, cut_in_traffic, cut_out,
-                                                car_following)}
+                                                car_following, recorded_cut_in)}
         globals()["CASES"] = found  # one dictionary for every caller, as before
         return found
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
