@@ -173,7 +173,7 @@ def option_bounds(p: MPCParams, times: F64, ego: EgoObs, targets: list[TargetObs
         visible, g, v_now, moved, v_i, path = (pr.visible, pr.gap, pr.speed, pr.moved, pr.v,
                                                pr.path)
         side, half, ahead = pr.side, pr.half, pr.ahead
-        in_lane_now = (np.abs(pr.lateral - y_now) < side + p.lateral_margin)[:, None]
+        in_lane_now = np.abs(pr.lateral - y_now)[:, None] < side + p.lateral_margin
         lateral_keep = np.abs(path - y_keep)
         lateral_change = np.abs(path - y_change)
         over_keep = (lateral_keep < side + p.lateral_margin) & visible[:, None]

@@ -247,10 +247,10 @@ def mixed_lp(world: Any, s_idx: int, start: float, sides: list[int], fronts: lis
         else:
             y_ego = float(world.lateral_after(NUMPY, np.float64(start), k, lane)[0])
         for i, o in enumerate(world.others):
-            side = (shape_e.width + o.shape.width) / 2
+            side = _of(s_idx, (shape_e.width + o.shape.width) / 2)
             if abs(lats[k][i][s_idx] - y_ego) - side >= 0:
                 continue
-            half = (shape_e.length + o.shape.length) / 2
+            half = _of(s_idx, (shape_e.length + o.shape.length) / 2)
             front = float(fronts[k][i][s_idx])
             # gap = front + lag, lag = plan·t − X (X: the ego's travelled distance).
             # behind: gap >= m  ⇔  X + m <= front + plan·t;
@@ -264,6 +264,11 @@ def mixed_lp(world: Any, s_idx: int, start: float, sides: list[int], fronts: lis
     if not rows:
         return np.inf
     return _solve_lp(rows, max(last, 1), dt, v0, p, round(p.blind_time * freq))
+
+
+def _of(s_idx: int, value: Any) -> float:
+    """Scenario ``s_idx``'s value of a shape's number (per scenario in a recorded replay)."""
+    return float(value if np.ndim(value) == 0 else np.asarray(value)[s_idx])
 
 
 def _solve_lp(rows: list[tuple[int, int, float]], n_a: int, dt: float, v0: float,

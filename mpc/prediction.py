@@ -53,10 +53,11 @@ class Predicted:
     """m/s, its speed at t_k."""
     path: F64
     """m, its lateral position at t_k."""
-    side: float
-    """m, the lateral distance below which it and the ego overlap."""
-    half: float
-    """m, half the sum of the two lengths."""
+    side: float | F64
+    """m, the lateral distance below which it and the ego overlap (a number, or (scenarios, 1)
+    where the batch's vehicles differ in shape: a recorded replay)."""
+    half: float | F64
+    """m, half the sum of the two lengths (likewise)."""
 
 
 def _observed_rate(memory: dict[str, Any], key: str, targets: list[TargetObs], attr: str,
@@ -152,6 +153,12 @@ def predict(p: MPCParams, times: F64, ego: EgoObs, targets: list[TargetObs], n: 
             v=np.maximum(v_now - b_i * t, 0.0),
             path=other_lateral(p, times, arr(tg.lateral), arr(tg.lateral_speed),
                                lateral_accel[:, i], lateral_cap),
-            side=(ego.shape.width + tg.shape.width) / 2,
-            half=(ego.shape.length + tg.shape.length) / 2))
+            side=_per_scenario((ego.shape.width + tg.shape.width) / 2),
+            half=_per_scenario((ego.shape.length + tg.shape.length) / 2)))
     return out
+
+
+def _per_scenario(value: Any) -> float | F64:
+    """A shape's number as is, or its per-scenario values as a column, so that it meets the
+    (scenarios, N) predictions row by row."""
+    return value if np.ndim(value) == 0 else np.asarray(value, dtype=np.float64)[:, None]
