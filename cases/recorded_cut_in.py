@@ -266,6 +266,8 @@ def _slot_shape(tracks: Tracks, index: I64, present: NDArray[np.bool_]) -> Vehic
     default = VehicleShape()
     length = np.where(present, tracks.length[index], default.length)
     width = np.where(present, tracks.width[index], default.width)
+    if length.size == 0:  # (an empty batch: compaction once every scenario is done)
+        return default
     if np.ptp(length) == 0 and np.ptp(width) == 0:
         return VehicleShape(length=float(length[0]), width=float(width[0]))
     return VehicleShape(length=cast(float, length), width=cast(float, width))

@@ -132,3 +132,30 @@ def respond(as_json: bool, payload: Any, show: Callable[[], None], code: int = 0
     except OSError as err:  # (``show`` only prints)
         raise InputError(f"stdout: cannot write ({err.strerror})") from None
     return code
+
+
+EVENTS_HELP = ("recorded_cut_in: the events file to replay (cutin highd extract --out; default "
+               "the case's built-in events)")
+"""``--events`` of the commands that run a case."""
+
+
+def add_events_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--events", help=EVENTS_HELP)
+
+
+def case_with_events(args: argparse.Namespace) -> Any:
+    """The case named by ``args.case``, with the events of ``--events`` bound when given (only
+    ``recorded_cut_in`` replays events)."""
+    from cases.recorded_cut_in import RecordedCutIn
+    from verify.registry import get_case
+
+    case = get_case(args.case)
+    path = getattr(args, "events", None)
+    if path is None:
+        return case
+    if not isinstance(case, RecordedCutIn):
+        raise InputError(f"--events: case {case.name} replays no events (recorded_cut_in "
+                         "does)")
+    from verify.highd.events import read_events
+
+    return case.with_events(read_events(path))

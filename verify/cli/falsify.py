@@ -14,6 +14,8 @@ from verify.box import box_option, case_box
 from verify.cli.common import (
     FILE_PLUGIN_HELP,
     PLUGIN_HELP,
+    add_events_option,
+    case_with_events,
     file_name,
     finish,
     freq_from_dt,
@@ -30,7 +32,6 @@ from verify.falsify.search import falsify
 from verify.falsify.xosc import export_xosc
 from verify.inputs import shown
 from verify.limits import MAX_BUDGET
-from verify.registry import get_case
 from verify.report.falsify import (
     plot_replay,
     print_export,
@@ -72,6 +73,7 @@ def add_parsers(sub: Any) -> None:
     fz.add_argument("--smooth", type=float, help="gradient: sigmoid scale of where()")
     fz.add_argument("--dt", type=float, default=0.1, help="time step (s), default 0.1")
     fz.add_argument("--out", help="folder for the counterexample, history and plots")
+    add_events_option(fz)
     finish(fz, cmd_falsify)
 
     rp = sub.add_parser("replay", help="replay a counterexample file bit for bit")
@@ -88,7 +90,7 @@ def add_parsers(sub: Any) -> None:
 
 
 def cmd_falsify(args: argparse.Namespace) -> int:
-    case = get_case(args.case)
+    case = case_with_events(args)
     freq = freq_from_dt(args.dt)
     box = box_option(args.box, case)
     if args.start is not None:  # here, so that the error names the option

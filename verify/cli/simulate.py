@@ -9,7 +9,9 @@ from cases import InputError
 from verify.api.simulate import simulate
 from verify.cli.common import (
     PLUGIN_HELP,
+    add_events_option,
     all_parameters,
+    case_with_events,
     finish,
     freq_from_dt,
     given_parameters,
@@ -19,7 +21,7 @@ from verify.cli.common import (
 from verify.cli.options import real
 from verify.cli.risk_flags import add_risk_arguments, risk_from_args
 from verify.limits import MAX_HORIZON
-from verify.registry import CASES, MODELS, PROFILES, get_case, get_model, get_profile
+from verify.registry import CASES, MODELS, PROFILES, get_model, get_profile
 from verify.report.simulate import plot_simulation, print_simulation, simulation_record
 
 
@@ -37,11 +39,12 @@ def add_parsers(sub: Any) -> None:
     sim.add_argument("--plot", help="write a plot (.png, .pdf or .svg) of trajectories, "
                                      "speeds, gaps and TTC (and r(t) with --risk)")
     add_risk_arguments(sim)
+    add_events_option(sim)
     finish(sim, cmd_simulate)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    case = get_case(args.case)
+    case = case_with_events(args)
     profile = get_profile(args.profile)
     model = get_model(args.model, case, profile)
     freq = freq_from_dt(args.dt)

@@ -12,11 +12,19 @@ from cases import Case, InputError
 from cases.base import MAX_SCENARIOS
 from verify.api.sweep import sweep
 from verify.box import resolve_box, sample_box
-from verify.cli.common import PLUGIN_HELP, finish, freq_from_dt, optional_out, respond
+from verify.cli.common import (
+    PLUGIN_HELP,
+    add_events_option,
+    case_with_events,
+    finish,
+    freq_from_dt,
+    optional_out,
+    respond,
+)
 from verify.cli.options import SEED, count
 from verify.cli.risk_flags import add_risk_arguments, risk_from_args
 from verify.inputs import grid_from_toml, parse_values
-from verify.registry import CASES, PROFILES, get_case, get_profile, model_names
+from verify.registry import CASES, PROFILES, get_profile, model_names
 from verify.report.files import staged
 from verify.report.progress import sweep_progress
 from verify.report.sweep import (
@@ -52,7 +60,8 @@ def add_parsers(sub: Any) -> None:
         sw.add_argument("--format", choices=("parquet", "csv"), default="parquet")
         sw.add_argument("--no-plots", action="store_true", help="skip the plots")
         add_risk_arguments(sw)
-        finish(sw, functools.partial(cmd_sweep, compare=name == "compare"))
+        add_events_option(sw)
+    finish(sw, functools.partial(cmd_sweep, compare=name == "compare"))
 
 
 def points_for(args: argparse.Namespace, case: Case) -> tuple[str, dict[str, np.ndarray]]:
@@ -77,7 +86,7 @@ def points_for(args: argparse.Namespace, case: Case) -> tuple[str, dict[str, np.
 
 
 def cmd_sweep(args: argparse.Namespace, compare: bool = False) -> int:
-    case = get_case(args.case)
+    case = case_with_events(args)
     profile = get_profile(args.profile)
     freq = freq_from_dt(args.dt)
     models = model_names(args.model, case, profile)
