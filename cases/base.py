@@ -175,6 +175,9 @@ class Case:
     """None: every model; otherwise the models the case can run (e.g. a following distance)."""
     start_depends_on_model: bool = False
     """The initial scene depends on the model (the leader at its own following distance)."""
+    numeric_only: bool = False
+    """The case's world runs with the numpy backend only (recorded tracks are tables, not
+    closed forms): no interval certification, no symbolic gradient."""
 
     def build_default(self, ops: Ops, model: SafetyModel, theta: dict[str, Any],
                       freq: float, n_steps: int, rebuild: Rebuild | None) -> ExactWorld:

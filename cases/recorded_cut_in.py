@@ -334,7 +334,7 @@ class RecordedCutIn(Case):
 
     def build_default(self, ops: Ops, model: SafetyModel, theta: dict[str, Any],
                       freq: float, n_steps: int, rebuild: Rebuild | None) -> ExactWorld:
-        if ops is not NUMPY:
+        if ops is not NUMPY:  # (numeric_only: the callers refuse other backends first)
             raise InputError(f"case {self.name} runs with the numpy backend only (recorded "
                              "tracks are tables)")
         table = self.table
@@ -428,6 +428,7 @@ CASE = RecordedCutIn(
     boxes=_boxes(len(_BUILT_IN)),
     horizon=HORIZON,
     map_axes=("event", "dx_shift"),
+    numeric_only=True,
     events=_BUILT_IN,
 )
 

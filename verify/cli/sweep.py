@@ -61,7 +61,7 @@ def add_parsers(sub: Any) -> None:
         sw.add_argument("--no-plots", action="store_true", help="skip the plots")
         add_risk_arguments(sw)
         add_events_option(sw)
-    finish(sw, functools.partial(cmd_sweep, compare=name == "compare"))
+        finish(sw, functools.partial(cmd_sweep, compare=name == "compare"))
 
 
 def points_for(args: argparse.Namespace, case: Case) -> tuple[str, dict[str, np.ndarray]]:

@@ -171,7 +171,7 @@ def falsify(
         simulator_fn: Simulator = sim
         model_name = sim.model.name
         symbolic_ok = (obj.symbolic and not sim.model.numeric_only
-                       and sim.profile.world == "exact")
+                       and not c.numeric_only and sim.profile.world == "exact")
     else:
         if not callable(simulator):
             raise InputError(f"simulator: got a {type(simulator).__name__}; expected a function "
@@ -188,6 +188,8 @@ def falsify(
         why = ("a black-box simulator has no symbolic form" if simulator is not None
                else f"model {model_name} runs with the numpy backend only"
                if sim is not None and sim.model.numeric_only
+               else f"case {c.name} runs with the numpy backend only"
+               if sim is not None and c.numeric_only
                else f"the {obj.name} objective is not written in the model's arithmetic"
                if not obj.symbolic else "the jrc profile is numeric only")
         raise InputError(f"method gradient: {why}; use auto, cmaes, sobol or random")
