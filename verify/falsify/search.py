@@ -188,8 +188,8 @@ def falsify(
         why = ("a black-box simulator has no symbolic form" if simulator is not None
                else f"model {model_name} runs with the numpy backend only"
                if sim is not None and sim.model.numeric_only
-               else f"case {c.name} runs with the numpy backend only"
-               if sim is not None and c.numeric_only
+               else f"case {sim.case.name} runs with the numpy backend only"
+               if sim is not None and sim.case.numeric_only
                else f"the {obj.name} objective is not written in the model's arithmetic"
                if not obj.symbolic else "the jrc profile is numeric only")
         raise InputError(f"method gradient: {why}; use auto, cmaes, sobol or random")
