@@ -68,7 +68,7 @@ def test_vehicles_keep_their_recorded_shapes_and_a_batch_masks_missing_ones() ->
                                                           * 0 - 3.5, vd=car.cut_in.vd * 0),))
     case = CASE.with_events([car, truck])
     world = _world(case, [0.0, 1.0])
-    cut, extra = world.others  # type: ignore[attr-defined]
+    cut, _extra = world.others  # type: ignore[attr-defined]
     np.testing.assert_array_equal(cut.shape.length, [4.3, 12.0])
     np.testing.assert_array_equal(cut.shape.width, [1.9, 2.5])
     _, targets = world.observe(NUMPY, world.initial(NUMPY), 0)  # type: ignore[attr-defined]
