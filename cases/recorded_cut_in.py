@@ -341,6 +341,8 @@ class RecordedCutIn(Case):
         event = np.clip(np.rint(np.asarray(theta["event"], dtype=np.float64)), 0,
                         len(self.events) - 1).astype(np.int64)
         slots = table.slots[event].T  # (slots, n)
+        # As many slots as the batch's largest event has vehicles (slot 0, the cut-in, always).
+        slots = slots[(slots >= 0).any(axis=1) | (np.arange(slots.shape[0]) == 0)]
         present = slots >= 0
         slot_tracks = np.where(present, slots, table.follower[event][None, :])
         start = table.start[event]

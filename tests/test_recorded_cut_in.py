@@ -82,6 +82,8 @@ def test_vehicles_keep_their_recorded_shapes_and_a_batch_masks_missing_ones() ->
     t1 = targets[1]
     assert list(np.asarray(t1.visible)) == [False, True]
     assert t1.lateral[0] == MASK_LATERAL and t1.lateral[1] == pytest.approx(-3.5)
+    # Alone, the car event has its one vehicle only.
+    assert len(_world(case, [0.0]).others) == 1  # type: ignore[attr-defined]
     # One batch gives every event what it gives alone (numeric models are row-wise).
     both = simulate(case, "IDM", {"event": [0, 1]}).measures
     for i in (0, 1):
