@@ -33,6 +33,12 @@ the same way backward.  Events of one batch have different numbers of vehicles: 
 slots of a batch are as many as its largest event has, and a slot an event has no vehicle for
 is masked: invisible, 1 km to the side, 10 km ahead, at the ego's planned speed.
 
+Recorded vehicles cannot react to the ego: contact with one (other than the cut-in vehicle)
+whose centre starts behind the ego's does not count, nor is it in the TTC and headway
+measures: it would run into the ego only because the ego is slower than the follower was (a
+vehicle that follows the follower, or overtakes it).  Contact with the cut-in vehicle and with
+every vehicle that starts ahead counts, as in the ``cut_in`` case.
+
 Recorded motion guarantees nothing: every vehicle's ``never_accelerates``, ``constant_speed``,
 ``lateral_monotone`` and ``approach_monotone`` are False, and it is ``lateral_settled`` only
 once its recording has ended (then its lateral speed is 0 for good).  ``default`` profile,
@@ -278,6 +284,11 @@ def _vehicle(replay: Replay, slot: int, shape: VehicleShape) -> ScriptedVehicle:
         return lambda ops_, t: replay.at(t)[key][slot]
 
     present = replay.present[slot]
+    # A recorded vehicle that started behind the ego only replays what it did behind the
+    # follower: if it runs into an ego slower than the follower was, the model is not
+    # answerable for it (the cut-in vehicle always is, as in the cut_in case).
+    half = (VehicleShape().length + replay.tracks.length[replay.slot_tracks[slot]]) / 2
+    counted = replay.at(0.0)["front"][slot] + half > 0
     return ScriptedVehicle(
         front=value("front"), speed=value("speed"), lateral=value("lateral"),
         lateral_speed=value("lateral_speed"), shape=shape,
@@ -285,6 +296,7 @@ def _vehicle(replay: Replay, slot: int, shape: VehicleShape) -> ScriptedVehicle:
         lateral_settled=value("settled"),
         never_accelerates=False, constant_speed=False,
         lateral_monotone=False, approach_monotone=False,
+        tested=None if slot == 0 else (lambda ops_, t: counted),
         name="cut_in" if slot == 0 else f"recorded{slot}",
     )
 

@@ -47,6 +47,9 @@ class ScriptedVehicle:
     shape: VehicleShape = field(default_factory=VehicleShape)
     visible: Callable[[Ops, float], Bool] | None = None
     """Whether the ego perceives the vehicle at time t (None: always)."""
+    tested: Callable[[Ops, float], Bool] | None = None
+    """Whether contact with it counts at time t (None: always; a recorded replay's vehicles
+    that started behind the ego cannot react to it, see cases/recorded_cut_in.py)."""
     hazard: Callable[[Ops, float], Bool] | None = None
     """Whether the vehicle is a hazard a driver reacts to at sight at time t (braking leader,
     stopped car); None: never."""
@@ -175,6 +178,7 @@ class ExactWorld:
                     visible=visible,
                     shape=other.shape,
                     hazard=False if other.hazard is None else other.hazard(ops, t),
+                    tested=True if other.tested is None else other.tested(ops, t),
                 )
             )
         return ego, targets

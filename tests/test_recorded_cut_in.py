@@ -195,3 +195,30 @@ def test_sweep_and_simulate_take_an_events_file(tmp_path: Path,
     assert main(["simulate", "cut_in", "--events", path, "--model", "RSS", "--v-ego", "90",
                  "--v-cut", "40", "--dx0", "21", "--v-lat", "1"]) == 2
     assert "replays no events" in capsys.readouterr().err
+
+
+def _in_lane(event: RecordedEvent, gap: float, speed_kmh: float) -> RecordedTrack:
+    """A car in the follower's lane, ``gap`` m from the follower's front to its rear at the
+    event's first sample (negative: behind, its front −gap m behind the follower's rear)."""
+    f = event.follower
+    length = VehicleShape().length
+    offset = gap + length if gap >= 0 else gap - length
+    t = f.t
+    s = f.s[0] + offset + speed_kmh / 3.6 * (t - t[0])
+    return RecordedTrack(9, length, 1.9, t, s, np.zeros_like(t), np.full_like(t, speed_kmh / 3.6),
+                         np.zeros_like(t))
+
+
+def test_a_recorded_vehicle_from_behind_is_no_crash_of_the_model_one_ahead_is() -> None:
+    """A recorded vehicle cannot react: one that starts behind and drives through the ego is
+    not the model's crash; one that starts ahead and that the ego runs into is."""
+    base = closed_form_event(100.0, 110.0, 30.0, 1.0, after=10.0)  # the cut-in pulls away
+    behind = dataclasses.replace(base, others=(_in_lane(base, -30.0, 140.0),))
+    ahead = dataclasses.replace(base, others=(_in_lane(base, 25.0, 40.0),))
+    case = CASE.with_events([behind, ahead])
+    res = simulate(case, "RSS", {"event": [0, 1]}, horizon=6.0).measures
+    world = _world(case, [0.0, 1.0])
+    rear = world.others[1]  # type: ignore[attr-defined]
+    front = np.array([rear.front(NUMPY, k * 0.1)[0] for k in range(60)])
+    assert front[0] < -2 * 4.3 and front[-1] > 0  # it drives through the ego's place
+    assert list(res["contact"]) == [False, True] and res["contact_vehicle"][1] == 1
