@@ -177,6 +177,8 @@ def oracle(world: Any, p: OracleParams | None = None, use_lp: bool = True,
         for i, o in enumerate(others):
             side = (shape_e.width + o.shape.width) / 2
             over = np.abs(lat_k[i] - y_ego) - side < 0
+            if o.tested is not None:  # (contact with it does not count: no constraint)
+                over = over & np.asarray(o.tested(NUMPY, t), dtype=bool)
             half = (shape_e.length + o.shape.length) / 2
             gap_b = front_k[i] + ext.lag_brake[k]
             gap_a = front_k[i] + ext.lag_accel[k]
@@ -249,6 +251,8 @@ def mixed_lp(world: Any, s_idx: int, start: float, sides: list[int], fronts: lis
         for i, o in enumerate(world.others):
             side = _of(s_idx, (shape_e.width + o.shape.width) / 2)
             if abs(lats[k][i][s_idx] - y_ego) - side >= 0:
+                continue
+            if o.tested is not None and not _of(s_idx, o.tested(NUMPY, k * dt)):
                 continue
             half = _of(s_idx, (shape_e.length + o.shape.length) / 2)
             front = float(fronts[k][i][s_idx])

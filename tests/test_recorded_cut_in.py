@@ -222,3 +222,10 @@ def test_a_recorded_vehicle_from_behind_is_no_crash_of_the_model_one_ahead_is() 
     front = np.array([rear.front(NUMPY, k * 0.1)[0] for k in range(60)])
     assert front[0] < -2 * 4.3 and front[-1] > 0  # it drives through the ego's place
     assert list(res["contact"]) == [False, True] and res["contact_vehicle"][1] == 1
+    # The avoidability oracle leaves it out too: with it the margin is the cut-in's alone
+    # (the scenario without it); the car ahead is too close to avoid at all.
+    from mpc.oracle import oracle
+
+    margin = oracle(world).margin  # type: ignore[arg-type]
+    alone = oracle(_world(CASE.with_events([base]), [0.0])).margin  # type: ignore[arg-type]
+    assert margin[0] == alone[0] > 0 and margin[1] < 0
