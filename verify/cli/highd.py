@@ -8,7 +8,7 @@ import sys
 from typing import Any
 
 from cases import InputError
-from verify.cli import highd_extract, highd_generate
+from verify.cli import highd_extract, highd_generate, highd_replay
 from verify.cli.common import finish, respond
 from verify.highd.reader import read_recording, recordings_in
 from verify.highd.summary import summary
@@ -42,6 +42,7 @@ def add_parsers(sub: Any) -> None:
     finish(r, cmd_highd_read)
     highd_extract.add_parsers(hsub, recording_list)
     highd_generate.add_parser(hsub)
+    highd_replay.add_parser(hsub)
 
 
 def cmd_highd_read(args: argparse.Namespace) -> int:
