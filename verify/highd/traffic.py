@@ -11,9 +11,9 @@ reader normalises); the writer turns it into image coordinates.
 The lateral motion is a function of time alone (it does not react to traffic): a lane change
 is a raised-cosine lateral speed of peak ``2 W / T`` over ``T`` seconds, a flicker a drift to
 the marking, a few oscillations across it and a drift back.  The longitudinal motion reacts to
-it: a vehicle follows the nearest vehicle ahead that physically occupies (some of its body is
-in) its lane, and a vehicle changing lanes also keeps its distance to the one ahead in the lane
-it moves into, so a follower brakes for a cut-in when its body enters the lane.
+it: a vehicle follows the nearest vehicle ahead whose centre is in its lane, and a vehicle
+changing lanes also keeps its distance to the one ahead in the lane it moves into, so a
+follower brakes for a cut-in once the cut-in's centre has crossed the marking.
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ IDM_ACCEL = 1.2
 """m/s², the largest acceleration."""
 IDM_DECEL = 2.0
 """m/s², the comfortable deceleration."""
-IDM_HEADWAY = 1.2
+IDM_HEADWAY = 1.0
 """s, the desired time headway."""
 IDM_GAP = 2.0
 """m, the standstill gap."""
@@ -99,8 +99,9 @@ class Fleet:
     background: list[bool] = field(default_factory=list)
     kind: list[int] = field(default_factory=list)
     """the manoeuvre: NO_MANOEUVRE, LANE_CHANGE or FLICKER."""
-    m_start: list[float] = field(default_factory=list)
-    """s, when the manoeuvre starts."""
+    m_trigger: list[float] = field(default_factory=list)
+    """m: the manoeuvre starts at the first step the vehicle's centre is at or past this s
+    (a place, not a time: a vehicle slowed by traffic still manoeuvres where planned)."""
     m_duration: list[float] = field(default_factory=list)
     """s, a lane change's duration T."""
     m_side: list[float] = field(default_factory=list)
@@ -109,7 +110,7 @@ class Fleet:
     def add(self, *, direction: int, lane: int, length: float, width: float, truck: bool,
             desired: float, spawn_time: float, spawn_s: float = -ENTRY,
             spawn_v: float | None = None, background: bool = True, kind: int = NO_MANOEUVRE,
-            m_start: float = 0.0, m_duration: float = 1.0, m_side: float = 1.0) -> int:
+            m_trigger: float = np.inf, m_duration: float = 1.0, m_side: float = 1.0) -> int:
         """Add a vehicle, return its index."""
         self.direction.append(direction)
         self.lane.append(lane)
@@ -122,7 +123,7 @@ class Fleet:
         self.spawn_v.append(desired if spawn_v is None else spawn_v)
         self.background.append(background)
         self.kind.append(kind)
-        self.m_start.append(m_start)
+        self.m_trigger.append(m_trigger)
         self.m_duration.append(m_duration)
         self.m_side.append(m_side)
         return len(self.lane) - 1
@@ -130,7 +131,7 @@ class Fleet:
     def arrays(self) -> dict[str, np.ndarray]:
         return {name: np.asarray(getattr(self, name)) for name in (
             "direction", "lane", "length", "width", "truck", "desired", "spawn_time",
-            "spawn_s", "spawn_v", "background", "kind", "m_start", "m_duration", "m_side")}
+            "spawn_s", "spawn_v", "background", "kind", "m_trigger", "m_duration", "m_side")}
 
 
 def lateral(kind: np.ndarray, tau: F64, duration: F64, side: F64) -> tuple[F64, F64, F64]:
@@ -198,14 +199,16 @@ class Simulated:
     vd: F64
     a_s: F64
     a_d: F64
+    started: F64
+    """s, per fleet vehicle, when its manoeuvre started (inf: never)."""
 
 
 def lane_of(d: F64) -> I64:
     """The lane index (0 the right-hand lane) the centre's d lies in."""
-    return np.clip(np.floor(d / LANE_WIDTH), 0, LANES - 1).astype(np.int64)
+    return np.minimum(np.maximum(d // LANE_WIDTH, 0), LANES - 1).astype(np.int64)
 
 
-ATTRIBUTES = ("direction", "lane", "length", "width", "desired", "kind", "m_start",
+ATTRIBUTES = ("direction", "lane", "length", "width", "desired", "kind", "m_trigger",
               "m_duration", "m_side")
 """The fleet's per-vehicle constants the steps use, gathered for the vehicles on the road
 whenever that set changes (a few times a second), not at every step."""
@@ -229,25 +232,32 @@ def simulate(fleet: Fleet, steps: int, record_from: int,
                    for k in np.unique(spawn_step[planted])}
     queues = _background_queues(f)
     closed = _closed_steps(blocked, steps)
+    started = np.full(n, np.inf)
     rows: list[tuple[np.ndarray, ...]] = []
     act = np.zeros(0, dtype=np.int64)
     a: dict[str, np.ndarray] = {}
     man = np.zeros(0, dtype=np.int64)
     changed = True
+
+    def on_road() -> tuple[I64, dict[str, np.ndarray], I64]:
+        act = np.flatnonzero(status == 1)
+        a = {name: f[name][act] for name in ATTRIBUTES}
+        a["base"] = (a["lane"] + 0.5) * LANE_WIDTH
+        a["m_start"] = started[act]
+        a["half"] = 0.5 * a["length"]
+        return act, a, np.flatnonzero(a["kind"] != NO_MANOEUVRE)
+
     for k in range(steps):
         t = k * DT
         if k in planted_due:
             due = planted_due[k]
             s[due], v[due], status[due] = f["spawn_s"][due], f["spawn_v"][due], 1
             changed = True
-        changed |= _spawn_background(k, f, queues, closed, s, v, status, spawn_step)
         if changed:
-            act = np.flatnonzero(status == 1)
-            a = {name: f[name][act] for name in ATTRIBUTES}
-            a["base"] = (a["lane"] + 0.5) * LANE_WIDTH
-            a["half"] = 0.5 * a["length"]
-            man = np.flatnonzero(a["kind"] != NO_MANOEUVRE)
+            act, a, man = on_road()
             changed = False
+        if _spawn_background(k, f, queues, closed, s, v, status, spawn_step, act, a):
+            act, a, man = on_road()
         if act.size == 0:
             continue
         sa, va = s[act], v[act]
@@ -255,7 +265,12 @@ def simulate(fleet: Fleet, steps: int, record_from: int,
         vd = np.zeros(act.size)
         ad = np.zeros(act.size)
         if man.size:
-            off, vd[man], ad[man] = lateral(a["kind"][man], t - a["m_start"][man],
+            fresh = man[~np.isfinite(a["m_start"][man]) & (sa[man] >= a["m_trigger"][man])]
+            if fresh.size:
+                started[act[fresh]] = a["m_start"][fresh] = t
+            tau = t - a["m_start"][man]
+            tau[~np.isfinite(tau)] = -1.0  # (not started yet)
+            off, vd[man], ad[man] = lateral(a["kind"][man], tau,
                                             a["m_duration"][man], a["m_side"][man])
             d[man] += off
         acc = _accelerations(a, sa, va, d, t)
@@ -275,9 +290,10 @@ def simulate(fleet: Fleet, steps: int, record_from: int,
     if not rows:
         empty = np.zeros(0)
         return Simulated(empty.astype(np.int64), empty.astype(np.int64), empty, empty, empty,
-                         empty, empty, empty)
+                         empty, empty, empty, started)
     cols = [np.concatenate(c) for c in zip(*rows, strict=True)]
-    return Simulated(cols[0].astype(np.int64), cols[1].astype(np.int64), *cols[2:])
+    return Simulated(cols[0].astype(np.int64), cols[1].astype(np.int64), cols[2], cols[3],
+                     cols[4], cols[5], cols[6], cols[7], started)
 
 
 def _closed_steps(blocked: dict[tuple[int, int], list[tuple[float, float]]], steps: int
@@ -306,12 +322,14 @@ def _background_queues(f: dict[str, np.ndarray]) -> dict[tuple[int, int], list[i
 
 def _spawn_background(k: int, f: dict[str, np.ndarray], queues: dict[tuple[int, int], list[int]],
                       closed: dict[tuple[int, int], np.ndarray], s: F64, v: F64,
-                      status: np.ndarray, spawn_step: I64) -> bool:
+                      status: np.ndarray, spawn_step: I64, act: I64,
+                      a: dict[str, np.ndarray]) -> bool:
     """Let the first waiting background vehicle of each lane enter at -ENTRY when it is due and
     the vehicle last in its lane is far enough ahead; it enters at its desired speed, or that
     vehicle's if it is near.  One due while its lane is closed (a planted manoeuvre's room) is
-    dropped, so that it cannot enter later into that room either.  Whether any entered."""
-    on: I64 | None = None
+    dropped, so that it cannot enter later into that room either.  ``act``, ``a``: the
+    vehicles on the road and their attributes (each lane takes at most one a step, so they need
+    no update within it).  Whether any entered."""
     entered = False
     for key, q in queues.items():
         if not q or spawn_step[q[-1]] > k:
@@ -322,21 +340,18 @@ def _spawn_background(k: int, f: dict[str, np.ndarray], queues: dict[tuple[int, 
             continue
         direction, lane = key
         i = q[-1]
-        if on is None:
-            on = np.flatnonzero(status == 1)
-        mine = on[(f["direction"][on] == direction) & (f["lane"][on] == lane)]
+        mine = act[(a["direction"] == direction) & (a["lane"] == lane)]
         speed = float(f["desired"][i])
         front = -ENTRY + 0.5 * f["length"][i]
         if mine.size:
             j = mine[np.argmin(s[mine])]
             gap = s[j] - 0.5 * f["length"][j] - front
-            if gap < IDM_GAP + IDM_HEADWAY * v[j] + 5.0:
+            if gap < IDM_GAP + IDM_HEADWAY * v[j]:
                 continue  # (waits; the lane's traffic is dense here)
             if gap < 150.0:
                 speed = min(speed, float(v[j]))
         q.pop()
         s[i], v[i], status[i] = -ENTRY, speed, 1
-        on = None
         entered = True
     return entered
 
@@ -344,47 +359,51 @@ def _spawn_background(k: int, f: dict[str, np.ndarray], queues: dict[tuple[int, 
 def _accelerations(a: dict[str, np.ndarray], s: F64, v: F64, d: F64, t: float) -> F64:
     """The car-following law's acceleration of each vehicle on the road.
 
-    A vehicle is a leader in every lane its body overlaps (two while it crosses a marking); a
-    vehicle looks for its leader in its centre's lane, in a lane its body overlaps, and during
-    a lane change in the lane it moves into; it follows the nearest leader of them all.
+    A vehicle is a leader in the lane of its centre (its laneId's): a follower reacts to a
+    vehicle cutting in when its centre crosses the marking, not before, which stands for the
+    follower's time to see and react (and keeps its speed undisturbed at the cut-in's
+    reference instant, which comes earlier).  A vehicle looks for its leader in its centre's
+    lane and, during a lane change, also in the lane it moves into (so it keeps its distance
+    to the vehicle ahead there); it follows the nearer of the two.
     """
-    length, width, direction = a["length"], a["width"], a["direction"]
+    length, direction = a["length"], a["direction"]
     n = s.size
     centre = lane_of(d)
-    left_edge = d + 0.5 * width
-    right_edge = d - 0.5 * width
-    over_left = (left_edge > (centre + 1) * LANE_WIDTH) & (centre < LANES - 1)
-    over_right = (right_edge < centre * LANE_WIDTH) & (centre > 0)
-    second = np.where(over_left, centre + 1, np.where(over_right, centre - 1, -1))
-    # leaders: every (vehicle, lane) its body occupies
-    lead_idx = np.concatenate([np.arange(n), np.flatnonzero(second >= 0)])
-    lead_lane = np.concatenate([centre, second[second >= 0]])
-    # lookers: those plus the target lane of a lane change under way
-    tau = t - a["m_start"]
-    changing = (a["kind"] == LANE_CHANGE) & (tau >= 0) & (tau <= a["m_duration"])
-    target = a["lane"] + np.rint(a["m_side"]).astype(np.int64)
-    extra = changing & (target != centre) & (target != second)
-    look_idx = np.concatenate([lead_idx, np.flatnonzero(extra)])
-    look_lane = np.concatenate([lead_lane, target[extra]])
+    # (only a manoeuvring vehicle's body can overlap a second lane)
+    moving = np.flatnonzero(a["kind"] == LANE_CHANGE)
+    lead_idx, lead_lane = np.arange(n), centre
+    look_idx, look_lane = lead_idx, lead_lane
+    if moving.size:
+        # lookers: also the target lane of a lane change under way
+        tau = t - a["m_start"][moving]
+        target = a["lane"][moving] + np.rint(a["m_side"][moving]).astype(np.int64)
+        extra = (tau >= 0) & (tau <= a["m_duration"][moving]) & (target != centre[moving])
+        if extra.any():
+            look_idx = np.concatenate([lead_idx, moving[extra]])
+            look_lane = np.concatenate([lead_lane, target[extra]])
     span = STRETCH + ENTRY + EXIT + 10_000.0
     lead_key = (direction[lead_idx] * LANES + lead_lane) * span + s[lead_idx]
     order = np.argsort(lead_key, kind="stable")
     sorted_key = lead_key[order]
-    look_key = (direction[look_idx] * LANES + look_lane) * span + s[look_idx]
-    pos = np.searchsorted(sorted_key, look_key, side="right")
+    look_key = lead_key if look_idx is lead_idx else (
+        (direction[look_idx] * LANES + look_lane) * span + s[look_idx])
     # (the looker's own entry has the same key and is skipped by side="right")
+    pos = np.searchsorted(sorted_key, look_key, side="right")
     has = pos < sorted_key.size
     cand = order[np.minimum(pos, sorted_key.size - 1)]
     leader = lead_idx[cand]
-    same = (direction[leader] == direction[look_idx]) & (lead_lane[cand] == look_lane)
-    has &= same & (leader != look_idx)
+    has &= (lead_key[cand] - look_key < LOOK_AHEAD + 50.0) & (leader != look_idx)
+    # (same direction and lane: the keys of two groups lie `span` apart)
     gap = s[leader] - s[look_idx] - 0.5 * (length[leader] + length[look_idx])
     has &= gap < LOOK_AHEAD
     acc_look = _idm(v[look_idx], a["desired"][look_idx], np.where(has, gap, np.inf),
                     np.where(has, v[look_idx] - v[leader], 0.0))
-    acc = np.full(n, np.inf)
-    np.minimum.at(acc, look_idx, acc_look)
-    return np.clip(acc, -MAX_DECEL, IDM_ACCEL)
+    if look_idx.size == n:
+        acc = acc_look
+    else:
+        acc = np.full(n, np.inf)
+        np.minimum.at(acc, look_idx, acc_look)
+    return np.minimum(np.maximum(acc, -MAX_DECEL), IDM_ACCEL)
 
 
 def _idm(v: F64, v0: F64, gap: F64, closing: F64) -> F64:
