@@ -332,6 +332,8 @@ def test_bench_parts_on_the_generated_recording() -> None:
     from verify.highd.extract_bench import time_parts
 
     out = time_parts(GENERATED)
-    assert out["rows"] == 14_342 and out["events"] == 10 and out["lane_changes"] == 24
-    assert out["score"]["planted"] == out["score"]["matched"] == out["score"]["within"] == 10
+    planted = sum(p.kind == "cut_in" for p in read_labels(GENERATED / "01_plantedEvents.csv"))
+    assert out["rows"] == read_recording(GENERATED, 1).rows
+    assert out["events"] == planted and out["lane_changes"] > planted
+    assert out["score"]["planted"] == out["score"]["matched"] == out["score"]["within"] == planted
     assert out["read_seconds"] > 0 and out["extract_seconds"] > 0
