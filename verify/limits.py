@@ -98,3 +98,11 @@ are bounded by ``MAX_SMALL_FILE_BYTES``."""
 
 MAX_HIGHD_BENCH_VEHICLES = 4_000
 """Vehicles of ``bench highd-read`` (750 frames each: 3 million rows, about 215 MB of CSV)."""
+
+MAX_FIT_SAMPLES = 1_000_000
+"""Monte Carlo scenarios per model of ``highd fit`` (``--samples``): about 100 s per
+rule-based model here (10,000 take 1 s)."""
+
+MAX_FIT_MPC_SAMPLES = 1_000
+"""Scenarios of the MPC in ``highd fit`` (``--mpc-samples``): about 0.7 s each here, 12
+minutes."""

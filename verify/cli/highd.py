@@ -9,6 +9,7 @@ from typing import Any
 
 from cases import InputError
 from verify.cli.common import finish, respond
+from verify.cli.highd_fit import add_parser as add_fit_parser
 from verify.highd.reader import read_recording, recordings_in
 from verify.highd.summary import summary
 
@@ -39,6 +40,7 @@ def add_parsers(sub: Any) -> None:
     r.add_argument("--recordings", type=recording_list,
                    help="recording numbers, e.g. 01,02 (default every one in DIR)")
     finish(r, cmd_highd_read)
+    add_fit_parser(hsub)
 
 
 def cmd_highd_read(args: argparse.Namespace) -> int:

@@ -39,25 +39,8 @@ def plot_crash_maps(case: Case, params: dict[str, np.ndarray], measures: dict[st
     for ax, panel in zip(axes.ravel(), panels):
         sel = np.all(keys == np.asarray(panel), axis=1) if panel_names else np.ones(
             len(contact), bool)
-        xs, ys = np.unique(params[x_name][sel]), np.unique(params[y_name][sel])
-        xi = np.searchsorted(xs, params[x_name][sel])
-        yi = np.searchsorted(ys, params[y_name][sel])
-        count = np.zeros((ys.size, xs.size))
-        np.add.at(count, (yi, xi), 1.0)
-        ttc_sum = np.zeros_like(count)
-        np.add.at(ttc_sum, (yi, xi), shown_ttc[sel])
-        crash = np.zeros_like(count)
-        np.add.at(crash, (yi, xi), contact[sel].astype(float))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            grid = np.where(count > 0, ttc_sum / count, np.nan)
-            share = np.where(count > 0, crash / count, 0.0)
-        extent = _extent(xs, ys)
-        image = ax.imshow(grid, origin="lower", aspect="auto", extent=extent, cmap=cmap,
-                          vmin=0, vmax=TTC_DISPLAY_CAP, interpolation="nearest")
-        red = np.zeros((ys.size, xs.size, 4))
-        red[..., 0], red[..., 1], red[..., 2] = 0.84, 0.15, 0.16
-        red[..., 3] = share
-        ax.imshow(red, origin="lower", aspect="auto", extent=extent, interpolation="nearest")
+        image = draw_crash_panel(ax, params[x_name][sel], params[y_name][sel], contact[sel],
+                                 shown_ttc[sel], cmap)
         pct = 100.0 * contact[sel].mean() if sel.any() else 0.0
         label = ", ".join(f"{nm}={v:g} {case.space[nm].unit}" for nm, v in zip(panel_names,
                                                                                panel))
@@ -71,6 +54,32 @@ def plot_crash_maps(case: Case, params: dict[str, np.ndarray], measures: dict[st
         bar.set_label(f"minimum TTC (s, ≥ {TTC_DISPLAY_CAP:g} shown as {TTC_DISPLAY_CAP:g}); "
                       "red = crash (opacity: share of crashing scenarios in the cell)")
     save(fig, target)
+
+
+def draw_crash_panel(ax: Any, x: np.ndarray, y: np.ndarray, contact: np.ndarray,
+                     shown_ttc: np.ndarray, cmap: Any) -> Any:
+    """One crash-map panel on ``ax``: the cells of the grid values of x × y coloured by the
+    mean of ``shown_ttc`` (capped TTC), crashes in red (opacity: the crash share); the
+    image, for a colour bar."""
+    xs, ys = np.unique(x), np.unique(y)
+    xi, yi = np.searchsorted(xs, x), np.searchsorted(ys, y)
+    count = np.zeros((ys.size, xs.size))
+    np.add.at(count, (yi, xi), 1.0)
+    ttc_sum = np.zeros_like(count)
+    np.add.at(ttc_sum, (yi, xi), shown_ttc)
+    crash = np.zeros_like(count)
+    np.add.at(crash, (yi, xi), contact.astype(float))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        grid = np.where(count > 0, ttc_sum / count, np.nan)
+        share = np.where(count > 0, crash / count, 0.0)
+    extent = _extent(xs, ys)
+    image = ax.imshow(grid, origin="lower", aspect="auto", extent=extent, cmap=cmap,
+                      vmin=0, vmax=TTC_DISPLAY_CAP, interpolation="nearest")
+    red = np.zeros((ys.size, xs.size, 4))
+    red[..., 0], red[..., 1], red[..., 2] = 0.84, 0.15, 0.16
+    red[..., 3] = share
+    ax.imshow(red, origin="lower", aspect="auto", extent=extent, interpolation="nearest")
+    return image
 
 
 def _extent(xs: np.ndarray, ys: np.ndarray) -> tuple[float, float, float, float]:

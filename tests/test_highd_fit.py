@@ -1,0 +1,142 @@
+"""The distribution of recorded cut-ins (verify/highd/fit.py and its two methods) and the crash
+probabilities under it (verify/highd/crash_rate.py, ``cutin highd fit``)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import binomtest, norm, spearmanr
+
+from cases import InputError
+from verify.highd.crash_rate import clopper_pearson, estimate
+from verify.highd.fit import MIN_ACCEPTANCE, MIN_EVENTS, PARAMETERS, fit, in_box
+
+BOX = {"v_ego": (0.0, 250.0), "v_cut": (0.0, 250.0), "dx0": (0.0, 300.0), "v_lat": (0.0, 3.0)}
+
+MEAN = np.array([110.0, 95.0, 25.0, 0.8])
+SD = np.array([15.0, 15.0, 10.0, 0.3])
+CORR = np.array([[1.0, 0.8, 0.2, -0.1],
+                 [0.8, 1.0, 0.3, -0.1],
+                 [0.2, 0.3, 1.0, 0.3],
+                 [-0.1, -0.1, 0.3, 1.0]])
+"""A known Gaussian copula, roughly the shape of motorway cut-ins."""
+
+TRUTH_BOX = {"v_ego": (70.0, 150.0), "v_cut": (60.0, 130.0), "dx0": (2.0, 80.0),
+             "v_lat": (0.2, 1.6)}
+"""The box the known distribution is truncated to (the fit is truncated to it too)."""
+
+
+def known(n: int, seed: int, lognormal_gap: bool = False) -> np.ndarray:
+    """n points of the known distribution truncated to ``TRUTH_BOX`` (by rejection): a
+    correlated Gaussian, or, with ``lognormal_gap``, the same Gaussian copula with a lognormal
+    dx0 (median 25 m): a skewed marginal, as real gaps are."""
+    rng = np.random.default_rng(seed)
+    out = np.empty((0, 4))
+    while out.shape[0] < n:
+        z = rng.multivariate_normal(np.zeros(4), CORR, 4 * n)
+        x = MEAN + SD * z
+        if lognormal_gap:
+            x[:, 2] = 25.0 * np.exp(0.6 * z[:, 2])
+        out = np.concatenate([out, x[in_box(x, TRUTH_BOX)]])
+    return out[:n]
+
+
+def columns(x: np.ndarray) -> dict[str, np.ndarray]:
+    return dict(zip(PARAMETERS, x.T))
+
+
+def recovery(method: str, lognormal_gap: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(largest quantile error / SD per parameter, largest rank-correlation error, the KS
+    statistics) of a fit to 3,000 points of the known law, against 20,000 fresh ones."""
+    truth = known(20_000, 2, lognormal_gap)
+    fitted = fit(columns(known(3_000, 1, lognormal_gap)), TRUTH_BOX, method, seed=3)
+    s = fitted.sample(20_000, seed=4)
+    sample = np.stack([s[p] for p in PARAMETERS], axis=1)
+    q = (0.05, 0.25, 0.5, 0.75, 0.95)
+    err = np.abs(np.quantile(sample, q, axis=0) - np.quantile(truth, q, axis=0)).max(axis=0)
+    scale = truth.std(axis=0)
+    rho_err = np.abs(spearmanr(sample).statistic - spearmanr(truth).statistic).max()
+    return err / scale, np.asarray(rho_err), np.array(list(fitted.ks.values()))
+
+
+@pytest.mark.parametrize("lognormal_gap", [False, True], ids=["gaussian", "lognormal-gap"])
+def test_copula_recovers_a_known_truncated_law(lognormal_gap: bool) -> None:
+    """Quantiles of every marginal within 0.08 SD, rank correlations within 0.05 (about 2.5
+    standard errors of a rank correlation of 3,000 points), and every
+    marginal's KS statistic at the noise level of 3,000 events (its 95% point is about 0.025
+    for 3,000 against 20,000)."""
+    quantile_err, rho_err, ks = recovery("copula", lognormal_gap)
+    assert np.all(quantile_err < 0.08), quantile_err
+    assert rho_err < 0.05
+    assert np.all(ks < 0.035), ks
+
+
+def test_kde_smooths_a_skewed_marginal_more_than_the_copula() -> None:
+    """The reason the copula is the default: a 4-D kernel's Gaussian blur widens a skewed
+    marginal (here the lognormal gap); the KDE still recovers the rank correlations."""
+    q_kde, rho_kde, ks_kde = recovery("kde", True)
+    q_cop, _, ks_cop = recovery("copula", True)
+    assert rho_kde < 0.06
+    assert ks_kde[2] > 1.5 * ks_cop[2] and q_kde[2] > q_cop[2]
+
+
+def test_truncation_keeps_the_box_and_measures_its_mass() -> None:
+    """Every sample in the box; the acceptance rate is the fit's mass in the box, here the
+    known law's (dx0 > 25 m holds about half of it); the same seed gives the same samples."""
+    data = known(3_000, 1)
+    half = dict(TRUTH_BOX, dx0=(25.0, 80.0))
+    fitted = fit(columns(data), half, "copula", seed=5)
+    assert abs(fitted.acceptance - np.mean(data[:, 2] >= 25.0)) < 0.03
+    assert fitted.events == 3_000 and fitted.events_in_box == int(np.sum(data[:, 2] >= 25.0))
+    a, b, c = fitted.sample(5_000, 7), fitted.sample(5_000, 7), fitted.sample(5_000, 8)
+    x = np.stack([a[p] for p in PARAMETERS], axis=1)
+    assert x.shape == (5_000, 4) and in_box(x, half).all()
+    assert all(np.array_equal(a[p], b[p]) for p in PARAMETERS)
+    assert not np.array_equal(a["dx0"], c["dx0"])
+
+
+def test_a_box_that_holds_almost_none_of_the_fit_is_refused() -> None:
+    far = dict(BOX, dx0=(200.0, 300.0))
+    with pytest.raises(InputError, match=f"at least {100 * MIN_ACCEPTANCE:g}% is needed"):
+        fit(columns(known(500, 1)), far, "copula")
+
+
+@pytest.mark.parametrize("method", ["copula", "kde"])
+def test_too_few_events_and_degenerate_data_are_refused(method: str) -> None:
+    data = known(MIN_EVENTS, 1)
+    fit(columns(data), BOX, method)  # the minimum is enough
+    with pytest.raises(InputError, match=f"at least {MIN_EVENTS} are needed"):
+        fit(columns(data[:-1]), BOX, method)
+    flat = data.copy()
+    flat[:, 3] = 1.0
+    with pytest.raises(InputError, match="v_lat is the same in every event"):
+        fit(columns(flat), BOX, method)
+    dependent = data.copy()
+    dependent[:, 1] = dependent[:, 0] - 10.0  # v_cut a function of v_ego
+    with pytest.raises(InputError, match="linear function of the others"):
+        fit(columns(dependent), BOX, method)
+    bad = data.copy()
+    bad[3, 2] = np.nan
+    with pytest.raises(InputError, match="dx0 holds a value that is not a finite number"):
+        fit(columns(bad), BOX, method)
+
+
+def test_clopper_pearson_is_the_exact_binomial_interval() -> None:
+    """Against scipy's own exact interval, and its closed form at 0 and n crashes."""
+    for k, n in ((0, 10), (1, 10), (7, 50), (50, 50), (3, 10_000)):
+        ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="exact")
+        assert clopper_pearson(k, n) == pytest.approx((ci.low, ci.high), abs=1e-12)
+    assert clopper_pearson(0, 10)[1] == pytest.approx(1 - 0.025 ** (1 / 10))
+    r = estimate(np.array([True, False, False, True]))
+    assert (r["crashes"], r["samples"], r["probability"]) == (2, 4, 0.5)
+    assert r["ci95"][0] < 0.5 < r["ci95"][1]
+
+
+def test_the_normal_scores_keep_a_known_copula_correlation() -> None:
+    """The copula's correlation matrix from 3,000 points of a Gaussian copula with uniform
+    marginals (x = Φ(z)): the generating matrix, within sampling error."""
+    from verify.highd.fit_copula import fit_copula
+
+    z = np.random.default_rng(9).multivariate_normal(np.zeros(4), CORR, 3_000)
+    copula = fit_copula(norm.cdf(z))
+    assert np.abs(copula.correlation - CORR).max() < 0.05
