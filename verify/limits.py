@@ -106,3 +106,17 @@ rule-based model here (10,000 take 1 s)."""
 MAX_FIT_MPC_SAMPLES = 1_000
 """Scenarios of the MPC in ``highd fit`` (``--mpc-samples``): about 0.7 s each here, 12
 minutes."""
+
+MAX_EVENTS_BYTES = 512 * 2**20
+"""A cut-in events file (``highd extract --out``, Parquet): about 300 kB an event with its
+neighbours' tracks at 25 Hz, so some 1,700 events of full tracks (compressed, more)."""
+
+MAX_EVENTS = 100_000
+"""Events of one events file (the whole highD dataset holds a few thousand cut-ins)."""
+
+MAX_EVENT_VEHICLES = 256
+"""Tracks of one event (the follower, the cut-in and the others around them)."""
+
+MAX_EVENT_SAMPLES = 20_000_000
+"""Track samples of one events file, all events and tracks together: five float64 columns,
+800 MB once read."""
