@@ -3,12 +3,19 @@ probabilities under it (verify/highd/crash_rate.py, ``cutin highd fit``)."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.stats import binomtest, norm, spearmanr
 
 from cases import InputError
+from cases.recorded import RecordedEvent, RecordedTrack
+from verify.cli import main
+from verify.cli.highd_fit import crash_estimates
 from verify.highd.crash_rate import clopper_pearson, estimate
+from verify.highd.events import write_events
 from verify.highd.fit import MIN_ACCEPTANCE, MIN_EVENTS, PARAMETERS, fit, in_box
 
 BOX = {"v_ego": (0.0, 250.0), "v_cut": (0.0, 250.0), "dx0": (0.0, 300.0), "v_lat": (0.0, 3.0)}
@@ -140,3 +147,104 @@ def test_the_normal_scores_keep_a_known_copula_correlation() -> None:
     z = np.random.default_rng(9).multivariate_normal(np.zeros(4), CORR, 3_000)
     copula = fit_copula(norm.cdf(z))
     assert np.abs(copula.correlation - CORR).max() < 0.05
+
+
+def test_the_crash_probability_under_a_good_fit_matches_the_events_own_rate() -> None:
+    """3,000 events of the known law: the Monte Carlo estimate under their fit and the
+    empirical rate at the events themselves estimate the same probability, so their 95%
+    intervals overlap; the MPC runs on the first ``mpc_samples`` only."""
+    data = columns(known(3_000, 1))
+    fitted = fit(data, TRUTH_BOX, "copula", seed=1)
+    mc, own, flags = crash_estimates(fitted, data, ["Reg157"], 3_000, 1, seed=2)
+    m, e = mc["Reg157"], own["Reg157"]
+    assert m["samples"] == e["samples"] == flags["Reg157"].size == 3_000
+    assert 30 < e["crashes"] < 2_970  # (a rate away from 0 and 1, so the check has teeth)
+    assert m["ci95"][0] <= e["ci95"][1] and e["ci95"][0] <= m["ci95"][1]
+
+
+def _event(i: int, v_ego: float, v_cut: float, dx0: float, v_lat: float) -> RecordedEvent:
+    """An event with the given parameters and one-sample tracks (the fit reads only the
+    parameters)."""
+    def track(vid: int, s: float, d: float, v: float) -> RecordedTrack:
+        return RecordedTrack(vid, 4.5, 1.8, np.zeros(1), np.array([s]), np.array([d]),
+                             np.array([v]), np.zeros(1))
+
+    return RecordedEvent(recording=1, cut_in_id=2 * i + 2, follower_id=2 * i + 1, frame=i,
+                         frame_rate=25.0, direction=2, lane_from=7, lane_to=8, v_ego=v_ego,
+                         v_cut=v_cut, dx0=dx0, v_lat=v_lat,
+                         follower=track(2 * i + 1, 0.0, 0.0, v_ego / 3.6),
+                         cut_in=track(2 * i + 2, dx0 + 4.5, 2.0, v_cut / 3.6))
+
+
+def events_file(path: Path, x: np.ndarray) -> str:
+    write_events(path, [_event(i, *map(float, row)) for i, row in enumerate(x)])
+    return str(path)
+
+
+def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_highd_fit_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Per model crashes, samples, probability and its interval; the events' own rate at the
+    events in the box; the same seed gives the same figures; the MPC on --mpc-samples."""
+    path = events_file(tmp_path / "events.parquet", known(200, 1))
+    argv = ["highd", "fit", path, "--model", "RSS,MPC", "--samples", "300", "--mpc-samples",
+            "1", "--box", "dx0=5:80", "--seed", "3", "--json"]
+    code, out, err = _run(argv, capsys)
+    assert code == 0 and "RSS (fit)" in err
+    doc = json.loads(out)
+    rss, mpc = doc["models"]["RSS"], doc["models"]["MPC"]
+    assert (rss["samples"], mpc["samples"]) == (300, 1)
+    assert rss["probability"] == rss["crashes"] / 300
+    assert rss["ci95"][0] <= rss["probability"] <= rss["ci95"][1]
+    inside = int(np.sum(known(200, 1)[:, 2] >= 5.0))
+    assert doc["fit"]["events"] == 200 and doc["fit"]["events_in_box"] == inside
+    assert doc["at_events"]["RSS"]["samples"] == inside and doc["at_events"]["MPC"]["samples"] == 1
+    assert set(doc["fit"]["ks"]) == set(PARAMETERS) and doc["fit"]["box"]["dx0"] == [5.0, 80.0]
+    argv[argv.index("RSS,MPC")] = "RSS"
+    again = json.loads(_run(argv, capsys)[1])
+    assert again["models"]["RSS"] == rss and again["fit"]["ks"] == doc["fit"]["ks"]
+
+
+@pytest.mark.parametrize("change, words", [
+    ("few", f"at least {MIN_EVENTS} are needed"),
+    ("constant", "v_cut is the same in every event"),
+    ("samples", "--samples: 1,000,001 is not from 1 to 1,000,000"),
+    ("plot-mpc", "--plot-model MPC"),
+])
+def test_highd_fit_refuses_in_one_line(change: str, words: str, tmp_path: Path,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    x = known(MIN_EVENTS - 1 if change == "few" else 40, 1)
+    if change == "constant":
+        x[:, 1] = 80.0
+    argv = ["highd", "fit", events_file(tmp_path / "e.parquet", x), "--samples", "10"]
+    if change == "samples":
+        argv[-1] = "1000001"
+    if change == "plot-mpc":
+        argv += ["--model", "MPC", "--plot", str(tmp_path / "p.png")]
+    code, _, err = _run(argv, capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], err
+
+
+def test_events_over_crash_maps(tmp_path: Path) -> None:
+    """Each event in the panel of its nearest grid pair; the figure is written."""
+    from cases import CASES
+    from verify.report.plots.highd_fit import nearest_panel, plot_events_on_crash_maps
+
+    pairs = np.array([[70.0, 10.0], [70.0, 40.0], [130.0, 100.0]])
+    where = nearest_panel(pairs, np.array([72.0, 75.0, 120.0, 60.0]),
+                          np.array([20.0, 30.0, 140.0, 90.0]))
+    assert list(where) == [0, 1, 2, 1]
+    g = np.meshgrid([70.0, 130.0], [10.0, 100.0], [1.0, 3.0, 5.0], [0.5, 1.0], indexing="ij")
+    grid = dict(zip(PARAMETERS, (a.ravel() for a in g)))
+    contact = grid["dx0"] < 2
+    ev = columns(known(30, 1))
+    target = tmp_path / "map.png"
+    plot_events_on_crash_maps(CASES["cut_in"], grid, contact, np.full(contact.size, 3.0), ev,
+                              ev["dx0"] < 10, "t", target)
+    assert target.stat().st_size > 10_000

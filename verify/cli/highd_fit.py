@@ -168,13 +168,17 @@ def show(fitted: Fit, mc: dict[str, Any], own: dict[str, Any], files: dict[str, 
           f"acceptance {100 * fitted.acceptance:.1f}%")
     print("  KS statistic (events in the box vs the fit): "
           + ", ".join(f"{p} {v:.3f}" for p, v in fitted.ks.items()))
-    print(f"{'model':<16} {'fit: crashes':>14} {'p':>8} {'95% CI (Clopper-Pearson)':>26}   "
-          f"{'at the events':>14} {'rate':>7}")
+    print("crash probability, 95% intervals Clopper-Pearson (exact binomial):")
+    print(f"{'model':<16} {'under the fit (Monte Carlo)':<40} at the events in the box")
     for name, r in mc.items():
-        e = own[name]
-        rate = "-" if e["probability"] is None else f"{e['probability']:.4f}"
-        print(f"{name:<16} {r['crashes']:>6,}/{r['samples']:<7,} {r['probability']:>8.4f} "
-              f"[{r['ci95'][0]:.4f}, {r['ci95'][1]:.4f}]".ljust(26 + 35)
-              + f"   {e['crashes']:>5,}/{e['samples']:<8,} {rate:>7}")
+        print(f"{name:<16} {_rate(r):<40} {_rate(own[name])}")
     for f in files.values():
         print(f"  wrote {f}")
+
+
+def _rate(r: dict[str, Any]) -> str:
+    """``crashes/samples = p [lo, hi]``."""
+    if r["probability"] is None:
+        return "no scenario"
+    lo, hi = r["ci95"]
+    return f"{r['crashes']:,}/{r['samples']:,} = {r['probability']:.4f} [{lo:.4f}, {hi:.4f}]"

@@ -25,9 +25,10 @@ from cases.errors import InputError
 
 F64 = NDArray[np.float64]
 
-GRID_POINTS = 4096
-"""Points of each marginal's CDF table: a step of about (range + 12 h)/4096, far below the
-kernel's width, so linear interpolation of the quantile is exact to well under 1% of h."""
+GRID_POINTS = 2048
+"""Points of each marginal's CDF table: a step of (range + 12 h)/2048, some 1-2% of the
+kernel's width h for a few hundred events, where the CDF is nearly linear: the interpolated
+quantile is off by a small fraction of that step."""
 
 TAIL_BANDWIDTHS = 6.0
 """The CDF table reaches this many bandwidths beyond the extreme events (Φ(-6) ≈ 1e-9 of
@@ -56,7 +57,7 @@ class KernelMarginal:
         h = silverman_bandwidth(x)
         grid = np.linspace(x.min() - TAIL_BANDWIDTHS * h, x.max() + TAIL_BANDWIDTHS * h,
                            GRID_POINTS)
-        # Chunked over the events so that a large file costs 4096 × chunk floats at a time.
+        # Chunked over the events so that a large file costs GRID_POINTS × chunk floats at a time.
         cdf = np.zeros(GRID_POINTS)
         for start in range(0, x.shape[0], 2048):
             cdf += ndtr((grid[:, None] - x[None, start:start + 2048]) / h).sum(axis=1)

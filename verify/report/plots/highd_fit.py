@@ -25,7 +25,7 @@ def plot_events_on_crash_maps(case: Case, grid: dict[str, np.ndarray], contact: 
     """One panel per (v_ego, v_cut) pair of ``grid`` that is the nearest pair of at least one
     event: the model's crash map over (dx0, v_lat) (mean minimum TTC, crashes in red), and the
     events drawn there as markers, filled where the model crashes at the event's own
-    parameters."""
+    parameters (triangles: cut-ins no slower than the ego, outside the JRC grids' filter)."""
     x_name, y_name = case.map_axes
     pairs = np.unique(np.stack([grid["v_ego"], grid["v_cut"]], axis=1), axis=0)
     where = nearest_panel(pairs, events["v_ego"], events["v_cut"])
@@ -45,10 +45,14 @@ def plot_events_on_crash_maps(case: Case, grid: dict[str, np.ndarray], contact: 
                                  shown[sel], cmap)
         mine = where == k
         hit = mine & event_contact
-        ax.scatter(events[x_name][mine & ~event_contact], events[y_name][mine & ~event_contact],
-                   s=16, facecolors="white", edgecolors="black", linewidths=0.7, zorder=3)
-        ax.scatter(events[x_name][hit], events[y_name][hit], s=16, facecolors="black",
-                   edgecolors="white", linewidths=0.7, zorder=3)
+        # Triangles: cut-ins no slower than the ego, which the JRC grids leave out (their
+        # keep filter), drawn in the nearest panel all the same.
+        faster = events["v_cut"] >= events["v_ego"]
+        for shape, group in (("o", ~faster), ("^", faster)):
+            for crashed, face, edge in ((False, "white", "black"), (True, "black", "white")):
+                sel_ev = mine & group & (event_contact == crashed)
+                ax.scatter(events[x_name][sel_ev], events[y_name][sel_ev], s=20, marker=shape,
+                           facecolors=face, edgecolors=edge, linewidths=0.7, zorder=3)
         ax.set_title(f"v_ego≈{v_ego:g}, v_cut≈{v_cut:g} km/h: {int(mine.sum())} events "
                      f"({int(hit.sum())} crash)\ngrid crashes {100 * contact[sel].mean():.1f}%",
                      fontsize=8)
@@ -58,6 +62,10 @@ def plot_events_on_crash_maps(case: Case, grid: dict[str, np.ndarray], contact: 
         ax.axis("off")
     if image is not None:
         bar = fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.8)
-        bar.set_label(f"minimum TTC (s, ≥ {TTC_DISPLAY_CAP:g} shown as {TTC_DISPLAY_CAP:g}); "
-                      "red = crash; markers: events (black: the model crashes at the event)")
+        bar.set_label(f"minimum TTC (s, capped at {TTC_DISPLAY_CAP:g}); red: crash")
+    marks = [plt.Line2D([], [], ls="", marker=m, mfc=f, mec=e, label=t) for m, f, e, t in (
+        ("o", "white", "black", "event: no crash at its own parameters"),
+        ("o", "black", "white", "event: crash at its own parameters"),
+        ("^", "0.6", "black", "event with v_cut ≥ v_ego (no such JRC panel)"))]
+    fig.legend(handles=marks, loc="outside lower center", ncols=3, fontsize=8)
     save(fig, target)
