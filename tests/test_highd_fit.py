@@ -231,6 +231,27 @@ def test_highd_fit_refuses_in_one_line(change: str, words: str, tmp_path: Path,
     assert len(lines) == 1 and words in lines[0], err
 
 
+def test_highd_fit_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """--plot writes the figure and names it (the JRC grids cut to their panel v_ego = 130,
+    v_cut = 100 km/h here, to keep the test short)."""
+    from verify.cli import highd_fit
+
+    def one_panel(case: object) -> dict[str, np.ndarray]:
+        g = full(case)
+        keep = (g["v_ego"] == 130.0) & (g["v_cut"] == 100.0)
+        return {p: v[keep] for p, v in g.items()}
+
+    full = highd_fit.map_grid
+    monkeypatch.setattr(highd_fit, "map_grid", one_panel)
+    target = tmp_path / "events.svg"
+    code, out, _ = _run(["highd", "fit", events_file(tmp_path / "e.parquet", known(40, 1)),
+                         "--model", "IDM", "--samples", "50", "--plot", str(target), "--json"],
+                        capsys)
+    assert code == 0 and json.loads(out)["files"] == {"plot": str(target)}
+    assert b"<svg" in target.read_bytes()[:400]
+
+
 def test_events_over_crash_maps(tmp_path: Path) -> None:
     """Each event in the panel of its nearest grid pair; the figure is written."""
     from cases import CASES

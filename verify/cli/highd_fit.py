@@ -139,6 +139,12 @@ def crash_estimates(fitted: Fit, columns: dict[str, np.ndarray], models: list[st
     return mc, own, flags
 
 
+def map_grid(case: Any) -> dict[str, np.ndarray]:
+    """The points of ``MAP_GRIDS``, one after the other (29,970 scenarios)."""
+    points = [case.grids[g].points() for g in MAP_GRIDS]
+    return {p: np.concatenate([pt[p] for pt in points]) for p in PARAMETERS}
+
+
 def plot_events(case: Any, model: str, at: dict[str, np.ndarray], flags: np.ndarray | None,
                 target: Path) -> Path:
     """The events in the box over ``model``'s crash maps of ``MAP_GRIDS`` (default profile)."""
@@ -147,8 +153,7 @@ def plot_events(case: Any, model: str, at: dict[str, np.ndarray], flags: np.ndar
     from verify.registry import get_profile
     from verify.report.plots.highd_fit import plot_events_on_crash_maps
 
-    points = [case.grids[g].points() for g in MAP_GRIDS]
-    grid = {p: np.concatenate([pt[p] for pt in points]) for p in PARAMETERS}
+    grid = map_grid(case)
     res = simulate(case, model, grid, profile="default",
                    progress=functools.partial(sweep_progress, f"{model} (crash map)"))
     if flags is None:

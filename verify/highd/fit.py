@@ -145,8 +145,12 @@ def truncated_draw(sampler: Sampler, box: Box, n: int, rng: np.random.Generator)
     kept: list[F64] = []
     have, drawn, accepted = 0, 0, 0
     while have < n:
+        if drawn > 100 * n / MIN_ACCEPTANCE + 10 * ACCEPTANCE_DRAWS:
+            raise RuntimeError(f"truncated_draw: {accepted:,} of {drawn:,} draws in the box, "
+                               "far below the acceptance the fit measured")
         rate = max(accepted / drawn, MIN_ACCEPTANCE / 2) if drawn else 1.0
-        batch = int(min(max((n - have) / rate * 1.1 + 64, 256), 4_000_000))
+        # (batches of at most a million draws: some 100 MB of temporaries)
+        batch = int(min(max((n - have) / rate * 1.1 + 64, 256), 1_000_000))
         x = sampler.draw(rng, batch)
         inside = x[in_box(x, box)]
         drawn, accepted = drawn + batch, accepted + inside.shape[0]
