@@ -23,7 +23,7 @@ from verify.report.progress import sweep_progress
 
 DEFAULT_SAMPLES = 10_000
 """Monte Carlo scenarios per model: a crash probability of 1% to about ±0.2 percentage
-points (95%), a few seconds per rule-based model."""
+points (95%), about 1 s per rule-based model here."""
 
 DEFAULT_MPC_SAMPLES = 20
 """Scenarios of the MPC (seconds each in closed loop): the first ones of the same draws and
