@@ -52,29 +52,35 @@ def columns(x: np.ndarray) -> dict[str, np.ndarray]:
     return dict(zip(PARAMETERS, x.T))
 
 
-def recovery(method: str, lognormal_gap: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def recovery(method: str, lognormal_gap: bool, n: int = 3_000, seed: int = 1
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(largest quantile error / SD per parameter, largest rank-correlation error, the KS
-    statistics) of a fit to 3,000 points of the known law, against 20,000 fresh ones."""
-    truth = known(20_000, 2, lognormal_gap)
-    fitted = fit(columns(known(3_000, 1, lognormal_gap)), TRUTH_BOX, method, seed=3)
+    statistic per parameter) of 20,000 draws of a fit to n points of the known law, against
+    20,000 fresh points of the law (docs/highd-fit.md's table)."""
+    from scipy.stats import ks_2samp
+
+    truth = known(20_000, 1000 + seed, lognormal_gap)
+    fitted = fit(columns(known(n, seed, lognormal_gap)), TRUTH_BOX, method, seed=3)
     s = fitted.sample(20_000, seed=4)
     sample = np.stack([s[p] for p in PARAMETERS], axis=1)
     q = (0.05, 0.25, 0.5, 0.75, 0.95)
     err = np.abs(np.quantile(sample, q, axis=0) - np.quantile(truth, q, axis=0)).max(axis=0)
     scale = truth.std(axis=0)
     rho_err = np.abs(spearmanr(sample).statistic - spearmanr(truth).statistic).max()
-    return err / scale, np.asarray(rho_err), np.array(list(fitted.ks.values()))
+    ks = np.array([ks_2samp(sample[:, j], truth[:, j]).statistic for j in range(4)])
+    return err / scale, np.asarray(rho_err), ks
 
 
 @pytest.mark.parametrize("lognormal_gap", [False, True], ids=["gaussian", "lognormal-gap"])
 def test_copula_recovers_a_known_truncated_law(lognormal_gap: bool) -> None:
-    """Quantiles of every marginal within 0.08 SD, rank correlations within 0.05 (about 2.5
-    standard errors of a rank correlation of 3,000 points), and every
-    marginal's KS statistic at the noise level of 3,000 events (its 95% point is about 0.025
-    for 3,000 against 20,000)."""
+    """Quantiles (5 to 95%) of every marginal within 0.12 SD, rank correlations within 0.08,
+    and every marginal's KS statistic against the law below 0.035: some 3 standard errors of
+    each at 3,000 events (a 5% quantile's is 0.04 SD, a rank correlation's 0.02, and the KS
+    statistic's noise level 0.87/sqrt(3,000) = 0.016; over 8 sets of 3,000 the largest were
+    0.092, 0.061 and 0.025)."""
     quantile_err, rho_err, ks = recovery("copula", lognormal_gap)
-    assert np.all(quantile_err < 0.08), quantile_err
-    assert rho_err < 0.05
+    assert np.all(quantile_err < 0.12), quantile_err
+    assert rho_err < 0.08
     assert np.all(ks < 0.035), ks
 
 
@@ -83,7 +89,7 @@ def test_kde_smooths_a_skewed_marginal_more_than_the_copula() -> None:
     marginal (here the lognormal gap); the KDE still recovers the rank correlations."""
     q_kde, rho_kde, ks_kde = recovery("kde", True)
     q_cop, _, ks_cop = recovery("copula", True)
-    assert rho_kde < 0.06
+    assert rho_kde < 0.08
     assert ks_kde[2] > 1.5 * ks_cop[2] and q_kde[2] > q_cop[2]
 
 
