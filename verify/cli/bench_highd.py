@@ -11,6 +11,7 @@ from typing import Any
 from verify.cli.common import finish, respond
 from verify.cli.options import SEED, real
 from verify.highd.extract_bench import WHOLE_SIZE_ROWS, bench_generated
+from verify.highd.generate import Settings
 from verify.limits import MAX_HIGHD_FLOW, MAX_HIGHD_MINUTES
 from verify.report.results import check_results_file, markdown_table, update_results
 
@@ -25,10 +26,12 @@ def add_parser(bsub: Any, results_help: str) -> None:
                                       "`highd extract` command on a generated full-size "
                                       "recording")
     b.add_argument("--minutes", type=real(0.0, MAX_HIGHD_MINUTES, " min", above=True),
-                   default=21.0, help="recorded minutes (default 21)")
-    b.add_argument("--flow", type=real(0.0, MAX_HIGHD_FLOW, " vehicles/h"), default=2_600.0,
-                   help="background traffic per lane (default 2600: about 1.5 million rows "
-                        "in 21 minutes)")
+                   default=17.0, help="recorded minutes (default 17, as highD: about 1.5 "
+                                      "million rows)")
+    b.add_argument("--flow", type=real(0.0, MAX_HIGHD_FLOW, " vehicles/h"),
+                   default=Settings.flow,
+                   help=f"background traffic per lane (default {Settings.flow:g}, the "
+                        "generator's)")
     b.add_argument("--seed", type=SEED, default=0, help="the generator's seed (default 0)")
     b.add_argument("--results", help=results_help)
     finish(b, cmd_bench_highd)
