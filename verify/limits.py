@@ -98,3 +98,15 @@ are bounded by ``MAX_SMALL_FILE_BYTES``."""
 
 MAX_HIGHD_BENCH_VEHICLES = 4_000
 """Vehicles of ``bench highd-read`` (750 frames each: 3 million rows, about 215 MB of CSV)."""
+
+MAX_PREDICTOR_BYTES = 64 * 2**20
+"""A predictor model file (``predictor train --out``): 15 LightGBM text models of 200 trees of
+15 leaves take about 3 MB."""
+
+MAX_PREDICTOR_SAMPLES = 5_000_000
+"""Samples one ``predictor train`` or ``evaluate`` takes (about 1 GB of features and targets;
+a 15-minute highD recording gives about 100,000)."""
+
+MAX_PREDICTOR_RECORDINGS = 99
+"""Recordings of one ``predictor`` or ``bench predictor`` command (highD numbers them with two
+digits)."""
