@@ -36,6 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
         falsify,
         highd,
         listing,
+        predictor,
         risk,
         run,
         sensitivity,
@@ -47,7 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="cutin", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for group in (simulate, sweep, run, bench, falsify, certify, risk, sensitivity, highd,
-                  listing):
+                  predictor, listing):
         group.add_parsers(sub)
     return parser
 

@@ -302,18 +302,3 @@ def _boosters(raw: dict[str, Any], where: str) -> Predictor:
     return Predictor(tuple(float(h) for h in raw["horizons"]), models, raw["parameters"],
                      raw["training"], raw["versions"])
 
-
-def recording_digest(folder: str | Path, number: int) -> str:
-    """sha256 of a recording's three files, in the order the reader reads them (the
-    recording's identity: a copy under another number or folder is the same recording)."""
-    from verify.highd.reader import recording_paths
-
-    h = hashlib.sha256()
-    for p in recording_paths(folder, number):
-        try:
-            with p.open("rb") as fh:
-                for chunk in iter(lambda: fh.read(2**20), b""):
-                    h.update(chunk)
-        except OSError as err:
-            raise InputError(f"{shown(p)}: cannot read ({err.strerror})") from None
-    return h.hexdigest()
