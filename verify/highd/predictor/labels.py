@@ -42,14 +42,20 @@ near-zero speeds' noise."""
 
 
 class CutInEvent(Protocol):
-    """What the labels need of an event (``cases.recorded.RecordedEvent`` has it)."""
+    """What the labels need of an event (``cases.recorded.RecordedEvent`` has it), read-only."""
 
-    recording: int
-    cut_in_id: int
-    frame: int
-    direction: int
-    lane_from: int
-    lane_to: int
+    @property
+    def recording(self) -> int: ...
+    @property
+    def cut_in_id(self) -> int: ...
+    @property
+    def frame(self) -> int: ...
+    @property
+    def direction(self) -> int: ...
+    @property
+    def lane_from(self) -> int: ...
+    @property
+    def lane_to(self) -> int: ...
 
 
 @dataclass(frozen=True)

@@ -114,7 +114,9 @@ def threshold_at_rate(score: F64, positive: B, seq: SampleOrder, rate: float) ->
     finite = score[np.isfinite(score)]
     if not finite.size:
         return float("inf")
-    candidates = np.unique(np.quantile(finite, np.linspace(0.0, 1.0, THRESHOLDS)))[::-1]
+    # (scores themselves, not interpolated between them: a threshold is a sample's score)
+    at = np.quantile(finite, np.linspace(0.0, 1.0, THRESHOLDS), method="lower")
+    candidates = np.unique(at)[::-1]
     chosen = float("inf")
     for c in candidates:
         if false_alarm_rate(score >= c, positive, seq) > rate:
