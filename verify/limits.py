@@ -122,5 +122,7 @@ MAX_PREDICTOR_SAMPLES = 5_000_000
 a 15-minute highD recording gives about 100,000)."""
 
 MAX_PREDICTOR_RECORDINGS = 99
-"""Recordings of one ``predictor`` or ``bench predictor`` command (highD numbers them with two
-digits)."""
+"""Recordings ``bench predictor`` generates (highD numbers them with two digits)."""
+
+MAX_PREDICTOR_MINUTES = 60.0
+"""min, each recording ``bench predictor`` generates (highD's last about 17)."""
