@@ -32,8 +32,10 @@ METHODS = ("learned", "ttlc", "constant velocity")
 def evaluate(s: Samples, y: Targets, learned: Prediction,
              false_alarms: float = FALSE_ALARMS_PER_HOUR) -> list[dict[str, Any]]:
     """The table's rows (module docstring)."""
-    seq = metrics.sample_order(s.recording, s.vehicle, s.side, s.frame,
-                               frames(STEP, s.frame_rate), STEP)
+    # (the step actually taken: whole frames, 0.2 s at highD's 25 Hz)
+    step = frames(STEP, s.frame_rate)
+    seq = metrics.sample_order(s.recording, s.vehicle, s.side, s.frame, step,
+                               step / s.frame_rate)
     ttlc = baselines.ttlc(s)
     rows = []
     for i, h in enumerate(y.horizons):
@@ -64,7 +66,8 @@ def _cut_columns(score: F64 | None, prob: F64 | None, cut: npt.NDArray[np.bool_]
         return dict.fromkeys(keys)
     threshold = metrics.threshold_at_rate(score, cut, seq, rate)
     alarm = score >= threshold
-    lead = metrics.lead_times(alarm, y.time_to_crossing, seq, s.frame, s.frame_rate, STEP)
+    lead = metrics.lead_times(alarm, y.time_to_crossing, seq, s.frame, s.frame_rate,
+                              frames(STEP, s.frame_rate) / s.frame_rate)
     return {"roc_auc": _or_none(metrics.roc_auc(cut, score)),
             "pr_auc": _or_none(metrics.average_precision(cut, score)),
             "brier": metrics.brier(cut, prob),

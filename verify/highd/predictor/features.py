@@ -159,7 +159,7 @@ def concatenate(parts: list[Samples]) -> Samples:
     """The samples of several recordings in one; InputError if their frame rates differ."""
     if not parts:
         raise InputError("no samples: no recording was given")
-    rates = {p.frame_rate for p in parts}
+    rates = {p.frame_rate for p in parts if p.size} or {parts[0].frame_rate}
     if len(rates) > 1:
         raise InputError(f"recordings of different frame rates ({sorted(rates)} Hz) cannot be "
                          "sampled together")
@@ -167,7 +167,7 @@ def concatenate(parts: list[Samples]) -> Samples:
         return np.concatenate([getattr(p, name) for p in parts])
 
     return Samples(joined("recording"), joined("vehicle"), joined("follower"), joined("side"),
-                   joined("frame"), np.concatenate([p.X for p in parts]), parts[0].frame_rate)
+                   joined("frame"), np.concatenate([p.X for p in parts]), rates.pop())
 
 
 def _trailing_mean(values: F64, rows: I64, n: int) -> F64:
