@@ -121,8 +121,20 @@ MAX_PREDICTOR_SAMPLES = 5_000_000
 """Samples one ``predictor train`` or ``evaluate`` takes (about 1 GB of features and targets;
 a 15-minute highD recording gives about 100,000)."""
 
-MAX_PREDICTOR_RECORDINGS = 99
-"""Recordings ``bench predictor`` generates (highD numbers them with two digits)."""
+MAX_HIGHD_MINUTES = 30.0
+"""min of one generated highD recording (``highd generate --minutes``): at the densest traffic
+about 3 million rows, within ``MAX_HIGHD_TRACKS_BYTES``; highD's last about 17."""
 
-MAX_PREDICTOR_MINUTES = 60.0
-"""min, each recording ``bench predictor`` generates (highD's last about 17)."""
+MAX_HIGHD_RECORDINGS = 99
+"""Recordings of one ``highd generate`` (``--recordings``; highD names them with two
+digits)."""
+
+MAX_HIGHD_FLOW = 3_600.0
+"""vehicles/h per lane of generated background traffic (``highd generate --flow``): one a
+second, above what the car-following law lets through."""
+
+MAX_HIGHD_CUT_INS = 500
+"""Planted cut-ins of one generated recording (``highd generate --cut-ins``)."""
+
+MAX_HIGHD_NOISE = 10.0
+"""The largest standard deviation of ``highd generate --noise`` (m, m/s, m/s²)."""
