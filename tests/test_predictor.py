@@ -17,6 +17,7 @@ import pytest
 from scipy.special import ndtr
 
 from cases import InputError
+from tests.conftest import ROOT
 from tests.predictor_scene import FRAME_RATE, LANE, write_scene
 from verify.cli import main
 from verify.highd.extract import extract
@@ -147,6 +148,25 @@ def test_targets_come_from_the_events_and_their_lane_crossings(
     # no event, no positive: the labels are the events'
     none = labels.targets(rec1, s, [])
     assert not none.cut.any()
+
+
+def test_on_the_generated_recording_the_positives_are_the_planted_cut_ins() -> None:
+    """The labels are the extractor's events: on the committed generated recording the
+    vehicles with a positive sample are exactly the planted cut-ins, and no planted negative
+    (a lane change into an empty lane, a cut-out, a flicker, a vehicle entering or leaving
+    mid-manoeuvre) is one."""
+    import csv
+
+    folder = ROOT / "tests" / "data" / "highd-generated"
+    rec = read_recording(folder, 1)
+    s = features.samples(rec)
+    y = labels.targets(rec, s, extract(rec).events)
+    with (folder / "01_plantedEvents.csv").open() as fh:
+        planted = list(csv.DictReader(fh))
+    cut_ins = {int(p["vehicle_id"]) for p in planted if p["kind"] == "cut_in"}
+    others = {int(p["vehicle_id"]) for p in planted if p["kind"] != "cut_in"}
+    positive = set(s.vehicle[y.cut[:, -1]].tolist())
+    assert positive == cut_ins and others and not positive & others
 
 
 def test_baselines_on_hand_values() -> None:

@@ -95,12 +95,56 @@ def add_parsers(sub: Any) -> None:
                     help="vehicles of 750 frames each (default 2000: 1.5 million rows; at most "
                          f"{MAX_HIGHD_BENCH_VEHICLES})")
     finish(bh, cmd_bench_highd_read)
+    _predictor_arguments(bsub)
     finish(bs, cmd_bench_sweep)
     finish(bm, cmd_bench_mpc)
     finish(bf, cmd_bench_falsify)
     finish(bc, cmd_bench_certify)
     finish(bx, cmd_bench_counterexamples)
     _sensitivity_arguments(bsub)
+
+
+def _predictor_arguments(bsub: Any) -> None:
+    from verify.cli.options import real
+    from verify.cli.predictor import MAX_FALSE_ALARMS
+    from verify.highd.predictor.evaluate import FALSE_ALARMS_PER_HOUR
+    from verify.limits import MAX_HIGHD_MINUTES, MAX_HIGHD_RECORDINGS
+
+    bp = bsub.add_parser("predictor", help="the learned cut-in/TTC predictor beside its "
+                                           "baselines on generated recordings "
+                                           "(docs/predictor.md)")
+    bp.add_argument("--recordings", type=count(2, MAX_HIGHD_RECORDINGS, " recordings"),
+                    default=6, help="recordings to generate (default 6)")
+    bp.add_argument("--minutes", type=real(0.0, MAX_HIGHD_MINUTES, " min", above=True),
+                    default=10.0, help="minutes of each (default 10)")
+    bp.add_argument("--test", type=count(1, MAX_HIGHD_RECORDINGS - 1, " recordings"),
+                    default=2, help="recordings evaluated on, drawn at random; the others "
+                                    "are trained on (default 2)")
+    bp.add_argument("--seed", type=SEED, default=0,
+                    help="seed of the traffic, the split and the training (default 0)")
+    bp.add_argument("--false-alarms", type=real(0.0, MAX_FALSE_ALARMS, " per hour", above=True),
+                    default=FALSE_ALARMS_PER_HOUR,
+                    help="false alarms per hour of driving at which the lead time is "
+                         f"measured (default {FALSE_ALARMS_PER_HOUR:g})")
+    bp.add_argument("--out", help="folder for the recordings and the model (default: a "
+                                  "temporary one)")
+    bp.add_argument("--results", help=RESULTS_HELP)
+    finish(bp, cmd_bench_predictor)
+
+
+def cmd_bench_predictor(args: argparse.Namespace) -> int:
+    from verify.bench import predictor as predictor_bench
+    from verify.cli.predictor import print_table
+
+    if args.test >= args.recordings:
+        raise InputError(f"--test {args.test}: fewer than --recordings ({args.recordings}), "
+                         "so that some are left to train on")
+    out = optional_out(args.out)
+    results = _results(args, ["predictor"])
+    found = predictor_bench.bench_predictor(args.recordings, args.minutes, args.test,
+                                            args.seed, args.false_alarms, out)
+    _write_results(results, args, predictor_bench.results_section(found))
+    return respond(args.json, found, lambda: print_table(found["rows"], args.false_alarms))
 
 
 def _falsify_arguments(bf: argparse.ArgumentParser) -> None:

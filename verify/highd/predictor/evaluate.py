@@ -70,7 +70,7 @@ def _cut_columns(score: F64 | None, prob: F64 | None, cut: npt.NDArray[np.bool_]
                               frames(STEP, s.frame_rate) / s.frame_rate)
     return {"roc_auc": _or_none(metrics.roc_auc(cut, score)),
             "pr_auc": _or_none(metrics.average_precision(cut, score)),
-            "brier": metrics.brier(cut, prob),
+            "brier": _or_none(metrics.brier(cut, prob)),
             "threshold": _or_none(threshold),
             "false_alarms_per_hour": metrics.false_alarm_rate(alarm, cut, seq),
             "cut_ins_seen": lead.cut_ins, "detected": lead.detected,

@@ -59,7 +59,9 @@ def average_precision(y: B, score: F64) -> float:
 
 
 def brier(y: B, p: F64) -> float:
-    """Mean of (p − y)²."""
+    """Mean of (p − y)²; NaN over no sample."""
+    if not np.size(y):
+        return float("nan")
     return float(np.mean((np.asarray(p, dtype=np.float64) - np.asarray(y, dtype=float)) ** 2))
 
 

@@ -101,6 +101,9 @@ class Predictor:
     versions: dict[str, str] = field(default_factory=dict)
 
     def predict(self, s: Samples) -> Prediction:
+        if not s.size:  # (LightGBM refuses an empty matrix)
+            empty = np.zeros((0, len(self.horizons)))
+            return Prediction(empty, empty, empty, empty, empty)
         out: dict[str, list[F64]] = {k: [] for k in KINDS}
         for h in self.horizons:
             for k in KINDS:
