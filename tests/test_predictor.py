@@ -211,6 +211,8 @@ def test_the_model_learns_the_scene_and_its_file_round_trips(
     assert rows[("learned", 1.0)]["roc_auc"] > 0.9
     assert rows[("constant velocity", 1.0)]["roc_auc"] is None
     assert rows[("ttlc", 1.0)]["ttc_rmse"] is None
+    assert 0.3 < rows[("learned", 1.0)]["ttc_coverage"] <= 1.0
+    assert rows[("constant velocity", 1.0)]["ttc_coverage"] is None
     path = tmp_path / "m.json"
     model.save(trained, path)
     again = model.load(path)

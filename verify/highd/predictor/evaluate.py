@@ -4,8 +4,10 @@ One row per method and horizon.  Cut-in columns (``roc_auc``, ``pr_auc``, ``brie
 threshold at ``false_alarms`` per hour, ``detected`` and ``lead_median``) come from the learned
 classifier and the TTLC rule; TTC columns (``ttc_rmse`` over the samples whose true TTC at the
 horizon is finite, an infinite prediction counted as ``TTC_CAP``; ``finite_accuracy`` of the
-finite/infinite call over the samples whose TTC is known) from the learned models and the
-constant-velocity rule.  A column a method does not predict is None.  Definitions:
+finite/infinite call over the samples whose TTC is known; ``ttc_coverage``, the learned
+model's share of finite TTCs inside its 16-84% interval, 68% if the spread is calibrated) from
+the learned models and the constant-velocity rule.  A column a method does not predict is
+None.  Definitions:
 :mod:`verify.highd.predictor.metrics`.
 """
 
@@ -44,9 +46,10 @@ def evaluate(s: Samples, y: Targets, learned: Prediction,
         cases: dict[str, tuple[Any, Any, Any]] = {
             # (score, probability, (ttc, finite call)) of each method
             "learned": (learned.p_cut[:, i], learned.p_cut[:, i],
-                        (learned.ttc[:, i], learned.p_finite[:, i] >= 0.5)),
+                        (learned.ttc[:, i], learned.p_finite[:, i] >= 0.5,
+                         (learned.ttc_lo[:, i], learned.ttc_hi[:, i]))),
             "ttlc": (-ttlc, (ttlc <= h).astype(np.float64), None),
-            "constant velocity": (None, None, (cv, np.isfinite(cv))),
+            "constant velocity": (None, None, (cv, np.isfinite(cv), None)),
         }
         for method in METHODS:
             score, prob, ttc = cases[method]
@@ -77,18 +80,24 @@ def _cut_columns(score: F64 | None, prob: F64 | None, cut: npt.NDArray[np.bool_]
             "lead_median": float(np.median(lead.lead)) if lead.lead.size else None}
 
 
-def _ttc_columns(pred: tuple[F64, Any] | None, truth: F64) -> dict[str, Any]:
-    keys = ("finite", "ttc_rmse", "finite_accuracy")
+def _ttc_columns(pred: tuple[F64, Any, Any] | None, truth: F64) -> dict[str, Any]:
+    keys = ("finite", "ttc_rmse", "finite_accuracy", "ttc_coverage")
     known = ~np.isnan(truth)
     finite = np.isfinite(truth)
     if pred is None:
         return {**dict.fromkeys(keys), "finite": int(finite.sum())}
-    ttc, call = pred
+    ttc, call, spread = pred
     shown = np.where(np.isfinite(ttc), ttc, TTC_CAP)
+    coverage = None
+    if spread is not None and finite.any():
+        # the share of finite TTCs inside the predicted 16-84% interval: 68% if calibrated
+        lo, hi = spread
+        coverage = float(np.mean((lo[finite] <= truth[finite]) & (truth[finite] <= hi[finite])))
     return {"finite": int(finite.sum()),
             "ttc_rmse": _or_none(metrics.rmse(truth[finite], shown[finite])),
             "finite_accuracy": (float(np.mean(call[known] == finite[known]))
-                                if known.any() else None)}
+                                if known.any() else None),
+            "ttc_coverage": coverage}
 
 
 def _or_none(x: float) -> float | None:
@@ -98,7 +107,7 @@ def _or_none(x: float) -> float | None:
 def table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
     """The rows as a text table (header, cells), '—' where a method has no value."""
     header = ["method", "h (s)", "ROC-AUC", "PR-AUC", "Brier", "FA/h", "detected",
-              "lead (s)", "TTC RMSE (s)", "finite acc."]
+              "lead (s)", "TTC RMSE (s)", "in 16-84%", "finite acc."]
 
     def f(x: Any, fmt: str) -> str:
         return "—" if x is None else format(x, fmt)
@@ -111,5 +120,5 @@ def table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
                       f(r["pr_auc"], ".3f"), f(r["brier"], ".4f"),
                       f(r["false_alarms_per_hour"], ".1f"), detected,
                       f(r["lead_median"], ".2f"), f(r["ttc_rmse"], ".2f"),
-                      f(r["finite_accuracy"], ".3f")])
+                      f(r["ttc_coverage"], ".0%"), f(r["finite_accuracy"], ".3f")])
     return header, cells
