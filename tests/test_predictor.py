@@ -5,6 +5,7 @@ split by recording, and the CLI."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import re
@@ -260,12 +261,14 @@ def _tamper_text(raw: dict[str, Any]) -> None:
     m["text"] = m["text"].replace("leaf_value=", "leaf_value=9", 1)
 
 
-def _tamper_consistently(raw: dict[str, Any]) -> None:
-    import hashlib
+def _replace_text(raw: dict[str, Any], text: str) -> None:
+    """A new model text with its sha256 fixed to match (a deliberate, consistent edit)."""
+    raw["models"]["cut_1"] = {"text": text, "sha256": hashlib.sha256(text.encode()).hexdigest()}
 
-    m = raw["models"]["cut_1"]
-    m["text"] = m["text"].replace("feature_names=dist_marking", "feature_names=x", 1)
-    m["sha256"] = hashlib.sha256(m["text"].encode()).hexdigest()
+
+def _tamper_consistently(raw: dict[str, Any]) -> None:
+    text = raw["models"]["cut_1"]["text"]
+    _replace_text(raw, text.replace("feature_names=dist_marking", "feature_names=x", 1))
 
 
 HOSTILE = {
@@ -277,10 +280,8 @@ HOSTILE = {
     "a bad digest": (lambda r: r["training"].update(data_sha256="xyz"), "64 hex digits"),
     "a bad recording": (lambda r: r["training"]["recordings"][0].update(recording=True),
                         "training.recordings"),
-    "a text that is no model": (lambda r: r["models"]["cut_1"].update(
-        text="tree\nfeature_names=" + " ".join(features.FEATURES) + "\nnonsense",
-        sha256=__import__("hashlib").sha256(("tree\nfeature_names=" + " ".join(
-            features.FEATURES) + "\nnonsense").encode()).hexdigest()), "LightGBM refuses"),
+    "a text that is no model": (lambda r: _replace_text(r, "tree\nfeature_names=" + " ".join(
+        features.FEATURES) + "\nnonsense"), "LightGBM refuses"),
 }
 
 

@@ -115,7 +115,7 @@ MAX_EVENT_SAMPLES = 20_000_000
 
 MAX_PREDICTOR_BYTES = 64 * 2**20
 """A predictor model file (``predictor train --out``): 15 LightGBM text models of 200 trees of
-15 leaves take about 3 MB."""
+15 leaves take about 5 MB."""
 
 MAX_PREDICTOR_SAMPLES = 5_000_000
 """Samples one ``predictor train`` or ``evaluate`` takes (about 1 GB of features and targets;
