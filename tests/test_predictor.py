@@ -87,9 +87,17 @@ def test_false_alarms_count_alarms_not_samples_and_lead_time_runs_to_the_crossin
     assert lead.lead[0] == pytest.approx(3 * 0.2 + 0.1)  # from sample 4 to the crossing
     missed = metrics.lead_times(alarm & (np.arange(n) < 7), ttx, seq, frame, 25.0, 0.2)
     assert missed.detected == 0
-    # a threshold that lets only the true alarm through keeps the rate at 0
-    score = np.array([0.5, 0.5, 0, 0, 0.9, 0.9, 0.9, 0.9])
-    assert metrics.threshold_at_rate(score, positive, seq, 0.0) == pytest.approx(0.9)
+    # with a second vehicle that never cuts in, scored 0.5 throughout: only a threshold
+    # above 0.5 keeps the false alarms at 0, and 0.9 is the lowest such score
+    two = metrics.sample_order(np.r_[rec, rec], np.r_[veh, veh + 1], np.r_[side, side],
+                               np.r_[frame, frame], 5, 0.2)
+    score = np.r_[0.5, 0.5, 0, 0, 0.9, 0.9, 0.9, 0.9, np.full(n, 0.5)]
+    pos2 = np.r_[positive, np.zeros(n, bool)]
+    assert metrics.threshold_at_rate(score, pos2, two, 0.0) == pytest.approx(0.9)
+    # one false alarm allowed: at 0.5 there are two (the first vehicle's early one and the
+    # second's), at 0 one (the first vehicle's alarms merge into one true alarm)
+    assert metrics.false_alarm_rate(score >= 0.5, pos2, two) == pytest.approx(2 / two.hours)
+    assert metrics.threshold_at_rate(score, pos2, two, 1.0 / two.hours) == 0.0
 
 
 # -- features and targets on the synthetic recording -----------------------------------------

@@ -10,9 +10,9 @@
   *alarm* is a run of alarmed samples of one vehicle and side at consecutive sample times; it
   is *false* when none of its samples is positive (no cut-in on that side within the horizon
   of any of them).  The hours are the driving time sampled: distinct (recording, vehicle,
-  sample time) × the sample step.  The threshold at a target rate is the lowest one (of at
-  most ``THRESHOLDS`` score quantiles) above which every threshold keeps the rate within it
-  (the rate is not monotone in the threshold: lowering it can merge two alarms into one).
+  sample time) × the sample step.  The threshold at a target rate is the lowest of at most
+  ``THRESHOLDS`` candidate scores (ranks spaced geometrically from the top) whose rate is
+  within it: the most detections the false-alarm budget allows.
 - **Lead time**: for each cut-in whose last sample before its lane crossing exists (at most
   one sample step before it), the time from the start of the alarm that is on at that sample
   to the crossing; a cut-in with no alarm on then is missed.
@@ -31,7 +31,7 @@ B = npt.NDArray[np.bool_]
 I64 = npt.NDArray[np.int64]
 
 THRESHOLDS = 400
-"""Candidate alarm thresholds searched for a false-alarm rate."""
+"""Candidate alarm thresholds searched for a false-alarm rate (at most)."""
 
 
 def roc_auc(y: B, score: F64) -> float:
@@ -111,19 +111,19 @@ def false_alarm_rate(alarm: B, positive: B, seq: SampleOrder) -> float:
 
 
 def threshold_at_rate(score: F64, positive: B, seq: SampleOrder, rate: float) -> float:
-    """The lowest threshold keeping the false-alarm rate at most ``rate`` from it up (module
-    docstring); +inf if even the highest score's alarms exceed it."""
-    finite = score[np.isfinite(score)]
-    if not finite.size:
+    """The lowest candidate threshold whose false-alarm rate is at most ``rate`` (module
+    docstring); +inf if none is."""
+    desc = np.sort(score[np.isfinite(score)])[::-1]
+    if not desc.size:
         return float("inf")
-    # (scores themselves, not interpolated between them: a threshold is a sample's score)
-    at = np.quantile(finite, np.linspace(0.0, 1.0, THRESHOLDS), method="lower")
-    candidates = np.unique(at)[::-1]
+    # Candidates by rank, geometrically spaced from the top score: cut-ins are rare (about
+    # 0.1% of the samples), so the thresholds that matter lie among the highest scores, which
+    # evenly spaced quantiles would step over.
+    ranks = np.unique(np.round(np.geomspace(1, desc.size, THRESHOLDS)).astype(np.int64))
     chosen = float("inf")
-    for c in candidates:
-        if false_alarm_rate(score >= c, positive, seq) > rate:
-            break
-        chosen = float(c)
+    for c in np.unique(desc[ranks - 1])[::-1]:
+        if false_alarm_rate(score >= c, positive, seq) <= rate:
+            chosen = float(c)
     return chosen
 
 
