@@ -121,6 +121,14 @@ MAX_EVENT_SAMPLES = 20_000_000
 """Track samples of one events file, all events and tracks together: five float64 columns,
 800 MB once read."""
 
+MAX_PREDICTOR_BYTES = 64 * 2**20
+"""A predictor model file (``predictor train --out``): 15 LightGBM text models of 200 trees of
+15 leaves take about 5 MB."""
+
+MAX_PREDICTOR_SAMPLES = 5_000_000
+"""Samples one ``predictor train`` or ``evaluate`` takes (about 1 GB of features and targets;
+a 15-minute highD recording gives about 100,000)."""
+
 MAX_HIGHD_MINUTES = 30.0
 """min of one generated highD recording (``highd generate --minutes``): at the densest traffic
 about 3 million rows, within ``MAX_HIGHD_TRACKS_BYTES``; highD's last about 17."""
