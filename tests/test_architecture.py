@@ -114,3 +114,20 @@ def test_the_graph_reader_sees_lazy_and_relative_imports(tmp_path: Path) -> None
     modules = {"p": pkg / "__init__.py", "p.a": pkg / "a.py", "p.b": pkg / "b.py",
                "p.c": pkg / "c.py"}
     assert _imports(pkg / "a.py", "p.a", modules) == {"p.b", "p.c"}
+
+
+def test_no_merge_conflict_markers_are_committed() -> None:
+    """A conflict left by a merge once reached the changelog; text files are checked whole."""
+    root = Path(__file__).resolve().parent.parent
+    markers = ("<<<<<<< ", ">>>>>>> ")
+    found = []
+    for path in sorted(root.rglob("*")):
+        rel = path.relative_to(root)
+        if (any(p.startswith(".") or p in {"results", "build", "__pycache__"} for p in rel.parts)
+                or not path.is_file() or path.suffix not in {".py", ".md", ".toml", ".txt",
+                                                            ".in", ".cfg", ".json"}):
+            continue
+        for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            if line.startswith(markers) or line == "=======":
+                found.append(f"{rel}:{n}")
+    assert not found, found
