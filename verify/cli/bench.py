@@ -21,7 +21,7 @@ from verify.bench.hard.anchors import taliro as taliro_anchor
 from verify.bench.sweep import bench_sweep
 from verify.box import box_option
 from verify.certify.search import certifiable_model
-from verify.cli import bench_highd
+from verify.cli import bench_highd, bench_highd_models
 from verify.cli.common import PLUGIN_HELP, Parser, finish, optional_out, out_path, respond
 from verify.cli.options import SEED, WORKERS, count
 from verify.cli.risk_flags import add_risk_arguments, risk_from_args
@@ -98,6 +98,7 @@ def add_parsers(sub: Any) -> None:
     finish(bh, cmd_bench_highd_read)
     _predictor_arguments(bsub)
     bench_highd.add_parser(bsub, RESULTS_HELP)
+    bench_highd_models.add_parser(bsub, RESULTS_HELP)
     finish(bs, cmd_bench_sweep)
     finish(bm, cmd_bench_mpc)
     finish(bf, cmd_bench_falsify)
