@@ -11,8 +11,11 @@ case's closed form, no recording), :meth:`RecordedCutIn.with_events` any other (
 
 Parameters (a scenario is an event and a perturbation of it):
 
-- ``event``: the index of the event in the bound set (rounded to the nearest integer, so that
-  a search over a box may treat it as a number);
+- ``event``: the index of the event in the bound set, a number in [-0.5, n - 0.5] for n events
+  rounded half up (and clipped) to an integer, so that a search over a box may treat it as a
+  number and every event k, the interval [k - 0.5, k + 0.5), has the same weight in a random,
+  Sobol or CMA-ES search (a range [0, n - 1] would give the first and last half the others');
+  ``event=k`` is event k;
 - ``lat_scale``: the cut-in's lateral motion time-scaled about the reference instant t = 0, its
   lateral position at t being the recorded one at ``lat_scale``·t: > 1 faster, its lateral
   speeds ``lat_scale`` times the recorded ones; 1 as recorded;
@@ -303,10 +306,17 @@ def _vehicle(replay: Replay, slot: int, shape: VehicleShape) -> ScriptedVehicle:
 
 # -- the case ---------------------------------------------------------------------------------
 
+def event_index(value: Any, n_events: int) -> I64:
+    """The events ``value`` (the ``event`` parameter, in [-0.5, n - 0.5]) stands for: rounded
+    half up, then clipped to [0, n - 1] (only the range's top, n - 0.5, needs the clip)."""
+    x = np.floor(np.asarray(value, dtype=np.float64) + 0.5)
+    return np.clip(x, 0, n_events - 1).astype(np.int64)
+
+
 def _space(n_events: int) -> ParameterSpace:
     return ParameterSpace((
-        Parameter("event", "", 0.0, float(n_events - 1),
-                  "index of the recorded event (rounded to an integer)", default=0.0),
+        Parameter("event", "", -0.5, n_events - 0.5,
+                  "index of the recorded event (rounded half up to an integer)", default=0.0),
         Parameter("lat_scale", "", 0.25, 4.0,
                   "time-scaling of the cut-in's lateral motion (>1 faster; 1 as recorded)",
                   default=1.0),
@@ -325,22 +335,29 @@ def _grids(n_events: int) -> dict[str, Grid]:
 
 
 def _boxes(n_events: int) -> dict[str, dict[str, tuple[float, float]]]:
-    return {"perturb": {"event": (0.0, float(n_events - 1)), "lat_scale": (0.5, 2.0),
+    return {"perturb": {"event": (-0.5, n_events - 0.5), "lat_scale": (0.5, 2.0),
                         "dx_shift": (-10.0, 10.0), "dv_ego": (-20.0, 20.0)}}
 
 
 @dataclass
 class RecordedCutIn(Case):
     events: tuple[RecordedEvent, ...] = ()
+    events_sha256: str | None = None
+    """The sha256 digest (hex) of the events file the events were read from; None for the
+    built-in events (or events given as data).  A counterexample records it, so that its
+    replay can insist on the same file."""
 
     @functools.cached_property
     def table(self) -> EventTable:
         return event_table(self.events)
 
-    def with_events(self, events: Sequence[RecordedEvent]) -> RecordedCutIn:
-        """The case with ``events`` bound (validated now: InputError naming the event)."""
+    def with_events(self, events: Sequence[RecordedEvent], sha256: str | None = None
+                    ) -> RecordedCutIn:
+        """The case with ``events`` bound (validated now: InputError naming the event);
+        ``sha256``: the digest of the file they were read from."""
         bound = dataclasses.replace(self, events=tuple(events), space=_space(len(events)),
-                                    grids=_grids(len(events)), boxes=_boxes(len(events)))
+                                    grids=_grids(len(events)), boxes=_boxes(len(events)),
+                                    events_sha256=sha256)
         bound.table  # noqa: B018 (validates the events before anything runs)
         return bound
 
@@ -350,8 +367,7 @@ class RecordedCutIn(Case):
             raise InputError(f"case {self.name} runs with the numpy backend only (recorded "
                              "tracks are tables)")
         table = self.table
-        event = np.clip(np.rint(np.asarray(theta["event"], dtype=np.float64)), 0,
-                        len(self.events) - 1).astype(np.int64)
+        event = event_index(theta["event"], len(self.events))
         slots = table.slots[event].T  # (slots, n)
         # As many slots as the batch's largest event has vehicles (slot 0, the cut-in, always).
         slots = slots[(slots >= 0).any(axis=1) | (np.arange(slots.shape[0]) == 0)]
@@ -446,5 +462,5 @@ CASE = RecordedCutIn(
     events=_BUILT_IN,
 )
 
-__all__ = ["CASE", "RecordedCutIn", "closed_form_event", "default_events", "event_table",
-           "sample"]
+__all__ = ["CASE", "RecordedCutIn", "closed_form_event", "default_events", "event_index",
+           "event_table", "sample"]

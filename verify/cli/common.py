@@ -4,6 +4,7 @@ one JSON object of ``--json``."""
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import sys
@@ -21,6 +22,7 @@ from verify.cli.exits import EXIT_BROKEN_PIPE as EXIT_BROKEN_PIPE
 from verify.cli.exits import EXIT_FAILED as EXIT_FAILED
 from verify.cli.exits import EXIT_SIGINT as EXIT_SIGINT
 from verify.cli.exits import EXIT_SIGTERM as EXIT_SIGTERM
+from verify.inputs import shown
 from verify.limits import MAX_DT, MIN_DT
 from verify.registry import CASES
 from verify.report.files import IMAGE_FORMATS, check_file_target, json_ready
@@ -156,6 +158,42 @@ def case_with_events(args: argparse.Namespace) -> Any:
     if not isinstance(case, RecordedCutIn):
         raise InputError(f"--events: case {case.name} replays no events (recorded_cut_in "
                          "does)")
+    return events_case(path)
+
+
+def events_case(path: str) -> Any:
+    """The ``recorded_cut_in`` case with the events file ``path`` bound, and the file's sha256
+    digest (a counterexample records it: its replay must be given the same file)."""
+    from cases.recorded_cut_in import CASE
     from verify.highd.events import read_events
 
-    return case.with_events(read_events(path))
+    before = _identity(path)
+    events = read_events(path)  # (its own one-line errors: no such file, malformed...)
+    digest = file_sha256(path)
+    # The digest must be that of the bytes the events came from: a file rewritten between
+    # the read and the hashing is refused, not recorded under another file's digest.
+    if before is None or _identity(path) != before:
+        raise InputError(f"--events {shown(Path(path))}: the file changed while it was read")
+    return CASE.with_events(events, sha256=digest)
+
+
+def _identity(path: str) -> tuple[int, int, int, int] | None:
+    """The file's device, inode, size and modification time (ns); None if it has none."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns
+
+
+def file_sha256(path: str) -> str:
+    """The sha256 digest (hex) of a file's bytes (read in 1 MiB blocks)."""
+    digest = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                digest.update(block)
+    except OSError as err:
+        raise InputError(f"--events {shown(Path(path))}: cannot read ({err.strerror})"
+                         ) from None
+    return digest.hexdigest()

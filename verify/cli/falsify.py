@@ -16,6 +16,7 @@ from verify.cli.common import (
     PLUGIN_HELP,
     add_events_option,
     case_with_events,
+    events_case,
     file_name,
     finish,
     freq_from_dt,
@@ -80,13 +81,19 @@ def add_parsers(sub: Any) -> None:
     rp.add_argument("file", help="a counterexample JSON written by cutin falsify")
     rp.add_argument("--plot", help="write a plot (.png, .pdf or .svg) of the replayed run")
     rp.add_argument("--model", help=FILE_PLUGIN_HELP)
+    rp.add_argument("--events", help=REPLAY_EVENTS_HELP)
     finish(rp, cmd_replay)
 
     xo = sub.add_parser("export-xosc", help="write a counterexample as OpenSCENARIO 1.2")
     xo.add_argument("file", help="a counterexample JSON written by cutin falsify")
     xo.add_argument("--out", help="the .xosc file (default: FILE with .xosc)")
     xo.add_argument("--model", help=FILE_PLUGIN_HELP)
+    xo.add_argument("--events", help=REPLAY_EVENTS_HELP)
     finish(xo, cmd_export_xosc)
+
+
+REPLAY_EVENTS_HELP = ("recorded_cut_in: the events file the counterexample was found with "
+                      "(required when it records one; its sha256 must match)")
 
 
 def cmd_falsify(args: argparse.Namespace) -> int:
@@ -103,7 +110,7 @@ def cmd_falsify(args: argparse.Namespace) -> int:
                      margin=args.margin, smooth=args.smooth, freq=freq, progress=bar,
                      replay=out is not None)
     summary = result.summary()
-    doc = cx.document(result)
+    doc = cx.document(result, case)
     files = write_falsification(result, doc, summary, out) if out is not None else {}
     summary["files"] = files
     return respond(args.json, summary,
@@ -133,10 +140,11 @@ point.__name__ = "NAME=VALUE list"
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    doc = cx.load(args.file)
+    bound = _bound(args)
+    doc = cx.load(args.file, bound)
     plot = plot_path(args.plot)
     res, check = cx.replay(doc, trace=plot is not None, plugin=args.model,
-                           where=shown(Path(args.file)))
+                           where=shown(Path(args.file)), bound=bound)
     if plot is not None:
         plot_replay(res, doc, plot)
     return respond(args.json, replay_record(res, check, plot),
@@ -145,17 +153,24 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 def cmd_export_xosc(args: argparse.Namespace) -> int:
     source = Path(args.file)
-    doc = cx.load(source)
+    bound = _bound(args)
+    doc = cx.load(source, bound)
     target = (file_name(args.out, "--out") if args.out is not None
               else source.with_suffix(".xosc"))
     if target.suffix != ".xosc":
         raise InputError(f"--out {shown(target)!r}: expected a .xosc file name")
     _not_the_input(source, target)
     check_file_target(target, "--out")
-    info = export_xosc(doc, target, plugin=args.model, where=shown(source))
+    info = export_xosc(doc, target, plugin=args.model, where=shown(source), bound=bound)
     if not info["replay_identical"]:
         return respond(args.json, info, lambda: print_export_refused(doc, info, target), 1)
     return respond(args.json, info, lambda: print_export(target, info))
+
+
+def _bound(args: argparse.Namespace) -> Any:
+    """The ``recorded_cut_in`` case with ``--events`` bound (None without the option): the
+    counterexample's check decides whether it is required or refused."""
+    return None if args.events is None else events_case(args.events)
 
 
 def _not_the_input(source: Path, target: Path) -> None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from cases import CASES, Case, InputError
+from cases.recorded_cut_in import RecordedCutIn
 from models.base import SafetyModel
 from models.profile import PROFILES, Profile
 from models.simulate import steps_for
@@ -34,7 +36,7 @@ from verify.falsify.objectives import OBJECTIVES
 from verify.falsify.search import FalsifyResult
 from verify.falsify.simulator import CaseSimulator
 from verify.inputs import load_json_object, shown
-from verify.limits import MAX_BUDGET, MAX_DT, MAX_HORIZON, MAX_STEPS, MIN_DT
+from verify.limits import MAX_BUDGET, MAX_DT, MAX_EVENTS, MAX_HORIZON, MAX_STEPS, MIN_DT
 from verify.registry import get_case, get_model, get_profile, model_for_file
 from verify.report.files import json_ready, write_json
 
@@ -45,6 +47,10 @@ a few lanes wide; the default is 0.5 m)."""
 FIELDS = ("format", "case", "model", "model_params", "profile", "dt", "freq", "steps", "params",
           "objective", "falsified", "contact", "measures", "provenance")
 """The top-level fields of a counterexample file (:func:`document` writes them all)."""
+OPTIONAL_FIELDS = ("events",)
+"""Top-level fields a file has only sometimes: ``events`` (``{"sha256", "count"}``), the events
+file a ``recorded_cut_in`` run replayed with ``--events`` (none: the built-in events)."""
+SHA256 = re.compile(r"[0-9a-f]{64}")
 RECORDED = ("robustness", "contact_time", "impact_speed", "min_ttc", "max_deceleration")
 """The measures a replay must reproduce exactly (beside the objective's value)."""
 
@@ -55,18 +61,21 @@ def exact(x: float) -> dict[str, Any]:
     return {"value": x if math.isfinite(x) else None, "hex": x.hex()}
 
 
-def document(result: FalsifyResult) -> dict[str, Any]:
+def document(result: FalsifyResult, case: Case | None = None) -> dict[str, Any]:
     """The counterexample file of a falsification's result (its best point, already replayed
-    by the numeric simulator)."""
+    by the numeric simulator); ``case``: the case searched, when it may have events bound
+    from a file (their digest and number are recorded, for the replay to ask for the file)."""
     if result.replay is None:
         raise InputError("a black-box result has no numeric replay to write as a "
                          "counterexample")
     assert result.replayed_value is not None  # set with the replay
     row = result.replay.row(0)
     prov = result.provenance
+    events = events_record(case)
     return {
         "format": FORMAT,
         "case": result.case,
+        **({} if events is None else {"events": events}),
         "model": result.model,
         "model_params": prov.get("model_params", {}),
         "profile": prov.get("profile", "default"),
@@ -84,6 +93,14 @@ def document(result: FalsifyResult) -> dict[str, Any]:
         | {"simulations": result.simulations,
            "first_falsification": result.first_falsification},
     }
+
+
+def events_record(case: Case | None) -> dict[str, Any] | None:
+    """``{"sha256", "count"}`` of the events file bound to ``case``; None for a case without
+    one (the built-in events, or a case that replays no events)."""
+    if not isinstance(case, RecordedCutIn) or case.events_sha256 is None:
+        return None
+    return {"sha256": case.events_sha256, "count": len(case.events)}
 
 
 def write(path: Path, doc: dict[str, Any]) -> None:
@@ -228,21 +245,23 @@ def short(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def check(doc: dict[str, Any], where: str = "counterexample") -> Reading:
+def check(doc: dict[str, Any], where: str = "counterexample", bound: Case | None = None
+          ) -> Reading:
     """Every field replay reads, with its type and range (InputError naming the field, before
-    anything is allocated), and what can be verified without a simulation (the problems)."""
+    anything is allocated), and what can be verified without a simulation (the problems).
+    ``bound``: the case with the events of ``--events`` bound (:func:`bound_case`)."""
     r = FieldReader(where)
     if not isinstance(doc, dict):
         raise InputError(f"{where}: expected a JSON object")
     if doc.get("format") != FORMAT:
         raise r.bad("format", f"expected {FORMAT!r}")
-    extra = sorted(set(doc) - set(FIELDS))
+    extra = sorted(set(doc) - set(FIELDS) - set(OPTIONAL_FIELDS))
     if extra:  # a field replay does not read is a field nobody checked
         raise r.bad(extra[0], "not a field of a counterexample file")
     case_name = r.name(doc, "case", "case")
     if case_name not in CASES:
         raise r.bad("case", f"unknown case {case_name!r}")
-    case = get_case(case_name)
+    case = bound_case(r, doc, get_case(case_name), bound)
     r.name(doc, "model", "model")  # resolved by replay (a plug-in's comes from --model)
     profile_name = r.name(doc, "profile", "profile")
     if profile_name not in PROFILES:
@@ -269,6 +288,41 @@ def check(doc: dict[str, Any], where: str = "counterexample") -> Reading:
     _provenance(r, doc, case, dt, steps, params, name, margin)
     return Reading(case, get_profile(profile_name), dt, freq, steps, params, name, value,
                    threshold, margin, measures, r.problems)
+
+
+def bound_case(r: FieldReader, doc: dict[str, Any], case: Case, bound: Case | None) -> Case:
+    """The case to replay: ``case`` itself for a file that records no events file (then
+    ``--events`` is refused: the file was made with the built-in events), else ``bound`` (the
+    case with ``--events`` bound), whose file must be the one the file records (its sha256
+    digest and number of events): a counterexample's ``event`` is an index into that file."""
+    if "events" not in doc:
+        if bound is not None:
+            raise InputError(f"--events: {r.where} was made with the case's built-in events "
+                             "(it records no events file); leave --events out")
+        return case
+    block = r.obj(doc, "events", "events")
+    extra = sorted(set(block) - {"sha256", "count"})
+    if extra:
+        raise r.bad(f"events.{extra[0]}", "not a field of events (sha256, count)")
+    digest = r.name(block, "sha256", "events.sha256")
+    if SHA256.fullmatch(digest) is None:
+        raise r.bad("events.sha256", "must be 64 lowercase hexadecimal digits")
+    count = r.whole(block, "count", "events.count", 1, MAX_EVENTS)
+    if not isinstance(case, RecordedCutIn):
+        raise r.bad("events", f"case {case.name} replays no events file")
+    if bound is None:
+        raise InputError(f"{r.where}: events: made with an events file (sha256 {digest[:16]}..., "
+                         f"{count} events); give that file with --events")
+    got = bound.events_sha256 if isinstance(bound, RecordedCutIn) else None
+    if not isinstance(bound, RecordedCutIn) or got is None:
+        raise InputError(f"--events: not an events file of case {case.name}")
+    if got != digest:
+        raise InputError(f"--events: the file's sha256 {got[:16]}... is not the "
+                         f"counterexample's {digest[:16]}... (another events file)")
+    if len(bound.events) != count:  # (the same bytes: the same events)
+        raise InputError(f"--events: {len(bound.events)} events, the "
+                         f"counterexample's file had {count}")
+    return bound
 
 
 def _timing(r: FieldReader, doc: dict[str, Any]) -> tuple[float, float, int | None]:
@@ -378,15 +432,16 @@ def same_data(a: Any, b: Any) -> bool:
     return type(a) is type(b) and a == b
 
 
-def load(path: str | Path) -> dict[str, Any]:
+def load(path: str | Path, bound: Case | None = None) -> dict[str, Any]:
     """Reads and checks a counterexample file (bounded in size and depth, strict JSON, every
-    field's type and range); one-line errors name the file and the field."""
+    field's type and range); one-line errors name the file and the field.  ``bound``: as
+    :func:`check`'s."""
     p = Path(path)
     doc = load_json_object(p)
     if doc.get("format") != FORMAT:
         raise InputError(f"{shown(p)}: not a counterexample file (expected format "
                          f"{FORMAT!r})")
-    check(doc, shown(p))
+    check(doc, shown(p), bound)
     return doc
 
 
@@ -416,18 +471,20 @@ def model_param_problems(recorded: dict[str, Any], model: SafetyModel, where: st
 
 
 def replay(doc: dict[str, Any], trace: bool = False, plugin: str | None = None,
-           where: str = "counterexample") -> tuple[SimResult, dict[str, Any]]:
+           where: str = "counterexample", bound: Case | None = None
+           ) -> tuple[SimResult, dict[str, Any]]:
     """Checks the counterexample (:func:`check`), simulates it again (numeric backend) and
     compares bit for bit.  ``plugin``: the spec of the plug-in a file made with one records,
     from the command line (a file's plug-in is never taken from the file; its source digest
-    is checked).
+    is checked).  ``bound``: the case with the events of ``--events`` bound, for a file that
+    records an events file (:func:`bound_case`).
 
     Returns the simulation result and ``{"identical": bool, "differences": {name: (recorded,
     replayed)}, "problems": [...], "objective": value, "contact": bool}``: ``identical`` is
     true iff nothing at all is wrong (no difference, no problem)."""
     if not isinstance(doc, dict):
         raise InputError(f"{where}: expected a JSON object")
-    got = check(doc, where)
+    got = check(doc, where, bound)
     name = model_for_file(plugins.recorded(doc["provenance"]), plugin, doc["model"], where)
     model = get_model(name, got.case, got.profile)
     problems = got.problems + model_param_problems(doc["model_params"], model, where)

@@ -6,14 +6,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from cases import InputError
+from cases import Case, InputError
 from verify.falsify.counterexample import params_of, replay
 from verify.report.falsify import export_refused, verdict
 from verify.report.files import atomic_path
 
 
 def export_xosc(doc: dict[str, Any], target: Path, plugin: str | None = None,
-                where: str = "counterexample") -> dict[str, Any]:
+                where: str = "counterexample", bound: Case | None = None) -> dict[str, Any]:
     """Writes the counterexample as an OpenSCENARIO 1.2 file (scenariogeneration) and
     validates it against the schema that package ships.
 
@@ -22,7 +22,8 @@ def export_xosc(doc: dict[str, Any], target: Path, plugin: str | None = None,
     vertices at every sample with their times), so a player reproduces the counterexample;
     to test another driving function, replace the ego's trajectory action by its controller.
     The straight road of the cases is described by the file's header (no road network file:
-    the positions are world positions).  ``plugin``, ``where``: as :func:`replay`'s.
+    the positions are world positions).  ``plugin``, ``where``, ``bound`` (the events of
+    ``--events``): as :func:`replay`'s.
 
     What replay refuses is not exported: nothing is written, and the result says
     ``"replay_identical": false`` with the replay's problems."""
@@ -30,7 +31,7 @@ def export_xosc(doc: dict[str, Any], target: Path, plugin: str | None = None,
 
     from models.base import VehicleShape
 
-    res, check = replay(doc, trace=True, plugin=plugin, where=where)
+    res, check = replay(doc, trace=True, plugin=plugin, where=where, bound=bound)
     if not check["identical"]:
         return export_refused(check)
     tr = res.trace
