@@ -14,19 +14,27 @@ from cases.recorded import RecordedEvent, RecordedTrack
 from verify.highd import events as ev
 
 
-def _track(vid: int, n: int, start: int, rate: float, s0: float, d0: float) -> RecordedTrack:
+def _track(vid: int, n: int, start: int, rate: float, s0: float, d0: float, vs: float = 30.0,
+           vd: float = 0.1) -> RecordedTrack:
     t = (start + np.arange(n)) / rate
-    return RecordedTrack(vid, 4.5 + vid / 10, 1.8, t, s0 + 30.0 * t, d0 + 0.1 * t,
-                         np.full(n, 30.0), np.full(n, 0.1))
+    return RecordedTrack(vid, _length(vid), 1.8, t, s0 + vs * t, d0 + vd * t,
+                         np.full(n, vs), np.full(n, vd))
+
+
+def _length(vid: int) -> float:
+    return 4.5 + vid / 10
 
 
 def _event(i: int, others: int = 2) -> RecordedEvent:
+    # parameters consistent with the tracks, as the reader checks: the follower at 30 m/s
+    # (108 km/h), the cut-in 20 m ahead from the left (d > 0) moving right at 0.8 m/s
     rate = 25.0
+    dx0 = 20.0 - 0.5 * _length(10 + i) - 0.5 * _length(20 + i)
     return RecordedEvent(
         recording=1, cut_in_id=10 + i, follower_id=20 + i, frame=100 + i, frame_rate=rate,
-        direction=2, lane_from=7, lane_to=8, v_ego=108.0, v_cut=90.0 + i, dx0=12.5, v_lat=0.8,
+        direction=2, lane_from=7, lane_to=8, v_ego=108.0, v_cut=90.0 + i, dx0=dx0, v_lat=0.8,
         follower=_track(20 + i, 50, -10, rate, 0.0, 0.0),
-        cut_in=_track(10 + i, 40, -5, rate, 20.0, 3.0),
+        cut_in=_track(10 + i, 40, -5, rate, 20.0, 3.0, vs=(90.0 + i) / 3.6, vd=-0.8),
         others=tuple(_track(100 + j, 30 + j, -20 + j, rate, 50.0 * j, -3.5)
                      for j in range(others)))
 
@@ -186,3 +194,51 @@ def test_sizes_are_bounded_before_reading(tmp_path: Path, monkeypatch: pytest.Mo
         ev.read_events(tmp_path / "absent.parquet")
     with pytest.raises(InputError, match="not a regular file"):
         ev.read_events(tmp_path)
+
+
+def test_parameters_must_agree_with_their_tracks(tmp_path: Path) -> None:
+    """A tampered parameter, or a track moved under it, is refused: the parameters are the
+    tracks' values at t = 0 (docs/highd.md, "The events file")."""
+    t = _table()
+    assert len(ev.read_events(_write(tmp_path, t))) == 3  # the untampered table reads
+    v_ego = [e.v_ego for e in EVENTS]
+    v_ego[1] = 200.0  # in the case's bounds, but not the follower's 108 km/h
+    _refused(tmp_path, _replace(t, "v_ego", v_ego, pa.float64()), "row 2", "'v_ego'",
+             "follower's vs")
+    v_cut = [e.v_cut for e in EVENTS]
+    v_cut[0] += 0.01
+    _refused(tmp_path, _replace(t, "v_cut", v_cut, pa.float64()), "row 1", "'v_cut'")
+    c = t.column("cut_in").to_pylist()[2]
+    _refused(tmp_path, _with_track(t, "cut_in", 2, s=[x - 200.0 for x in c["s"]]), "row 3",
+             "'dx0'", "rear minus the follower's front")
+    v_lat = [e.v_lat for e in EVENTS]
+    v_lat[1] = 0.5  # the cut-in moves at 0.8 m/s toward the lane at t = 0: the peak is more
+    _refused(tmp_path, _replace(t, "v_lat", v_lat, pa.float64()), "row 2", "'v_lat'")
+    # the same event twice would count twice in a crash rate
+    twice = pa.concat_tables([t, t.slice(1, 1)])
+    _refused(tmp_path, twice, "row 4", "the same event")
+
+
+def _write(tmp_path: Path, table: pa.Table) -> Path:
+    path = tmp_path / "good.parquet"
+    pq.write_table(table, path)
+    return path
+
+
+def test_implausible_sizes_are_refused(tmp_path: Path) -> None:
+    t = _table()
+    _refused(tmp_path, _with_track(t, "follower", 1, length=31.0), "row 2", "length", "limit")
+    _refused(tmp_path, _with_track(t, "cut_in", 0, width=1e300), "row 1", "width", "limit")
+    f = t.column("follower").to_pylist()[0]
+    for n, value in (("vs", 1e308), ("vs", -80.0), ("s", 1e308), ("d", -6000.0), ("vd", 11.0)):
+        values = list(f[n])
+        values[-1] = value
+        _refused(tmp_path, _with_track(t, "follower", 0, **{n: values}), "row 1", f"{n}:",
+                 "limit")
+    # a neighbour's track (no t = 0 due) a minute and more after the instant
+    others = t.column("others").to_pylist()
+    others[0][1] = {**others[0][1], "t": [x + 100.0 for x in others[0][1]["t"]]}
+    i = t.schema.get_field_index("others")
+    field = t.schema.field("others")
+    late = t.set_column(i, field, pa.array(others, type=field.type))
+    _refused(tmp_path, late, "row 1", "'others'", "t: |value| over the limit of 60 s")

@@ -170,16 +170,17 @@ def test_the_crash_probability_under_a_good_fit_matches_the_events_own_rate() ->
 
 def _event(i: int, v_ego: float, v_cut: float, dx0: float, v_lat: float) -> RecordedEvent:
     """An event with the given parameters and one-sample tracks (the fit reads only the
-    parameters)."""
-    def track(vid: int, s: float, d: float, v: float) -> RecordedTrack:
+    parameters; the tracks agree with them, as the events file's reader checks: the cut-in
+    from the left, d > 0, moving right at v_lat)."""
+    def track(vid: int, s: float, d: float, v: float, vd: float = 0.0) -> RecordedTrack:
         return RecordedTrack(vid, 4.5, 1.8, np.zeros(1), np.array([s]), np.array([d]),
-                             np.array([v]), np.zeros(1))
+                             np.array([v]), np.array([vd]))
 
     return RecordedEvent(recording=1, cut_in_id=2 * i + 2, follower_id=2 * i + 1, frame=i,
                          frame_rate=25.0, direction=2, lane_from=7, lane_to=8, v_ego=v_ego,
                          v_cut=v_cut, dx0=dx0, v_lat=v_lat,
                          follower=track(2 * i + 1, 0.0, 0.0, v_ego / 3.6),
-                         cut_in=track(2 * i + 2, dx0 + 4.5, 2.0, v_cut / 3.6))
+                         cut_in=track(2 * i + 2, dx0 + 4.5, 2.0, v_cut / 3.6, -v_lat))
 
 
 def events_file(path: Path, x: np.ndarray) -> str:

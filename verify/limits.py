@@ -121,6 +121,26 @@ MAX_EVENT_SAMPLES = 20_000_000
 """Track samples of one events file, all events and tracks together: five float64 columns,
 800 MB once read."""
 
+MAX_TRACK_LENGTH = 30.0
+"""m, a recorded vehicle's length in an events file (highD's longest trucks are some 25 m;
+longer is a corrupt or tampered file)."""
+
+MAX_TRACK_WIDTH = 5.0
+"""m, a recorded vehicle's width in an events file (road vehicles are at most 2.6 m wide)."""
+
+MAX_TRACK_DISTANCE = 5_000.0
+"""m, the largest |s| and |d| of an events file's track sample (a window of 15 s at 250 km/h
+spans about 1 km; highD's stretch is 420 m long)."""
+
+MAX_TRACK_TIME = 60.0
+"""s, the largest |t| of an events file's track sample (the extraction stores 3 s before the
+reference instant to 12 s after it, ``cases.recorded_cut_in``'s closed-form events 20 s
+after it)."""
+
+MAX_TRACK_LATERAL_SPEED = 10.0
+"""m/s, the largest |vd| of an events file's track sample (a lane change peaks at about
+2.5 m/s)."""
+
 MAX_PREDICTOR_BYTES = 64 * 2**20
 """A predictor model file (``predictor train --out``): 15 LightGBM text models of 200 trees of
 15 leaves take about 5 MB."""

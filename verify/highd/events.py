@@ -30,8 +30,19 @@ import numpy.typing as npt
 
 from cases.errors import InputError
 from cases.recorded import RecordedEvent, RecordedTrack
+from verify.highd.instant import smooth
 from verify.inputs import shown
-from verify.limits import MAX_EVENT_SAMPLES, MAX_EVENT_VEHICLES, MAX_EVENTS, MAX_EVENTS_BYTES
+from verify.limits import (
+    MAX_EVENT_SAMPLES,
+    MAX_EVENT_VEHICLES,
+    MAX_EVENTS,
+    MAX_EVENTS_BYTES,
+    MAX_TRACK_DISTANCE,
+    MAX_TRACK_LATERAL_SPEED,
+    MAX_TRACK_LENGTH,
+    MAX_TRACK_TIME,
+    MAX_TRACK_WIDTH,
+)
 
 if TYPE_CHECKING:
     import pyarrow as pa
@@ -52,6 +63,25 @@ MAX_ID = 2**31 - 1
 GRID_TOLERANCE = 1e-6
 """Frames: how far ``t × frame_rate`` may lie from a whole number (float64 rounding of
 ``k / frame_rate`` is some 1e-12 frames)."""
+
+
+KMH = 3.6
+"""km/h per m/s."""
+
+SPEED_TOLERANCE = (1e-6, 1e-9)
+"""(relative, km/h): how far ``v_ego`` and ``v_cut`` may lie from 3.6 × the follower's and the
+cut-in's ``vs`` at t = 0.  The extraction takes them from that very row, so only float64
+rounding separates them."""
+
+GAP_TOLERANCE = (1e-6, 1e-3)
+"""(relative, m): how far ``dx0`` may lie from the cut-in's ``s`` at t = 0 minus half of each
+track's length.  The extraction takes the lengths from the rows at the instant, the tracks
+from tracksMeta; the reader lets the two differ by 1 mm (the files' rounding), half of each
+enters."""
+
+LATERAL_TOLERANCE = 0.05
+"""m/s: the slack of the ``v_lat`` check (the stored track is smoothed near its own ends and the
+extraction near the manoeuvre's, so the two smoothings can differ a little there)."""
 
 
 def _track_type() -> pa.DataType:
@@ -288,10 +318,11 @@ def _check_tracks(path: Path, name: str, tr: _Tracks, rate: Array) -> None:
     ev = tr.event
     _fail(path, (tr.vehicle_id < 1) | (tr.vehicle_id > MAX_ID), ev, name,
           "vehicle_id: positive and at most 2,147,483,647 is due")
-    for n in ("length", "width"):
+    for n, top in (("length", MAX_TRACK_LENGTH), ("width", MAX_TRACK_WIDTH)):
         size = getattr(tr, n)
         _fail(path, ~(np.isfinite(size) & (size > 0)), ev, name,
               f"{n}: must be positive and finite")
+        _fail(path, size > top, ev, name, f"{n}: over the limit of {top:g} m")
     counts = np.diff(tr.offsets)
     _fail(path, counts < 1, ev, name, "a track without samples")
     owner = np.repeat(np.arange(counts.size), counts)
@@ -299,14 +330,28 @@ def _check_tracks(path: Path, name: str, tr: _Tracks, rate: Array) -> None:
         finite = np.isfinite(tr.samples[n])
         if not finite.all():
             _fail(path, ~finite, ev[owner], name, f"{n}: not finite")
+    for n, top, unit in _sample_bounds():
+        _fail(path, np.abs(tr.samples[n]) > top, ev[owner], name,
+              f"{n}: |value| over the limit of {top:g} {unit}")
     # t on the event's frame grid (t × rate whole), one frame apart within each track
     k = tr.samples["t"] * rate[ev[owner]]
     _fail(path, np.abs(k - np.round(k)) > GRID_TOLERANCE, ev[owner], name,
           "t: not on the frame grid (a multiple of 1/frame_rate)")
+    _fail(path, np.abs(tr.samples["t"]) > MAX_TRACK_TIME, ev[owner], name,
+          f"t: |value| over the limit of {MAX_TRACK_TIME:g} s")
     step = np.diff(np.round(k))
     same = owner[1:] == owner[:-1]
     _fail(path, same & (step != 1), ev[owner[1:]], name,
           "t: not increasing by 1/frame_rate from sample to sample")
+
+
+def _sample_bounds() -> tuple[tuple[str, float, str], ...]:
+    from cases.cut_in import SPACE
+
+    # a speed along travel beyond the case's fastest (v_ego's and v_cut's bound) is no road's
+    fastest = max(p.high for p in SPACE.parameters if p.name in ("v_ego", "v_cut")) / KMH
+    return (("s", MAX_TRACK_DISTANCE, "m"), ("d", MAX_TRACK_DISTANCE, "m"),
+            ("vs", fastest, "m/s"), ("vd", MAX_TRACK_LATERAL_SPEED, "m/s"))
 
 
 def _check_events_tracks(path: Path, c: dict[str, Array], tracks: dict[str, _Tracks]) -> None:
@@ -362,7 +407,74 @@ def read_events(path: str | Path) -> list[RecordedEvent]:
     for n, tr in tracks.items():
         _check_tracks(p, n, tr, scalars["frame_rate"])
     _check_events_tracks(p, scalars, tracks)
+    _check_duplicates(p, scalars)
+    _check_parameters(p, scalars, tracks)
     return _build(scalars, tracks)
+
+
+def _check_duplicates(path: Path, c: dict[str, Array]) -> None:
+    """The same event twice would count twice in a crash rate and narrow its interval."""
+    rows = np.arange(len(c["recording"]))
+    if not rows.size:
+        return
+    key = np.stack([c[n] for n in ("recording", "cut_in_id", "follower_id", "frame")], axis=1)
+    _, first = np.unique(key, axis=0, return_index=True)
+    dup = np.ones(rows.size, dtype=bool)
+    dup[first] = False
+    _fail(path, dup, rows, "frame", "the same event (recording, cut_in_id, follower_id, "
+          "frame) as an earlier row")
+
+
+def _at_zero(tr: _Tracks, c: dict[str, Array], n: str) -> Array:
+    """Per event the track's sample ``n`` at t = 0 (each track has one, checked before)."""
+    owner = np.repeat(np.arange(tr.offsets.size - 1), np.diff(tr.offsets))
+    zero = np.flatnonzero(np.round(tr.samples["t"] * c["frame_rate"][owner]) == 0)
+    out = np.zeros(tr.offsets.size - 1)
+    out[owner[zero]] = tr.samples[n][zero]
+    return out
+
+
+def _near(found: Array, due: Array, tolerance: tuple[float, float]) -> Array:
+    relative, absolute = tolerance
+    return np.abs(found - due) <= relative * np.abs(due) + absolute
+
+
+def _check_parameters(path: Path, c: dict[str, Array], tracks: dict[str, _Tracks]) -> None:
+    """The four parameters against the tracks they were measured on (docs/highd.md)."""
+    rows = np.arange(len(c["recording"]))
+    f, ci = tracks["follower"], tracks["cut_in"]
+    for n, tr in (("v_ego", f), ("v_cut", ci)):
+        due = KMH * _at_zero(tr, c, "vs")
+        _fail(path, ~_near(c[n], due, SPEED_TOLERANCE), rows, n,
+              f"not 3.6 × the {'follower' if tr is f else 'cut-in'}'s vs at t = 0")
+    gap = _at_zero(ci, c, "s") - 0.5 * ci.length - 0.5 * f.length
+    _fail(path, ~_near(c["dx0"], gap, GAP_TOLERANCE), rows, "dx0",
+          "not the cut-in's rear minus the follower's front at t = 0 (its tracks' s and "
+          "lengths)")
+    _fail(path, ~(c["v_lat"] > 0), rows, "v_lat", "must be positive (a cut-in moves toward "
+          "the lane)")
+    # v_lat is the peak of the whole manoeuvre, which the stored window (clipped to the
+    # follower's track, perhaps ending right after t = 0) need not hold, and the cut-in may
+    # move on into a further lane within it: so v_lat is not recomputed, only bounded from
+    # below by the speed at t = 0, where the peak's rule puts 0.9 of it (docs/highd.md)
+    _fail(path, _toward_at_zero(ci, c) > c["v_lat"] + LATERAL_TOLERANCE, rows, "v_lat",
+          "below the cut-in's smoothed lateral speed toward the lane at t = 0 (v_lat is "
+          "its peak)")
+
+
+def _toward_at_zero(tr: _Tracks, c: dict[str, Array]) -> Array:
+    """Per event the cut-in's lateral speed toward the follower's lane at t = 0, smoothed as
+    ``instant.smooth`` does over the stored track (positive toward the lane: the cut-in comes
+    from the side its d at t = 0 lies on, as ``RecordedEvent.side`` says)."""
+    out = np.zeros(tr.offsets.size - 1)
+    for i in range(out.size):
+        lo, hi = int(tr.offsets[i]), int(tr.offsets[i + 1])
+        rate = float(c["frame_rate"][i])
+        k = np.round(tr.samples["t"][lo:hi] * rate)
+        j = int(np.flatnonzero(k == 0)[0])
+        side = 1.0 if tr.samples["d"][lo + j] > 0 else -1.0
+        out[i] = smooth(-side * tr.samples["vd"][lo:hi], rate)[j]
+    return out
 
 
 def _track(tr: _Tracks, i: int) -> RecordedTrack:
