@@ -256,6 +256,38 @@ def test_cli_score_and_bad_labels(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert len(err) == 1 and "02_plantedEvents.csv" in err[0], err
 
 
+HEADER = "kind,vehicle_id,follower_id,frame,v_ego,v_cut,dx0,v_lat\n"
+CUT_IN = "cut_in,2,1,6,72.0,64.8,20.0,1.5\n"
+
+
+@pytest.mark.parametrize(("text", "culprit"), [
+    (HEADER + CUT_IN + CUT_IN, "row 2, column 'frame': the same label"),
+    (HEADER.replace("\n", ",colour\n") + CUT_IN.replace("\n", ",red\n"),
+     "column 'colour' unexpected"),
+])
+def test_labels_reader_refuses_duplicates_and_unknown_columns(tmp_path: Path, text: str,
+                                                              culprit: str) -> None:
+    path = tmp_path / "02_plantedEvents.csv"
+    path.write_text(text)
+    with pytest.raises(InputError) as err:
+        read_labels(path)
+    assert culprit in str(err.value) and "02_plantedEvents.csv" in str(err.value)
+
+
+@pytest.mark.parametrize(("line", "culprit"), [
+    ("cut_in,99,1,6,72.0,64.8,20.0,1.5", "row 2, column 'vehicle_id': vehicle 99 is not in"),
+    ("cut_in,2,98,6,72.0,64.8,20.0,1.5", "row 2, column 'follower_id': vehicle 98 is not in"),
+    ("cut_in,2,1,99999,72.0,64.8,20.0,1.5", "row 2, column 'frame': 99999 outside vehicle 2"),
+])
+def test_cli_score_refuses_labels_not_in_the_recording(
+        tmp_path: Path, line: str, culprit: str, capsys: pytest.CaptureFixture[str]) -> None:
+    folder = copy(tmp_path)
+    (folder / "02_plantedEvents.csv").write_text(HEADER + CUT_IN + line + "\n")
+    assert main(["highd", "score", str(folder), "--recordings", "02"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "02_plantedEvents.csv" in err[0] and culprit in err[0], err
+
+
 DOCS = Path(__file__).parent.parent / "docs" / "highd.md"
 
 

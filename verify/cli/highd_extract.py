@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import asdict
 from typing import Any
 
@@ -13,7 +14,7 @@ from cases import InputError
 from cases.recorded import RecordedEvent
 from verify.cli.common import file_name, finish, respond
 from verify.highd.extract import REASONS, Extraction, extract
-from verify.highd.reader import read_recording, recordings_in
+from verify.highd.reader import Recording, read_recording, recordings_in
 from verify.report.files import check_file_target
 
 
@@ -60,10 +61,15 @@ def _summary(number: int, rows: int, x: Extraction) -> dict[str, Any]:
             "events": len(x.events), "rejected": {r: why[r] for r in REASONS if why[r]}}
 
 
-def _extract_all(folder: str, numbers: list[int]) -> list[tuple[int, int, float, Extraction]]:
+def _extract_all(folder: str, numbers: list[int],
+                 check: Callable[[int, Recording], None] | None = None
+                 ) -> list[tuple[int, int, float, Extraction]]:
+    """Each recording read and extracted (``check``: called with each recording first)."""
     out = []
     for i, n in enumerate(numbers, 1):
         rec = read_recording(folder, n)
+        if check is not None:
+            check(n, rec)
         x = extract(rec)
         out.append((n, rec.rows, rec.meta.frame_rate, x))
         del rec
@@ -105,7 +111,7 @@ def cmd_highd_extract(args: argparse.Namespace) -> int:
 
 
 def cmd_highd_score(args: argparse.Namespace) -> int:
-    from verify.highd.score import labels_path, read_labels, score
+    from verify.highd.score import check_labels, labels_path, read_labels, score
 
     folder = args.dir
     if args.recordings is None:
@@ -116,7 +122,11 @@ def cmd_highd_score(args: argparse.Namespace) -> int:
         numbers = args.recordings
     labels = {n: read_labels(labels_path(folder, n)) for n in numbers}
     out = []
-    for n, _, rate, x in _extract_all(folder, numbers):
+
+    def check(n: int, rec: Recording) -> None:
+        check_labels(labels_path(folder, n), labels[n], rec.vehicles)
+
+    for n, _, rate, x in _extract_all(folder, numbers, check):
         found = asdict(score(x.events, labels[n], rate))
         for m in found["missed"]:  # why the extractor passed it over
             m["reason"] = next((r.reason for r in x.rejected if r.vehicle_id == m["vehicle_id"]

@@ -40,7 +40,7 @@ def time_parts(folder: Path, number: int = 1) -> dict[str, Any]:
     recording has labels (the child process of ``bench_extract``)."""
     from verify.highd.extract import extract
     from verify.highd.reader import read_recording
-    from verify.highd.score import labels_path, read_labels, score
+    from verify.highd.score import check_labels, labels_path, read_labels, score
 
     start = time.perf_counter()
     rec = read_recording(folder, number)
@@ -52,7 +52,9 @@ def time_parts(folder: Path, number: int = 1) -> dict[str, Any]:
                            "lane_changes": found.lane_changes, "events": len(found.events)}
     labels = labels_path(folder, number)
     if labels.is_file():
-        s = score(found.events, read_labels(labels), rec.meta.frame_rate)
+        planted = read_labels(labels)
+        check_labels(labels, planted, rec.vehicles)
+        s = score(found.events, planted, rec.meta.frame_rate)
         out["score"] = {"planted": s.planted, "matched": s.matched, "within": s.within,
                         "precision": s.precision, "recall": s.recall,
                         "max_errors": {k: v["max_abs"] for k, v in s.errors.items()}}

@@ -77,14 +77,52 @@ def read_labels(path: str | Path) -> list[Planted]:
     for name in COLUMNS:
         if name not in header:
             raise InputError(f"{shown(p)}: column {name!r} missing")
+    for name in header:
+        if name not in COLUMNS:
+            raise InputError(f"{shown(p)}: column {name!r} unexpected (a labels file has "
+                             f"{', '.join(COLUMNS)})")
+    if len(set(header)) != len(header):
+        raise InputError(f"{shown(p)}: a column appears twice")
     where = {h: i for i, h in enumerate(header)}
     out = []
+    seen: dict[tuple[str, int, int, int], int] = {}
     for n, r in enumerate(rows[1:], 1):
         if len(r) != len(header):
             raise InputError(f"{shown(p)}: row {n}: {len(r)} fields, the header has "
                              f"{len(header)}")
-        out.append(_planted(p, n, {k: r[where[k]].strip() for k in COLUMNS}))
+        label = _planted(p, n, {k: r[where[k]].strip() for k in COLUMNS})
+        # a label twice would be read as one more planted event (recall's denominator)
+        key = (label.kind, label.vehicle_id, label.follower_id, label.frame)
+        if key in seen:
+            raise InputError(f"{shown(p)}: row {n}, column 'frame': the same label (kind, "
+                             f"vehicle_id, follower_id, frame) as row {seen[key]}")
+        seen[key] = n
+        out.append(label)
     return out
+
+
+def check_labels(path: str | Path, labels: Sequence[Planted], vehicles: dict[str, Any]) -> None:
+    """Checks ``labels`` (read from ``path``) against their recording's ``vehicles``
+    (``Recording.vehicles``: ``id`` ascending, ``initialFrame``, ``finalFrame``): every id is a
+    vehicle of the recording and every frame one of its vehicle's frames."""
+    p = Path(path)
+    where = {int(v): i for i, v in enumerate(vehicles["id"])}
+    for n, label in enumerate(labels, 1):
+        for column in ("vehicle_id", "follower_id"):
+            vid = getattr(label, column)
+            if vid and vid not in where:
+                raise InputError(f"{shown(p)}: row {n}, column {column!r}: vehicle {vid} is "
+                                 "not in the recording")
+        # an enter_mid's manoeuvre starts before its vehicle is recorded (docs/highd.md);
+        # a cut-in's follower is recorded at the reference instant too
+        whose = [label.vehicle_id] + ([label.follower_id] if label.kind == "cut_in" else [])
+        for vid in whose:
+            i = where[vid]
+            first = 0 if label.kind == "enter_mid" else int(vehicles["initialFrame"][i])
+            last = int(vehicles["finalFrame"][i])
+            if not first <= label.frame <= last:
+                raise InputError(f"{shown(p)}: row {n}, column 'frame': {label.frame} outside "
+                                 f"vehicle {vid}'s frames {first} .. {last}")
 
 
 def _int(path: Path, row: int, column: str, text: str, low: int) -> int:
