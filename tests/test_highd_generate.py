@@ -269,15 +269,27 @@ def test_too_many_cut_ins_for_the_minutes() -> None:
     (["--flow", "-1"], "--flow"),
     (["--cut-ins", "501"], "--cut-ins"),
     (["--minutes", "0.5", "--cut-ins", "40"], "--minutes"),
+    (["--minutes", "0.1", "--cut-ins", "0"], "do not fit"),
+    (["--minutes", "0.1", "--flow", "0"], "no vehicles to simulate"),
+    (["--minutes", "0.01", "--flow", "1"], "no vehicles to simulate"),
 ])
 def test_cli_errors_exit_2(tmp_path: Path, args: list[str], culprit: str,
                            capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as info:
-        raise SystemExit(main(["highd", "generate", "--out", str(tmp_path / "o"), *args]))
+        raise SystemExit(main(["highd", "generate", "--out", str(tmp_path / "o" / "p"),
+                               *args]))
     assert info.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and culprit in err[0]
-    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+    assert len(err) == 1 and culprit in err[0], err
+    # no partial output: not even the (empty) folders the run created
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_failed_keeps_a_folder_it_did_not_create(tmp_path: Path) -> None:
+    (tmp_path / "o").mkdir()
+    assert main(["highd", "generate", "--out", str(tmp_path / "o"), "--minutes", "0.1",
+                 "--flow", "0"]) == 2
+    assert (tmp_path / "o").is_dir() and not any((tmp_path / "o").iterdir())
 
 
 def test_cli_writes_reads_and_never_overwrites(tmp_path: Path,
@@ -317,4 +329,11 @@ def test_cli_interrupted_leaves_no_partial_recording(tmp_path: Path,
                  "--recordings", "2"])
     assert code != 0 and len(calls) == 2
     # recording 01 was complete, but nothing is moved into place until all are
-    assert not out.exists() or list(out.iterdir()) == []
+    assert not out.exists()
+
+
+def test_an_empty_fleet_keeps_its_dtypes() -> None:
+    """An empty fleet's flags stay bool (``~`` on them failed on empty float arrays)."""
+    arrays = traffic.Fleet().arrays()
+    assert arrays["background"].dtype == np.bool_ and (~arrays["background"]).size == 0
+    assert arrays["kind"].dtype == np.int64 and arrays["spawn_time"].dtype == np.float64

@@ -4,6 +4,7 @@ labelled events (docs/highd.md, "Generator")."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 from collections import Counter
@@ -81,6 +82,33 @@ def cmd_highd_generate(args: argparse.Namespace) -> int:
                 raise InputError(f"--out {shown(out)}: {path.name} exists; highd generate "
                                  "never overwrites a recording (move it away or choose "
                                  "another folder)")
+    created = _missing_folders(out)
+    try:
+        return _generate(args, out, numbers)
+    finally:
+        # docs/highd.md promises no partial output: a failed run (or one interrupted) removes
+        # the folders it created, left empty (check_writable and the staging make them)
+        # (a successful run's folder holds its files, which rmdir leaves alone)
+        for folder in created:
+            _remove_if_empty(folder)
+
+
+def _missing_folders(out: Path) -> list[Path]:
+    """``out`` and its parents that do not exist yet, innermost first."""
+    missing = []
+    folder = out.absolute()
+    while not os.path.lexists(folder) and folder != folder.parent:
+        missing.append(folder)
+        folder = folder.parent
+    return missing
+
+
+def _remove_if_empty(folder: Path) -> None:
+    with contextlib.suppress(OSError):
+        folder.rmdir()  # (only an empty folder: never anything a run or a user put there)
+
+
+def _generate(args: argparse.Namespace, out: Path, numbers: list[int]) -> int:
     check_writable(out, "--out")
     settings = Settings(minutes=args.minutes, seed=args.seed, noise=args.noise,
                         flow=args.flow, cut_ins=args.cut_ins)

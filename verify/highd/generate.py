@@ -359,6 +359,11 @@ def generate(settings: Settings, number: int = 1,
     groups = schedule(settings.cut_ins, settings.spacing, rng, start + 1.0, end - 1.0)
     background_rng = np.random.default_rng(rng.integers(2**63))
     fleet, blocked = fleet_of(groups, background_rng, settings.flow, end)
+    if not fleet.lane:
+        # (an empty recording is of no use, and a reader would find no vehicle in it)
+        raise ValueError(f"no vehicles to simulate: {settings.flow:g} vehicles/h over "
+                         f"{settings.minutes:g} min bring none and no planted event fits; "
+                         "give more --minutes or --flow")
 
     def frame_of(t: float) -> int:
         return round(t / DT) - record_from + 1

@@ -129,9 +129,18 @@ class Fleet:
         return len(self.lane) - 1
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {name: np.asarray(getattr(self, name)) for name in (
-            "direction", "lane", "length", "width", "truck", "desired", "spawn_time",
-            "spawn_s", "spawn_v", "background", "kind", "m_trigger", "m_duration", "m_side")}
+        # explicit dtypes: an empty list would otherwise become a float64 array, on which
+        # the flags' ``~`` fails
+        return {name: np.asarray(getattr(self, name), dtype=dtype)
+                for name, dtype in _FLEET_DTYPES.items()}
+
+
+_FLEET_DTYPES: dict[str, type] = {
+    "direction": np.int64, "lane": np.int64, "length": np.float64, "width": np.float64,
+    "truck": np.bool_, "desired": np.float64, "spawn_time": np.float64, "spawn_s": np.float64,
+    "spawn_v": np.float64, "background": np.bool_, "kind": np.int64, "m_trigger": np.float64,
+    "m_duration": np.float64, "m_side": np.float64}
+"""The dtype of each of ``Fleet.arrays``' columns."""
 
 
 def lateral(kind: np.ndarray, tau: F64, duration: F64, side: F64) -> tuple[F64, F64, F64]:
