@@ -221,6 +221,7 @@ def test_highd_fit_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     ("constant", "v_cut is the same in every event"),
     ("samples", "--samples: 1,000,001 is not from 1 to 1,000,000"),
     ("plot-mpc", "--plot-model MPC"),
+    ("twice", "--model 'IDM,IDM': IDM is in the list twice"),
 ])
 def test_highd_fit_refuses_in_one_line(change: str, words: str, tmp_path: Path,
                                        capsys: pytest.CaptureFixture[str]) -> None:
@@ -232,6 +233,8 @@ def test_highd_fit_refuses_in_one_line(change: str, words: str, tmp_path: Path,
         argv[-1] = "1000001"
     if change == "plot-mpc":
         argv += ["--model", "MPC", "--plot", str(tmp_path / "p.png")]
+    if change == "twice":
+        argv += ["--model", "IDM,IDM"]
     code, _, err = _run(argv, capsys)
     assert code == 2
     lines = err.strip().splitlines()

@@ -178,6 +178,14 @@ def test_highd_replay_counts_crashes_per_model_with_intervals(
     assert len(rows) == 1 + 4 * 3 and rows[0].startswith("event,model,recording")
 
 
+def test_highd_replay_refuses_a_model_named_twice(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    path = _events_file(tmp_path, [closed_form_event(*POINTS[0])])
+    assert main(["highd", "replay", path, "--model", "IDM,RSS,IDM"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "IDM is in the list twice" in err[0], err
+
+
 def test_sweep_and_simulate_take_an_events_file(tmp_path: Path,
                                                 capsys: pytest.CaptureFixture[str]) -> None:
     events = [closed_form_event(*p) for p in POINTS]

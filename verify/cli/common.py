@@ -111,6 +111,17 @@ FILE_PLUGIN_HELP = ("the plug-in (package.module:Name) a file made with one reco
 Handler = Callable[[argparse.Namespace], int]
 
 
+def once(names: list[str], spec: str) -> list[str]:
+    """``names`` (from ``--model spec``) unless one is named twice: the same model run twice
+    would count its events twice."""
+    seen: set[str] = set()
+    for n in names:
+        if n in seen:
+            raise InputError(f"--model {spec!r}: {n} is in the list twice")
+        seen.add(n)
+    return names
+
+
 def finish(parser: argparse.ArgumentParser, handler: Handler) -> None:
     """Every command's last flag, ``--json``, and the function that runs it."""
     parser.add_argument("--json", action="store_true", help="print one JSON object")

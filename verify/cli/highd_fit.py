@@ -13,7 +13,7 @@ import numpy as np
 
 from cases import InputError
 from verify.box import resolve_box
-from verify.cli.common import PLUGIN_HELP, finish, plot_path, respond
+from verify.cli.common import PLUGIN_HELP, finish, once, plot_path, respond
 from verify.cli.options import SEED, count
 from verify.highd.crash_rate import CASE, crash_flags, estimate
 from verify.highd.fit import PARAMETERS, Fit, fit, in_box
@@ -67,7 +67,7 @@ def fit_models(spec: str) -> list[str]:
     for part in spec.split(","):
         part = part.strip()
         names += model_names("all" if part == "all" else part, case)
-    return list(dict.fromkeys(names))
+    return once(names, spec)
 
 
 def event_columns(path: str) -> dict[str, np.ndarray]:

@@ -8,7 +8,7 @@ from typing import Any
 
 from cases import InputError
 from verify.api.replay import ReplayResult, replay_events
-from verify.cli.common import finish, freq_from_dt, optional_out, respond
+from verify.cli.common import finish, freq_from_dt, once, optional_out, respond
 from verify.cli.options import real
 from verify.highd.events import read_events
 from verify.limits import MAX_HORIZON
@@ -41,7 +41,7 @@ def models_of(spec: str) -> list[str]:
         raise InputError(f"--model {spec!r}: empty model name in the list")
     for n in names:
         model_factory(n)
-    return list(dict.fromkeys(names))
+    return once(names, spec)
 
 
 def _progress(name: str, done: int, total: int) -> None:
