@@ -146,6 +146,24 @@ def read_bounded(path: str | Path, limit: int = MAX_SMALL_FILE_BYTES) -> bytes:
     return data
 
 
+def bounded_file(path: str | Path, limit: int) -> int:
+    """The size of a file another library will read (pyarrow's CSV and Parquet readers),
+    refused like :func:`read_bounded` when it is missing, not a regular file or larger than
+    ``limit``."""
+    p = Path(path)
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        raise InputError(f"{shown(p)}: no such file") from None
+    except OSError as err:
+        raise InputError(f"{shown(p)}: cannot read ({err.strerror})") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(f"{shown(p)}: not a regular file")
+    if st.st_size > limit:
+        raise InputError(f"{shown(p)}: larger than the limit of {limit:,} bytes")
+    return st.st_size
+
+
 def shown(p: Path | str) -> str:
     """A path as text whatever bytes it holds (invalid UTF-8 shown escaped)."""
     return str(p).encode("utf-8", "backslashreplace").decode("utf-8")

@@ -18,8 +18,6 @@ column (and the event's row, 1 = the first).
 
 from __future__ import annotations
 
-import os
-import stat
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,7 +29,7 @@ import numpy.typing as npt
 from cases.errors import InputError
 from cases.recorded import RecordedEvent, RecordedTrack
 from verify.highd.instant import smooth
-from verify.inputs import shown
+from verify.inputs import bounded_file, shown
 from verify.limits import (
     MAX_EVENT_SAMPLES,
     MAX_EVENT_VEHICLES,
@@ -191,14 +189,7 @@ def _open(path: Path) -> pa.Table:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        raise InputError(f"{shown(path)}: no such file") from None
-    if not stat.S_ISREG(st.st_mode):
-        raise InputError(f"{shown(path)}: not a regular file")
-    if st.st_size > MAX_EVENTS_BYTES:
-        raise InputError(f"{shown(path)}: larger than the limit of {MAX_EVENTS_BYTES:,} bytes")
+    bounded_file(path, MAX_EVENTS_BYTES)
     try:
         pf = pq.ParquetFile(path)
         _check_schema(path, pf.schema_arrow)

@@ -24,8 +24,6 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
-import stat
 from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import pairwise
@@ -37,7 +35,7 @@ import numpy.typing as npt
 
 from cases.errors import InputError
 from verify.highd import schema
-from verify.inputs import read_bounded, shown
+from verify.inputs import bounded_file, read_bounded, shown
 from verify.limits import MAX_HIGHD_TRACKS_BYTES, MAX_SMALL_FILE_BYTES
 
 Array = npt.NDArray[Any]
@@ -205,7 +203,7 @@ def _cell_int(path: Path, row: int, column: str, text: str) -> int:
     return value
 
 
-def _cell_float(path: Path, row: int, column: str, text: str) -> float:
+def cell_float(path: Path, row: int, column: str, text: str) -> float:
     try:
         value = float(text.strip()) if "_" not in text else float("x")
     except ValueError:
@@ -217,7 +215,7 @@ def _cell_float(path: Path, row: int, column: str, text: str) -> float:
 
 
 def _markings(path: Path, column: str, text: str) -> tuple[float, ...]:
-    values = tuple(_cell_float(path, 1, column, t) for t in text.split(";") if t.strip())
+    values = tuple(cell_float(path, 1, column, t) for t in text.split(";") if t.strip())
     if len(values) < 2:
         raise InputError(f"{shown(path)}: row 1, column {column!r}: {len(values)} markings, "
                          "at least 2 (one lane) are due")
@@ -234,7 +232,7 @@ def _read_recording_meta(path: Path, number: int) -> RecordingMeta:
         raise InputError(f"{shown(path)}: {len(body)} rows, one is due")
     r = body[0]
     i = {k: _cell_int(path, 1, k, r[where[k]]) for k in schema.RECORDING_META_INT}
-    f = {k: _cell_float(path, 1, k, r[where[k]]) for k in schema.RECORDING_META_FLOAT}
+    f = {k: cell_float(path, 1, k, r[where[k]]) for k in schema.RECORDING_META_FLOAT}
     upper = _markings(path, "upperLaneMarkings", r[where["upperLaneMarkings"]])
     lower = _markings(path, "lowerLaneMarkings", r[where["lowerLaneMarkings"]])
     if upper[-1] >= lower[0]:
@@ -266,7 +264,7 @@ def _read_tracks_meta(path: Path, meta: RecordingMeta) -> dict[str, Array]:
         out[k] = np.array([_cell_int(path, n, k, r[where[k]]) for n, r in enumerate(body, 1)],
                           dtype=np.int64)
     for k in schema.TRACKS_META_FLOAT:
-        out[k] = np.array([_cell_float(path, n, k, r[where[k]]) for n, r in enumerate(body, 1)],
+        out[k] = np.array([cell_float(path, n, k, r[where[k]]) for n, r in enumerate(body, 1)],
                           dtype=np.float64)
     classes = [r[where["class"]].strip() for r in body]
     for n, c in enumerate(classes, 1):
@@ -315,15 +313,7 @@ def _check_tracks_meta(path: Path, v: dict[str, Array], meta: RecordingMeta) -> 
 
 
 def _read_tracks(path: Path) -> dict[str, Array]:
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        raise InputError(f"{shown(path)}: no such file") from None
-    if not stat.S_ISREG(st.st_mode):
-        raise InputError(f"{shown(path)}: not a regular file")
-    if st.st_size > MAX_HIGHD_TRACKS_BYTES:
-        raise InputError(f"{shown(path)}: larger than the limit of {MAX_HIGHD_TRACKS_BYTES:,} "
-                         "bytes")
+    bounded_file(path, MAX_HIGHD_TRACKS_BYTES)
     import pyarrow as pa
     from pyarrow import csv as pacsv
 
@@ -370,7 +360,7 @@ def _locate_bad_cell(path: Path, header: list[str]) -> None:
             for i, k in ints.items():
                 _cell_int(path, n, k, row[i])
             for i, k in floats.items():
-                _cell_float(path, n, k, row[i])
+                cell_float(path, n, k, row[i])
 
 
 def _check_tracks(path: Path, t: dict[str, Array], v: dict[str, Array],

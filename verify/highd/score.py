@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +24,7 @@ from typing import Any
 
 from cases.errors import InputError
 from cases.recorded import RecordedEvent
+from verify.highd.reader import cell_float
 from verify.inputs import read_bounded, shown
 from verify.limits import MAX_SMALL_FILE_BYTES
 
@@ -132,17 +132,6 @@ def _int(path: Path, row: int, column: str, text: str, low: int) -> int:
     return int(text)
 
 
-def _float(path: Path, row: int, column: str, text: str) -> float:
-    try:
-        value = float(text) if "_" not in text else float("x")
-    except ValueError:
-        raise InputError(f"{shown(path)}: row {row}, column {column!r}: {text!r} is not a "
-                         "number") from None
-    if not math.isfinite(value):
-        raise InputError(f"{shown(path)}: row {row}, column {column!r}: {text!r} is not finite")
-    return value
-
-
 def _planted(path: Path, row: int, cells: dict[str, str]) -> Planted:
     from cases.cut_in import SPACE
 
@@ -151,7 +140,7 @@ def _planted(path: Path, row: int, cells: dict[str, str]) -> Planted:
         raise InputError(f"{shown(path)}: row {row}, column 'kind': {kind!r}, one of "
                          f"{', '.join(KINDS)} is due")
     cut_in = kind == "cut_in"
-    values = {k: _float(path, row, k, cells[k]) for k in PARAMETERS}
+    values = {k: cell_float(path, row, k, cells[k]) for k in PARAMETERS}
     if cut_in:
         for prm in SPACE.parameters:
             if not prm.low <= values[prm.name] <= prm.high:
