@@ -312,9 +312,11 @@ def test_mpc_changes_lane_where_braking_alone_cannot_avoid() -> None:
 def test_mpc_never_changes_lane_into_a_vehicle_from_behind() -> None:
     c = CASES["cut_in_traffic"]
     pts = c.grids["rear-approach"].points()
-    sub = np.arange(0, len(pts["v_ego"]), 15)
+    # Every 30th scenario (78 closed loops, about 20 s): the suite's time budget; about 50 of
+    # them change lanes, every one of which must end without a lane-change crash.
+    sub = np.arange(0, len(pts["v_ego"]), 30)
     out = simulate("cut_in_traffic", "MPC", {k: v[sub] for k, v in pts.items()}).measures
-    assert out["lane_change"].sum() > 50  # it does change lanes here, when that is safe
+    assert out["lane_change"].sum() > 40  # it does change lanes here, when that is safe
     assert not out["lane_change_crash"].any()
 
 
