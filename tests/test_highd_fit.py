@@ -13,8 +13,7 @@ from scipy.stats import binomtest, norm, spearmanr
 from cases import InputError
 from cases.recorded import RecordedEvent, RecordedTrack
 from verify.cli import main
-from verify.cli.highd_fit import crash_estimates
-from verify.highd.crash_rate import clopper_pearson, estimate
+from verify.highd.crash_rate import clopper_pearson, crash_estimates, estimate
 from verify.highd.events import write_events
 from verify.highd.fit import MIN_ACCEPTANCE, MIN_EVENTS, PARAMETERS, fit, in_box
 

@@ -25,20 +25,20 @@ import numpy as np
 from cases.recorded import RecordedEvent
 from verify.api.replay import replay_events
 from verify.cli.common import finish, respond
-from verify.cli.highd_fit import DEFAULT_MPC_SAMPLES, DEFAULT_SAMPLES, crash_estimates
+from verify.cli.highd_fit import add_sample_options
 from verify.cli.highd_replay import ALL
 from verify.cli.options import SEED, count, real
+from verify.highd.crash_rate import crash_estimates
 from verify.highd.extract import extract
 from verify.highd.fit import PARAMETERS, fit
 from verify.highd.generate import Settings, generate, write
 from verify.highd.reader import read_recording
 from verify.limits import (
-    MAX_FIT_MPC_SAMPLES,
-    MAX_FIT_SAMPLES,
     MAX_HIGHD_MINUTES,
     MAX_HIGHD_RECORDINGS,
 )
 from verify.registry import get_case
+from verify.report.progress import sweep_progress
 from verify.report.results import check_results_file, markdown_table, update_results
 
 SECTION = "highd-models"
@@ -54,13 +54,7 @@ def add_parser(bsub: Any, results_help: str) -> None:
                    default=17.0, help="minutes each (default 17, as highD)")
     b.add_argument("--seed", type=SEED, default=1,
                    help="the generator's and the Monte Carlo's seed (default 1)")
-    b.add_argument("--samples", type=count(1, MAX_FIT_SAMPLES, " scenarios"),
-                   default=DEFAULT_SAMPLES,
-                   help=f"Monte Carlo scenarios per model (default {DEFAULT_SAMPLES:,})")
-    b.add_argument("--mpc-samples", type=count(1, MAX_FIT_MPC_SAMPLES, " scenarios"),
-                   default=DEFAULT_MPC_SAMPLES,
-                   help=f"the MPC's Monte Carlo scenarios (default {DEFAULT_MPC_SAMPLES}; it "
-                        "replays every event)")
+    add_sample_options(b)
     b.add_argument("--results", help=results_help)
     finish(b, cmd_bench_highd_models)
 
@@ -98,7 +92,8 @@ def bench(recordings: int, minutes: float, seed: int, samples: int,
                for p in PARAMETERS}
     box = dict(zip(case.space.names, case.space.bounds()))
     fitted = fit(columns, box, "copula", seed=seed)
-    mc, own, _ = crash_estimates(fitted, columns, models, samples, mpc_samples, seed)
+    mc, own, _ = crash_estimates(fitted, columns, models, samples, mpc_samples, seed,
+                                 sweep_progress)
     return {"recordings": recordings, "minutes": minutes, "seed": seed, "rows": rows,
             "events": len(events), "generate_extract_seconds": generated,
             "replay": {m: replayed.summary(m) for m in models},

@@ -15,8 +15,8 @@ from cases import InputError
 from verify.box import resolve_box
 from verify.cli.common import PLUGIN_HELP, finish, once, plot_path, respond
 from verify.cli.options import SEED, count
-from verify.highd.crash_rate import CASE, crash_flags, estimate
-from verify.highd.fit import PARAMETERS, Fit, fit, in_box
+from verify.highd.crash_rate import CASE, crash_estimates, crash_flags, events_in_box
+from verify.highd.fit import PARAMETERS, Fit, fit
 from verify.limits import MAX_FIT_MPC_SAMPLES, MAX_FIT_SAMPLES
 from verify.registry import PLANNERS, get_case, model_names
 from verify.report.progress import sweep_progress
@@ -45,19 +45,24 @@ def add_parser(hsub: Any) -> None:
                         "kernel density")
     f.add_argument("--box", help="truncate the fit to a named box of cut_in or "
                                  "NAME=LOW:HIGH,... (default: the case's bounds)")
-    f.add_argument("--samples", type=count(1, MAX_FIT_SAMPLES, " scenarios"),
-                   default=DEFAULT_SAMPLES,
-                   help=f"Monte Carlo scenarios per model (default {DEFAULT_SAMPLES:,})")
-    f.add_argument("--mpc-samples", type=count(1, MAX_FIT_MPC_SAMPLES, " scenarios"),
-                   default=DEFAULT_MPC_SAMPLES,
-                   help=f"scenarios of the MPC, and events it replays (default "
-                        f"{DEFAULT_MPC_SAMPLES})")
+    add_sample_options(f)
     f.add_argument("--seed", type=SEED, default=1, help="seed of the samples (default 1)")
     f.add_argument("--plot", help="PNG, PDF or SVG: the events over a model's crash maps of "
                                   "the JRC grids")
     f.add_argument("--plot-model", help="the model of --plot's crash maps (default the first "
                                         "of --model)")
     finish(f, cmd_highd_fit)
+
+
+def add_sample_options(p: argparse.ArgumentParser) -> None:
+    """``--samples`` and ``--mpc-samples`` (also ``bench highd-models``'s)."""
+    p.add_argument("--samples", type=count(1, MAX_FIT_SAMPLES, " scenarios"),
+                   default=DEFAULT_SAMPLES,
+                   help=f"Monte Carlo scenarios per model (default {DEFAULT_SAMPLES:,})")
+    p.add_argument("--mpc-samples", type=count(1, MAX_FIT_MPC_SAMPLES, " scenarios"),
+                   default=DEFAULT_MPC_SAMPLES,
+                   help=f"scenarios of the MPC, and events it replays (default "
+                        f"{DEFAULT_MPC_SAMPLES})")
 
 
 def fit_models(spec: str) -> list[str]:
@@ -98,7 +103,7 @@ def cmd_highd_fit(args: argparse.Namespace) -> int:
     print(f"fit: {fitted.sampler.method} of {fitted.events} events, "
           f"{100 * fitted.acceptance:.1f}% of it in the box", file=sys.stderr, flush=True)
     mc, own, own_flags = crash_estimates(fitted, columns, models, args.samples,
-                                         args.mpc_samples, args.seed)
+                                         args.mpc_samples, args.seed, sweep_progress)
     files = {}
     if target is not None:
         files["plot"] = str(plot_events(case, plot_model, events_in_box(fitted, columns),
@@ -106,37 +111,6 @@ def cmd_highd_fit(args: argparse.Namespace) -> int:
     payload = {"events_file": args.events, "seed": args.seed, "fit": fitted.summary(),
                "models": mc, "at_events": own, "files": files}
     return respond(args.json, payload, functools.partial(show, fitted, mc, own, files))
-
-
-def events_in_box(fitted: Fit, columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """The events inside the fit's box (the ones its goodness of fit is measured on)."""
-    inside = in_box(np.stack([columns[p] for p in PARAMETERS], axis=1), fitted.box)
-    return {p: v[inside] for p, v in columns.items()}
-
-
-def crash_estimates(fitted: Fit, columns: dict[str, np.ndarray], models: list[str],
-                    samples: int, mpc_samples: int, seed: int
-                    ) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
-    """Per model: the Monte Carlo estimate under the fit (``samples`` draws, ``mpc_samples``
-    for a planner: the first of the same draws), the empirical rate at the events in the box
-    (a planner: the first ``mpc_samples``) and that rate's crash flags."""
-    draws = fitted.sample(samples, seed)
-    at = events_in_box(fitted, columns)
-    mc: dict[str, Any] = {}
-    own: dict[str, Any] = {}
-    flags: dict[str, np.ndarray] = {}
-    for name in models:
-        n = mpc_samples if name in PLANNERS else samples
-        # (a planner's runs are one scenario at a time anyway: small chunks show progress)
-        chunk = {"chunk": max(1, min(n, 10))} if name in PLANNERS else {}
-        mc[name] = estimate(crash_flags(
-            name, {p: v[:n] for p, v in draws.items()},
-            progress=functools.partial(sweep_progress, f"{name} (fit)"), **chunk))
-        flags[name] = crash_flags(
-            name, {p: v[:n] for p, v in at.items()},
-            progress=functools.partial(sweep_progress, f"{name} (events)"), **chunk)
-        own[name] = estimate(flags[name])
-    return mc, own, flags
 
 
 def map_grid(case: Any) -> dict[str, np.ndarray]:

@@ -8,14 +8,20 @@ sample), in the ``default`` profile at the case's horizon.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 
 from verify.api.simulate import simulate
+from verify.highd.fit import PARAMETERS, Fit, in_box
+from verify.registry import PLANNERS
 
 CASE = "cut_in"
+
+Progress = Callable[[str, int, int], None]
+"""``progress(label, done, total)``: scenarios done of a model's batch."""
 
 
 def clopper_pearson(crashes: int, samples: int, level: float = 0.95) -> tuple[float, float]:
@@ -45,3 +51,40 @@ def crash_flags(model: str, points: Mapping[str, np.ndarray], *, chunk: int | No
     kwargs: dict[str, Any] = {} if chunk is None else {"chunk": chunk}
     res = simulate(CASE, model, points, profile="default", progress=progress, **kwargs)
     return np.asarray(res.measures["contact"], dtype=bool)
+
+
+def events_in_box(fitted: Fit, columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The events inside the fit's box (the ones its goodness of fit is measured on)."""
+    inside = in_box(np.stack([columns[p] for p in PARAMETERS], axis=1), fitted.box)
+    return {p: v[inside] for p, v in columns.items()}
+
+
+def crash_estimates(fitted: Fit, columns: dict[str, np.ndarray], models: list[str],
+                    samples: int, mpc_samples: int, seed: int,
+                    progress: Progress | None = None
+                    ) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+    """Per model: the Monte Carlo estimate under the fit (``samples`` draws, ``mpc_samples``
+    for a planner: the first of the same draws), the empirical rate at the events in the box
+    (a planner: the first ``mpc_samples``) and that rate's crash flags; ``progress(label,
+    done, total)`` is told of each batch."""
+    draws = fitted.sample(samples, seed)
+    at = events_in_box(fitted, columns)
+    mc: dict[str, Any] = {}
+    own: dict[str, Any] = {}
+    flags: dict[str, np.ndarray] = {}
+    for name in models:
+        n = mpc_samples if name in PLANNERS else samples
+        # (a planner's runs are one scenario at a time anyway: small chunks show progress)
+        chunk = {"chunk": max(1, min(n, 10))} if name in PLANNERS else {}
+        mc[name] = estimate(crash_flags(
+            name, {p: v[:n] for p, v in draws.items()},
+            progress=_told(progress, f"{name} (fit)"), **chunk))
+        flags[name] = crash_flags(
+            name, {p: v[:n] for p, v in at.items()},
+            progress=_told(progress, f"{name} (events)"), **chunk)
+        own[name] = estimate(flags[name])
+    return mc, own, flags
+
+
+def _told(progress: Progress | None, label: str) -> Callable[[int, int], None] | None:
+    return None if progress is None else functools.partial(progress, label)
